@@ -1,0 +1,113 @@
+"""Benchmark: our closed-loop simulator against scipy's DOP853 on the same dynamics.
+
+Scenario: the paper's MPC run (w0 = 3.5 rad/s, zeta = 0.9, g = 10 m/s^2,
+q0 = (-pi/2, pi/2), q_ref = (pi/2, -pi/2)), 5 s, outputs every 1 ms.
+
+- **ours**: :func:`twolink_pin.simulate` with its default settings (adaptive
+  Dormand-Prince 5(4), control law inside every stage, dense output, torques
+  at the samples by one batched RNEA call). The end-effector position is not
+  recorded on either side (it is not part of the metrics).
+- **baseline**: ``scipy.integrate.solve_ivp(method="DOP853", rtol=1e-10,
+  atol=1e-12, t_eval=...)`` on the same Pinocchio model, with the control law
+  ``v = k1 (q_d - q) - k2 qd``, ``tau = rnea(q, qd, v)``, ``qdd = aba(q, qd, tau)``
+  written inline in the right-hand side, then the torque at every sample (one
+  ``rnea`` call each), which the metrics need.
+
+Both are timed alternately in the same process (median of ``--repeats`` runs)
+and their metrics compared. Prints ``name: value`` lines; ``speedup`` is
+baseline time / our time.
+
+Run: ``python benchmarks/bench_simulator.py [--repeats 15]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+import pinocchio as pin
+from scipy.integrate import solve_ivp
+
+from controllers import AnalyticMPC, ComputedTorque
+from twolink_pin import PAPER_GRAVITY, SimulationOptions, Trajectory, load_two_link, simulate
+from twolink_pin.metrics import step_metrics
+
+DURATION = 5.0
+OUTPUT_DT = 1e-3
+Q0 = np.array([-np.pi / 2, np.pi / 2])
+Q_REF = np.array([np.pi / 2, -np.pi / 2])
+
+
+def run_ours(robot, controller) -> Trajectory:
+    options = SimulationOptions(duration=DURATION, output_dt=OUTPUT_DT, record_ee=False)
+    return simulate(robot, controller, Q_REF, Q0, options=options)
+
+
+def run_baseline(robot, k1: float, k2: float) -> Trajectory:
+    model, data = robot.model, robot.data
+    rnea, aba = pin.rnea, pin.aba
+
+    def rhs(t, y):
+        q, v = y[:2], y[2:]
+        v_cmd = k1 * (Q_REF - q) - k2 * v
+        tau = rnea(model, data, q, v, v_cmd)
+        return np.concatenate([v, aba(model, data, q, v, tau)])
+
+    t_eval = np.arange(int(round(DURATION / OUTPUT_DT)) + 1) * OUTPUT_DT
+    y0 = np.concatenate([Q0, np.zeros(2)])
+    sol = solve_ivp(rhs, (0.0, DURATION), y0, method="DOP853", rtol=1e-10, atol=1e-12, t_eval=t_eval)
+    q, v = sol.y[:2].T, sol.y[2:].T
+    v_cmd = k1 * (Q_REF - q) - k2 * v
+    tau = np.array([rnea(model, data, qi, vi, ai) for qi, vi, ai in zip(q, v, v_cmd)])
+    n = len(t_eval)
+    return Trajectory(
+        t=t_eval, q=q, v=v, tau=tau, v_cmd=v_cmd, q_ref=np.tile(Q_REF, (n, 1)),
+        ee=np.full((n, 3), np.nan),
+    )  # fmt: skip
+
+
+def metric_difference(a: Trajectory, b: Trajectory) -> dict[str, float]:
+    ma, mb = step_metrics(a), step_metrics(b)
+    out = {}
+    for key in ("tau_min", "tau_max", "settling_time", "overshoot"):
+        out[key] = float(np.max(np.abs(np.asarray(getattr(ma, key)) - np.asarray(getattr(mb, key)))))
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=15, help="timed runs of each (median)")
+    args = parser.parse_args()
+
+    robot = load_two_link(gravity=PAPER_GRAVITY)
+    outer = AnalyticMPC.from_damping(zeta=0.9, w0=3.5)
+    controller = ComputedTorque(robot, outer)
+    k1, k2 = float(outer.k1), float(outer.k2)
+    ours, base = run_ours(robot, controller), run_baseline(robot, k1, k2)  # warm-up
+
+    t_ours, t_base = [], []
+    for _ in range(args.repeats):
+        start = time.perf_counter()
+        ours = run_ours(robot, controller)
+        t_ours.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        base = run_baseline(robot, k1, k2)
+        t_base.append(time.perf_counter() - start)
+
+    diffs = metric_difference(ours, base)
+    state_err = max(np.abs(ours.q - base.q).max(), np.abs(ours.v - base.v).max())
+    med_ours, med_base = statistics.median(t_ours), statistics.median(t_base)
+    print(f"scenario: paper MPC w0=3.5 zeta=0.9, {DURATION:g} s, output every {OUTPUT_DT * 1e3:g} ms")
+    print(f"ours_ms: {med_ours * 1e3:.2f}")
+    print(f"baseline_ms: {med_base * 1e3:.2f}")
+    print(f"max_state_difference: {state_err:.3e}")
+    for key, value in diffs.items():
+        print(f"max_{key}_difference: {value:.3e}")
+    print(f"max_metric_difference: {max(diffs.values()):.3e}")
+    print(f"speedup: {med_base / med_ours:.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,42 @@
+"""Robot-agnostic controllers: computed torque with analytic-MPC, LQ and PD outer loops.
+
+This package depends on numpy and scipy only. It talks to a robot through the
+:class:`RobotDynamics` protocol (mass matrix, nonlinear effects, inverse
+dynamics, configuration difference), which :mod:`twolink_pin` implements with
+Pinocchio.
+"""
+
+from .analytic_mpc import MIN_DAMPING, AnalyticMPC, mpc_gains, mpc_tuning
+from .computed_torque import ComputedTorque
+from .controller import ControlOutput, Controller
+from .dynamics import RobotDynamics
+from .exceptions import ControllerError, DimensionError, InvalidParameterError
+from .lq_regulator import PAPER_Q, LQRegulator, closed_form_solution, riccati_solution
+from .outer_loop import LinearOuterLoop, OuterLoop
+from .pd import PD
+from .reference import ConstantReference, QuinticReference, Reference, ReferenceSample
+
+__all__ = [
+    "MIN_DAMPING",
+    "PAPER_Q",
+    "PD",
+    "AnalyticMPC",
+    "ComputedTorque",
+    "ConstantReference",
+    "ControlOutput",
+    "Controller",
+    "ControllerError",
+    "DimensionError",
+    "InvalidParameterError",
+    "LQRegulator",
+    "LinearOuterLoop",
+    "OuterLoop",
+    "QuinticReference",
+    "Reference",
+    "ReferenceSample",
+    "RobotDynamics",
+    "closed_form_solution",
+    "mpc_gains",
+    "mpc_tuning",
+    "riccati_solution",
+]

@@ -1,0 +1,65 @@
+"""Computed-torque feedback linearization (Guechi et al., Eqs. 7-8)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .controller import ControlOutput, Controller
+from .dynamics import RobotDynamics, difference_batch, inverse_dynamics_batch
+from .outer_loop import OuterLoop
+from .reference import ReferenceSample
+
+Vector = NDArray[np.float64]
+Matrix = NDArray[np.float64]
+
+
+class ComputedTorque(Controller):
+    """``tau = M(q) v + C(q, qd) + G(q)`` around an outer loop (Eq. 8).
+
+    With an exact model the robot becomes ``qdd = v`` (Eq. 10), one double
+    integrator per joint, and the outer loop sets ``v`` from the tangent-space
+    error ``e = q_d (-) q``, the velocity error ``de = qd_d - qd`` and the
+    reference acceleration. The whole law is one inverse-dynamics call,
+    ``tau = ID(q, qd, v)``.
+
+    Args:
+        model: the controller's model of the robot (may differ from the plant).
+        outer_loop: the law for the synthetic control ``v`` [rad/s^2].
+    """
+
+    def __init__(self, model: RobotDynamics, outer_loop: OuterLoop) -> None:
+        self.model = model
+        self.outer_loop = outer_loop
+        self.stateless = outer_loop.stateless
+
+    def reset(self) -> None:
+        self.outer_loop.reset()
+
+    def compute(self, t: float, q: Vector, v: Vector, ref: ReferenceSample) -> ControlOutput:
+        e = self.model.difference(q, ref.q)
+        v_cmd = self.outer_loop.synthetic_control(e, ref.v - v, ref.a)
+        return ControlOutput(tau=self.model.inverse_dynamics(q, v, v_cmd), v_cmd=v_cmd)
+
+    def torque(self, t: float, q: Vector, v: Vector, ref: ReferenceSample) -> Vector:
+        model = self.model
+        v_cmd = self.outer_loop.synthetic_control(model.difference(q, ref.q), ref.v - v, ref.a)
+        return model.inverse_dynamics(q, v, v_cmd)
+
+    def compute_batch(
+        self,
+        t: Vector,
+        q: Matrix,
+        v: Matrix,
+        q_ref: Matrix,
+        v_ref: Matrix,
+        a_ref: Matrix,
+    ) -> tuple[Matrix, Matrix]:
+        if not self.outer_loop.stateless:
+            return super().compute_batch(t, q, v, q_ref, v_ref, a_ref)
+        e = difference_batch(self.model, q, q_ref)
+        v_cmd = self.outer_loop.synthetic_control(e, v_ref - v, a_ref)
+        return inverse_dynamics_batch(self.model, q, v, v_cmd), v_cmd
+
+    def describe(self) -> dict:
+        return self.outer_loop.describe()

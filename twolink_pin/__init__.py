@@ -1,0 +1,45 @@
+"""twolink-pin: computed-torque control of robot arms with Pinocchio.
+
+Reproduces Guechi, Blazic, Zennir and Bouzoualegh, "MPC Control and LQ Optimal
+Control of a Two-Link Robot Arm: A Comparative Study", and runs the same
+controllers (:mod:`controllers`) on any URDF.
+"""
+
+from .assets import PAPER_GRAVITY, TWO_LINK_URDF, load_two_link
+from .exceptions import (
+    OutputPathError,
+    ParameterError,
+    SimulationDiverged,
+    TrajectoryFileError,
+    TwoLinkPinError,
+    UrdfError,
+    UrdfNotFoundError,
+)
+from .integrator import IntegrationCounters, IntegratorSettings
+from .metrics import DEFAULT_BAND, StepMetrics, settling_time, step_metrics
+from .robot_model import RobotModel
+from .simulator import SimulationOptions, simulate
+from .trajectory import Trajectory
+
+__all__ = [
+    "DEFAULT_BAND",
+    "PAPER_GRAVITY",
+    "TWO_LINK_URDF",
+    "IntegrationCounters",
+    "IntegratorSettings",
+    "OutputPathError",
+    "ParameterError",
+    "RobotModel",
+    "SimulationDiverged",
+    "SimulationOptions",
+    "StepMetrics",
+    "Trajectory",
+    "TrajectoryFileError",
+    "TwoLinkPinError",
+    "UrdfError",
+    "UrdfNotFoundError",
+    "load_two_link",
+    "settling_time",
+    "simulate",
+    "step_metrics",
+]

@@ -1,0 +1,22 @@
+"""Files shipped with twolink-pin: the URDF of the paper's arm."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .robot_model import RobotModel
+
+#: Folder of the bundled URDF files (the repository's top-level ``urdf/``).
+URDF_DIR: Path = Path(__file__).resolve().parent.parent / "urdf"
+
+#: The two-link arm of Guechi et al.: point masses M1 = M2 = 1 kg at the tips,
+#: L1 = L2 = 1 m, angles from the upward vertical, effort limits 100 N m.
+TWO_LINK_URDF: Path = URDF_DIR / "two_link.urdf"
+
+#: Gravity used in the paper's tables [m/s^2] (see NOTES: 10, not 9.81).
+PAPER_GRAVITY: float = 10.0
+
+
+def load_two_link(gravity: float = 9.81, ee_frame: str | None = None) -> RobotModel:
+    """The bundled two-link arm as a :class:`RobotModel` (gravity in m/s^2)."""
+    return RobotModel.from_urdf(TWO_LINK_URDF, gravity=gravity, ee_frame=ee_frame)

@@ -1,0 +1,7 @@
+"""``python -m twolink_pin.cli``."""
+
+import sys
+
+from . import main
+
+sys.exit(main())

@@ -1,0 +1,109 @@
+"""``twolink-pin reproduce``: Tables 1 and 2 of the paper, ours beside theirs."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+from ..paper import ZETA, RowResult, reproduce_table1, reproduce_table2
+
+_QUANTITIES = (
+    # (metric key, row label, factor to the paper's printed unit)
+    ("tau_min", "min tau{j} [N m]", 1.0),
+    ("tau_max", "max tau{j} [N m]", 1.0),
+    ("settling_time", "t_5% q{j} [s]", 1.0),
+    ("overshoot", "D q{j} [%]", 100.0),
+)
+
+
+def add_reproduce(sub) -> None:
+    parser = sub.add_parser(
+        "reproduce",
+        help="reproduce Tables 1 and 2 of Guechi et al. (and, with --out, Figures 3-7)",
+        description=(
+            "Simulate the 8 rows of Tables 1 (analytic MPC, zeta = 0.9) and 2 (LQ, Q = diag(1, 0)) "
+            "with g = 10 m/s^2, q0 = (-pi/2, pi/2), q_ref = (pi/2, -pi/2), and print each metric "
+            "beside the paper's value. Overshoots are printed as the paper's D (%%) = 100 x "
+            "overshoot [rad]; JSON gives them in radians."
+        ),
+    )
+    parser.add_argument("--format", choices=("table", "json"), default="table")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        help="also write Figures 3-7, mpc.csv, lq.csv, metrics.json and replay.html to DIR",
+    )
+    parser.add_argument(
+        "--speed", type=float, default=1.0, help="replay speed factor for replay.html (default 1)"
+    )
+    parser.set_defaults(run=run)
+
+
+def run(args) -> int:
+    if args.out is not None:
+        from .paper_outputs import check_out_dir
+
+        check_out_dir(args.out)
+    table1 = reproduce_table1()
+    table2 = reproduce_table2()
+    if args.format == "json":
+        doc = {"table1": [r.as_dict() for r in table1], "table2": [r.as_dict() for r in table2]}
+        print(json.dumps(doc, indent=2))
+    else:
+        print(format_tables(table1, table2))
+    if args.out is not None:
+        from .paper_outputs import write_paper_outputs
+
+        written = write_paper_outputs(args.out, table1, table2, speed=args.speed)
+        print(f"wrote {len(written)} files to {args.out}", file=sys.stderr)
+    return 0
+
+
+def format_tables(table1: list[RowResult], table2: list[RowResult]) -> str:
+    """Both tables as text: for every row, each quantity with ours, the paper's and the difference."""
+    lines = [
+        "Guechi et al., two-link arm, g = 10 m/s^2, q0 = (-pi/2, pi/2) -> q_ref = (pi/2, -pi/2)",
+        "Settling band: |q - q_ref| <= 0.05 rad; D = 100 x overshoot [rad] (as in the paper).",
+        "",
+        f"Table 1 - analytic MPC, zeta = {ZETA:g}",
+    ]
+    for r in table1:
+        p = r.parameters
+        pp = r.paper_parameters
+        lines.append(
+            f"  w0 = {p['w0']:g} rad/s:  h = {p['h']:.4f} s (paper {pp['h']:.4f}),  "
+            f"rho = {p['rho']:.4f} (paper {pp['rho']:.4f}),  k1 = {p['k1']:.4f},  k2 = {p['k2']:.4f}"
+        )
+        lines.extend(_metric_lines(r))
+    lines += ["", "Table 2 - LQ regulator, Q = diag(1, 0)"]
+    for r in table2:
+        p = r.parameters
+        lines.append(f"  R = {p['R_label']}:  k1 = {p['k1']:.4f},  k2 = {p['k2']:.4f}")
+        lines.extend(_metric_lines(r))
+    return "\n".join(lines)
+
+
+def _metric_lines(r: RowResult) -> list[str]:
+    out = [f"    {'quantity':<18}{'ours':>10}{'paper':>10}{'diff':>10}"]
+    for key, label, scale in _QUANTITIES:
+        ours = getattr(r.metrics, key)
+        paper = getattr(r.paper, key)
+        for j in range(2):
+            a = ours[j]
+            b = paper[j] * scale
+            if a is None:
+                out.append(f"    {label.format(j=j + 1):<18}{'never':>10}{b:>10.2f}{'':>10}")
+                continue
+            a *= scale
+            diff = a - b
+            out.append(
+                f"    {label.format(j=j + 1):<18}{a:>10.3f}{b:>10.2f}{_signed(diff):>10}"
+            )
+    return out
+
+
+def _signed(x: float) -> str:
+    return "nan" if math.isnan(x) else f"{x:+.3f}"

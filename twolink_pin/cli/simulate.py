@@ -1,0 +1,211 @@
+"""``twolink-pin simulate``: one closed-loop run with a chosen controller."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from controllers import PD, AnalyticMPC, ComputedTorque, LinearOuterLoop, LQRegulator
+
+from ..assets import TWO_LINK_URDF
+from ..exceptions import OutputPathError
+from ..metrics import DEFAULT_BAND, StepMetrics, step_metrics
+from ..paper import Q0, Q_REF, SECTION5_R, SECTION5_W0, ZETA
+from ..robot_model import RobotModel
+from ..simulator import SimulationOptions, simulate
+from ..trajectory import Trajectory
+from ._args import UsageError, number, one_or_list, positive
+
+#: Default duration of ``simulate`` [s].
+DEFAULT_DURATION = 10.0
+
+
+def add_simulate(sub) -> None:
+    parser = sub.add_parser(
+        "simulate",
+        help="simulate one closed-loop run and print its metrics",
+        description=(
+            "Computed torque tau = M(q) v + C(q, qd) + G(q) around an outer loop: "
+            "mpc (analytic MPC, Eqs. 15-26), lq (LQ regulator, Eqs. 29-37) or pd (Eq. 11). "
+            "Gains and tunings take one value for all joints or one per joint. "
+            "Defaults: the bundled two-link arm, the paper's q0 and q_ref, mpc with "
+            f"w0 = {SECTION5_W0:g}, zeta = {ZETA:g}; lq with R = 1/150; pd with w0 = {SECTION5_W0:g}, "
+            "zeta = 1."
+        ),
+    )
+    parser.add_argument("--controller", choices=("mpc", "lq", "pd"), default="mpc")
+    tune = parser.add_argument_group("tuning")
+    tune.add_argument("--w0", type=number, nargs="+", help="natural frequency [rad/s] (mpc, pd)")
+    tune.add_argument("--zeta", type=number, nargs="+", help="damping [-] (mpc: > sqrt(2)/2; pd)")
+    tune.add_argument("--h", type=number, nargs="+", help="MPC horizon [s] (with --rho)")
+    tune.add_argument("--rho", type=number, nargs="+", help="MPC velocity-error weight [s^2]")
+    tune.add_argument("--R", type=number, nargs="+", help="LQ control weight (e.g. 1/150)")
+    tune.add_argument("--kp", type=number, nargs="+", help="PD position gain k1 [1/s^2]")
+    tune.add_argument("--kd", type=number, nargs="+", help="PD velocity gain k2 [1/s]")
+    robot = parser.add_argument_group("robot")
+    robot.add_argument("--urdf", type=Path, help=f"URDF file (default: {TWO_LINK_URDF.name})")
+    robot.add_argument(
+        "--gravity", type=number, default=9.81, help="gravity [m/s^2] (default 9.81; paper: 10)"
+    )
+    run = parser.add_argument_group("run")
+    run.add_argument("--q0", type=number, nargs="+", help="initial configuration [rad]")
+    run.add_argument("--qref", type=number, nargs="+", help="reference configuration [rad]")
+    run.add_argument("--duration", type=number, default=DEFAULT_DURATION, help="[s] (default 10)")
+    run.add_argument("--control-rate", type=number, help="sampled control [Hz] (zero-order hold)")
+    run.add_argument(
+        "--settling-band", type=number, default=DEFAULT_BAND, help="[rad] (default 0.05)"
+    )
+    run.add_argument("--format", choices=("table", "json"), default="table")
+    run.add_argument("--save", type=Path, metavar="FILE", help="write the trajectory (.csv or .npz)")
+    parser.set_defaults(run=run_simulate)
+
+
+def run_simulate(args) -> int:
+    if args.save is not None:
+        check_output_file(args.save, (".csv", ".npz"))
+    robot = load_robot(args)
+    outer = build_outer_loop(args)
+    q0 = np.array(args.q0 if args.q0 is not None else default_q0(robot))
+    q_ref = np.array(args.qref if args.qref is not None else default_qref(robot, q0))
+    options = SimulationOptions(duration=args.duration, control_rate=args.control_rate)
+    controller = ComputedTorque(robot, outer)
+    traj = simulate(robot, controller, q_ref, q0, options=options, label=args.controller)
+    metrics = step_metrics(traj, band=args.settling_band, torque_limits=robot.torque_limits)
+    report = controller_report(args.controller, outer, robot.nv)
+    if args.format == "json":
+        print(json.dumps({"controller": report, "metrics": metrics_dict(metrics)}, indent=2))
+    else:
+        print(format_run(robot, report, metrics, traj, options))
+    if args.save is not None:
+        traj.save(args.save)
+    return 0
+
+
+# ----------------------------------------------------------------- building
+def load_robot(args) -> RobotModel:
+    """The robot named by ``--urdf`` (default: the bundled arm) with ``--gravity``."""
+    path = args.urdf if args.urdf is not None else TWO_LINK_URDF
+    return RobotModel.from_urdf(path, gravity=args.gravity)
+
+
+def default_q0(robot: RobotModel) -> np.ndarray:
+    """The paper's q0 for the bundled arm, else the neutral configuration."""
+    return Q0 if _is_paper_arm(robot) else robot.neutral()
+
+
+def default_qref(robot: RobotModel, q0: np.ndarray) -> np.ndarray:
+    """The paper's q_ref for the bundled arm, else q0 moved by 0.5 rad on every joint."""
+    if _is_paper_arm(robot):
+        return Q_REF
+    return robot.integrate(q0, np.full(robot.nv, 0.5))
+
+
+def _is_paper_arm(robot: RobotModel) -> bool:
+    return robot.urdf_path is not None and robot.urdf_path.resolve() == TWO_LINK_URDF.resolve()
+
+
+def build_outer_loop(args) -> LinearOuterLoop:
+    """The outer loop selected by ``--controller`` and its tuning flags."""
+    given = {
+        name: getattr(args, name)
+        for name in ("w0", "zeta", "h", "rho", "R", "kp", "kd")
+        if getattr(args, name) is not None
+    }
+    allowed = {"mpc": {"w0", "zeta", "h", "rho"}, "lq": {"R"}, "pd": {"w0", "zeta", "kp", "kd"}}
+    extra = sorted(set(given) - allowed[args.controller])
+    if extra:
+        raise UsageError(
+            f"--{extra[0]} does not apply to --controller {args.controller} "
+            f"(it takes {', '.join('--' + a for a in sorted(allowed[args.controller]))})"
+        )
+    if args.controller == "mpc":
+        if given.keys() & {"h", "rho"}:
+            if given.keys() & {"w0", "zeta"}:
+                raise UsageError("give either --w0/--zeta or --h/--rho, not both")
+            if not {"h", "rho"} <= given.keys():
+                raise UsageError("--h and --rho go together")
+            return AnalyticMPC(one_or_list(args.h), one_or_list(args.rho))
+        w0 = one_or_list(args.w0) if args.w0 is not None else SECTION5_W0
+        zeta = one_or_list(args.zeta) if args.zeta is not None else ZETA
+        return AnalyticMPC.from_damping(zeta=zeta, w0=w0)
+    if args.controller == "lq":
+        return LQRegulator(one_or_list(args.R) if args.R is not None else SECTION5_R)
+    if given.keys() & {"kp", "kd"}:
+        if given.keys() & {"w0", "zeta"}:
+            raise UsageError("give either --kp/--kd or --w0/--zeta, not both")
+        if not {"kp", "kd"} <= given.keys():
+            raise UsageError("--kp and --kd go together")
+        return PD(one_or_list(args.kp), one_or_list(args.kd))
+    w0 = one_or_list(args.w0) if args.w0 is not None else SECTION5_W0
+    zeta = one_or_list(args.zeta) if args.zeta is not None else 1.0
+    return PD.from_natural_frequency(w0, zeta)
+
+
+def controller_report(name: str, outer: LinearOuterLoop, nv: int) -> dict:
+    """``{"name", "k1": [...], "k2": [...], and h, rho or R}`` with one entry per joint."""
+    k1, k2 = outer.gains(nv)
+    report: dict = {"name": name, "k1": k1.tolist(), "k2": k2.tolist()}
+    if isinstance(outer, AnalyticMPC):
+        report["h"] = np.broadcast_to(outer.h, (nv,)).tolist()
+        report["rho"] = np.broadcast_to(outer.rho, (nv,)).tolist()
+    if isinstance(outer, LQRegulator):
+        report["R"] = np.broadcast_to(outer.R, (nv,)).tolist()
+    return report
+
+
+def metrics_dict(m: StepMetrics) -> dict:
+    """The ``metrics`` object of the JSON output."""
+    keys = ("tau_min", "tau_max", "settling_time", "overshoot", "iae", "ise", "effort", "work")
+    out = {k: getattr(m, k) for k in keys}
+    out["overshoot_pct_of_step"] = m.overshoot_pct_of_step
+    out["peak_torque_fraction"] = m.peak_torque_fraction
+    return out
+
+
+def check_output_file(path: Path, suffixes: tuple[str, ...]) -> None:
+    """Fail before any work when an output file cannot be written."""
+    if path.suffix.lower() not in suffixes:
+        raise OutputPathError(path, f"unknown suffix '{path.suffix}': expected {' or '.join(suffixes)}")
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise OutputPathError(path, f"folder {folder} does not exist")
+    if path.is_dir():
+        raise OutputPathError(path, "it is a folder")
+
+
+# ----------------------------------------------------------------- printing
+def format_run(
+    robot: RobotModel, report: dict, m: StepMetrics, traj: Trajectory, options: SimulationOptions
+) -> str:
+    """Human-readable summary of one run."""
+    params = "  ".join(
+        f"{k} = {_fmt_list(v)}" for k, v in report.items() if k != "name"
+    )
+    rate = "continuous" if options.control_rate is None else f"{options.control_rate:g} Hz (ZOH)"
+    lines = [
+        f"robot: {robot.name} ({robot.urdf_path}), {robot.nv} joints, gravity {robot.gravity:g} m/s^2",
+        f"controller: {report['name']}  {params}",
+        f"run: {options.duration:g} s, control {rate}, q0 = {_fmt_list(traj.q[0].tolist())}, "
+        f"q_ref = {_fmt_list(traj.q_ref[0].tolist())}",
+        "",
+        f"{'joint':<12}{'tau_min':>10}{'tau_max':>10}{'t_settle':>10}{'overshoot':>11}"
+        f"{'IAE':>9}{'ISE':>9}{'effort':>10}{'work':>9}",
+        f"{'':<12}{'[N m]':>10}{'[N m]':>10}{'[s]':>10}{'[rad]':>11}"
+        f"{'[rad s]':>9}{'[rad2 s]':>9}{'[N2m2s]':>10}{'[J]':>9}",
+    ]
+    for j, name in enumerate(traj.joint_names):
+        ts = m.settling_time[j]
+        lines.append(
+            f"{name:<12}{m.tau_min[j]:>10.3f}{m.tau_max[j]:>10.3f}"
+            f"{('never' if ts is None else f'{ts:.3f}'):>10}{m.overshoot[j]:>11.4f}"
+            f"{m.iae[j]:>9.3f}{m.ise[j]:>9.3f}{m.effort[j]:>10.1f}{m.work[j]:>9.2f}"
+        )
+    return "\n".join(lines)
+
+
+def _fmt_list(values) -> str:
+    if isinstance(values, (list, tuple)):
+        return "[" + ", ".join(f"{v:.4g}" for v in values) + "]"
+    return f"{values:.4g}"

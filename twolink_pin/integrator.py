@@ -1,0 +1,245 @@
+"""Adaptive Dormand-Prince 5(4) integration of second-order robot dynamics.
+
+The state is ``(q, v)`` with ``q`` on the configuration manifold. Each step is
+taken in local tangent coordinates around the step's start ``q_n``:
+``x = (dq, v)``, ``q = q_n (+) dq``, ``dq' = v``, ``v' = a(t, q, v)``. For the
+one-degree-of-freedom joints of fixed-base arms (revolute, prismatic,
+continuous) the map ``dq -> q_n (+) dq`` is a translation of the joint angles,
+so this is exactly the ODE; for ordinary joints it is plain RK on ``(q, v)``.
+
+The method is the Dormand-Prince pair (5th-order solution, 4th-order error
+estimate, first-same-as-last), with its 4th-order continuous extension for
+output between steps. Step sizes follow the usual controller
+``h <- h min(5, max(0.2, 0.9 err^-1/5))`` on the RMS of the error scaled by
+``atol + rtol |x|``.
+
+References:
+    J. R. Dormand, P. J. Prince, "A family of embedded Runge-Kutta formulae",
+    J. Comp. Appl. Math. 6 (1980); L. F. Shampine, "Some practical Runge-Kutta
+    formulas", Math. Comp. 46 (1986) for the dense output.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .exceptions import SimulationDiverged
+
+Vector = NDArray[np.float64]
+Matrix = NDArray[np.float64]
+
+# Butcher tableau of Dormand-Prince 5(4) (rows of _A_FULL padded with zeros to 7 stages).
+_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
+_A = [
+    np.array([1 / 5]),
+    np.array([3 / 40, 9 / 40]),
+    np.array([44 / 45, -56 / 15, 32 / 9]),
+    np.array([19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729]),
+    np.array([9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]),
+]
+_A_FULL = np.zeros((5, 7))
+for _i, _row in enumerate(_A):
+    _A_FULL[_i, : _row.size] = _row
+_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
+# Difference between the 5th- and 4th-order weights (7 stages, FSAL).
+_E = np.array([71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
+# Continuous extension: x(t + s h) = x + h K^T P [s, s^2, s^3, s^4].
+_P = np.array(
+    [
+        [1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
+        [0.0, 0.0, 0.0, 0.0],
+        [0.0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799],
+        [0.0, -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072],
+        [0.0, 127303824393 / 49829197408, -318862633887 / 49829197408, 701980252875 / 199316789632],
+        [0.0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
+        [0.0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423],
+    ]
+)
+
+Accel = Callable[[float, Vector, Vector], Vector]
+Integrate = Callable[[Vector, Vector], Vector]
+
+
+@dataclass(frozen=True)
+class IntegratorSettings:
+    """Tolerances and limits of the adaptive integrator.
+
+    Attributes:
+        rtol: relative tolerance on ``(dq, v)`` per step.
+        atol: absolute tolerance [rad, rad/s].
+        max_step: largest step [s].
+        first_step: first trial step [s].
+        bound: the state is declared divergent when ``|v|`` [rad/s] or
+            ``|q|`` [rad] (for continuous joints: the change of ``q`` in one
+            step) exceeds it.
+    """
+
+    rtol: float = 1e-6
+    atol: float = 1e-6
+    max_step: float = np.inf
+    first_step: float = 1e-3
+    bound: float = 1e4
+
+
+@dataclass
+class IntegrationCounters:
+    """Work done by the integrator (for benchmarks and tests)."""
+
+    steps: int = 0
+    rejected: int = 0
+    evaluations: int = 0
+
+
+def integrate_interval(
+    accel: Accel,
+    integrate: Integrate,
+    t0: float,
+    q0: Vector,
+    v0: Vector,
+    t1: float,
+    t_out: Vector,
+    settings: IntegratorSettings,
+    counters: IntegrationCounters | None = None,
+    h: float | None = None,
+    euclidean: bool = False,
+) -> tuple[Vector, Vector, Matrix, Matrix, float]:
+    """Integrate from ``t0`` to ``t1`` and sample the solution at ``t_out``.
+
+    Args:
+        accel: ``a(t, q, v)`` [rad/s^2], the closed-loop forward dynamics.
+        integrate: ``(q, dq) -> q (+) dq`` on the configuration manifold.
+        t0, q0, v0: initial time [s] and state.
+        t1: final time [s] (> t0).
+        t_out: increasing output times in ``[t0, t1]``.
+        settings: tolerances.
+        counters: incremented with the work done, if given.
+        h: first trial step (default ``settings.first_step``).
+        euclidean: True when ``integrate(q, dq)`` is ``q + dq`` (samples are
+            then converted in one vector operation).
+
+    Returns:
+        ``(q1, v1, Q, V, h_next)``: the state at ``t1``, the samples at
+        ``t_out`` (rows) and the step size to try next.
+
+    Raises:
+        SimulationDiverged: the state became non-finite or exceeded the bound,
+            or the step size collapsed.
+    """
+    nv = v0.shape[0]
+    rtol, atol, bound = settings.rtol, settings.atol, settings.bound
+    h = settings.first_step if h is None else h
+    h = min(h, settings.max_step, t1 - t0)
+    counters = counters if counters is not None else IntegrationCounters()
+    t, q, v = float(t0), np.asarray(q0, dtype=float), np.asarray(v0, dtype=float)
+    # Accepted steps, kept for the dense output evaluated once at the end.
+    starts: list[float] = []
+    sizes: list[float] = []
+    configs: list[Vector] = []
+    states: list[Vector] = []
+    stages: list[Matrix] = []
+    K = np.zeros((7, 2 * nv))
+    # Ordinary joints: x = (q, v). Manifold: x = (dq, v) around the step's start q.
+    x0 = np.concatenate([q if euclidean else np.zeros(nv), v])
+    K[0, :nv], K[0, nv:] = v, accel(t, q, v)
+    counters.evaluations += 1
+    eps = 1e-12 * max(1.0, abs(t1))
+    h_min = eps
+    C = _C.tolist()
+    mag = np.ones(2 * nv)  # error scale; positions on a manifold are scaled by 1 rad
+    n2 = 2 * nv
+    while t1 - t > eps:
+        if t + h > t1 - eps:
+            h = t1 - t
+        hA = h * _A_FULL
+        for i in range(5):
+            xi = x0 + hA[i] @ K  # the zero-padded row ignores stages > i
+            K[i + 1, :nv] = vi = xi[nv:]
+            qi = xi[:nv] if euclidean else integrate(q, xi[:nv])
+            K[i + 1, nv:] = accel(t + C[i + 1] * h, qi, vi)
+        x1 = x0 + h * (_B @ K[:6])
+        K[6, :nv] = v1 = x1[nv:]
+        q1 = x1[:nv] if euclidean else integrate(q, x1[:nv])
+        K[6, nv:] = accel(t + h, q1, v1)
+        counters.evaluations += 6
+        if euclidean:
+            mag = np.maximum(np.abs(x0), np.abs(x1))
+        else:
+            mag[nv:] = np.maximum(np.abs(x0[nv:]), np.abs(v1))
+        w = (_E @ K) * (h / (atol + rtol * mag))
+        err = math.sqrt(float(w @ w) / n2)
+        if err <= 1.0:
+            # One test catches NaN (max is NaN, the comparison False) and the bound.
+            if not np.abs(x1).max() <= bound:
+                raise SimulationDiverged(t + h, _divergence_reason(x1, nv, bound, euclidean))
+            starts.append(t)
+            sizes.append(h)
+            configs.append(q)
+            states.append(x0)
+            stages.append(K.copy())
+            t, q = t + h, q1
+            if euclidean:
+                x0 = x1
+            else:
+                x0 = np.zeros(n2)
+                x0[nv:] = v1
+            K[0] = K[6]
+            counters.steps += 1
+            h = min(h * (5.0 if err == 0.0 else min(5.0, 0.9 * err**-0.2)), settings.max_step)
+        else:
+            counters.rejected += 1
+            h = h * max(0.2, 0.9 * err**-0.2) if math.isfinite(err) else h * 0.2
+            if h < h_min:
+                raise SimulationDiverged(t, f"the step size fell below {h_min:.1e} s")
+    Q, V = _dense_output(
+        np.asarray(t_out, dtype=float), starts, sizes, configs, states, stages,
+        q, x0, integrate, euclidean,
+    )  # fmt: skip
+    return np.array(q, dtype=float), x0[nv:].copy(), Q, V, h
+
+
+def _dense_output(
+    t_out: Vector,
+    starts: list[float],
+    sizes: list[float],
+    configs: list[Vector],
+    states: list[Vector],
+    stages: list[Matrix],
+    q_end: Vector,
+    x_end: Vector,
+    integrate: Integrate,
+    euclidean: bool,
+) -> tuple[Matrix, Matrix]:
+    """Evaluate the continuous extension of the accepted steps at ``t_out`` (vectorized)."""
+    nv = x_end.shape[0] // 2
+    if not starts or len(t_out) == 0:
+        n = len(t_out)
+        return np.tile(q_end, (n, 1)), np.tile(x_end[nv:], (n, 1))
+    T = np.asarray(starts)
+    H = np.asarray(sizes)
+    idx = np.clip(np.searchsorted(T, t_out, side="right") - 1, 0, len(T) - 1)
+    s = np.clip((t_out - T[idx]) / H[idx], 0.0, 1.0)
+    powers = np.stack([s, s**2, s**3, s**4], axis=1)  # (N, 4)
+    weights = powers @ _P.T  # (N, 7)
+    Ks = np.asarray(stages)[idx]  # (N, 7, 2 nv)
+    xs = np.asarray(states)[idx] + H[idx, None] * np.einsum("nk,nkd->nd", weights, Ks)
+    if euclidean:
+        Q = xs[:, :nv].copy()
+    else:
+        Qs = np.asarray(configs)[idx]
+        Q = np.array([integrate(qs, dq) for qs, dq in zip(Qs, xs[:, :nv])])
+    return Q, xs[:, nv:].copy()
+
+
+def _divergence_reason(x: Vector, nv: int, bound: float, euclidean: bool) -> str:
+    if not np.all(np.isfinite(x)):
+        return "the state is not finite"
+    dq, v = np.abs(x[:nv]), np.abs(x[nv:])
+    if v.max() > bound:
+        return f"joint {int(v.argmax()) + 1} velocity {v.max():.3g} rad/s exceeds {bound:g}"
+    what = "angle" if euclidean else "change in one step"
+    return f"joint {int(dq.argmax()) + 1} {what} {dq.max():.3g} rad exceeds {bound:g}"

@@ -1,0 +1,206 @@
+"""The paper's scenario and its published numbers (Guechi et al., Tables 1-2, Section 5).
+
+Scenario (Section 5): point masses ``M1 = M2 = 1 kg``, lengths ``L1 = L2 = 1 m``,
+``q(0) = (-pi/2, pi/2)`` (tip at (-1, 1)), ``q_d = (pi/2, -pi/2)`` (tip at
+(1, 1)), zero initial velocity. Gravity is 10 m/s^2: the tables' torques at
+``t = 0`` (e.g. ``tau1 = 2 pi + 20 = 26.28 N m`` for ``w0 = 1``) need it.
+
+Table 1: analytic MPC tuned with ``zeta = 0.9`` for ``w0 = 1, 2, 3.5, 4 rad/s``.
+Table 2: LQ with ``Q = diag(1, 0)`` for ``R = 1, 1/100, 1/150, 1/200``.
+Settling times use the absolute 0.05 rad band; overshoots ``D`` are printed as
+100 x the overshoot in radians.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from controllers import AnalyticMPC, ComputedTorque, LinearOuterLoop, LQRegulator
+
+from .assets import PAPER_GRAVITY, load_two_link
+from .metrics import DEFAULT_BAND, StepMetrics, step_metrics
+from .robot_model import RobotModel
+from .simulator import SimulationOptions, simulate
+from .trajectory import Trajectory
+
+#: Initial configuration [rad] (Section 5).
+Q0: np.ndarray = np.array([-np.pi / 2, np.pi / 2])
+#: Desired configuration [rad] (Section 5).
+Q_REF: np.ndarray = np.array([np.pi / 2, -np.pi / 2])
+#: Damping used for Table 1 (Section 3.2).
+ZETA: float = 0.9
+#: Simulated time [s]: long enough for the slowest row (LQ, R = 1: 6.2 s).
+DURATION: float = 10.0
+#: The tuning chosen in Section 5 for the comparison (max |tau1| ~ 97 N m).
+SECTION5_W0: float = 3.5
+SECTION5_R: float = 1.0 / 150.0
+
+
+@dataclass(frozen=True)
+class PaperMetrics:
+    """One row of Table 1 or 2 as printed (torques [N m], times [s], overshoot [rad]).
+
+    ``overshoot`` is the printed ``D (%)`` divided by 100 (per cent of one radian).
+    """
+
+    tau_min: tuple[float, float]
+    tau_max: tuple[float, float]
+    settling_time: tuple[float, float]
+    overshoot: tuple[float, float]
+
+    def as_dict(self) -> dict:
+        return {
+            "tau_min": list(self.tau_min),
+            "tau_max": list(self.tau_max),
+            "settling_time": list(self.settling_time),
+            "overshoot": list(self.overshoot),
+        }
+
+
+@dataclass(frozen=True)
+class Table1Row:
+    """Table 1: analytic MPC with ``zeta = 0.9``."""
+
+    w0: float
+    h: float
+    rho: float
+    metrics: PaperMetrics
+
+
+@dataclass(frozen=True)
+class Table2Row:
+    """Table 2: LQ regulator with ``Q = diag(1, 0)``."""
+
+    R: float
+    R_label: str
+    metrics: PaperMetrics
+
+
+def _row(tmin1, tmax1, tmin2, tmax2, ts1, ts2, d1, d2) -> PaperMetrics:
+    return PaperMetrics((tmin1, tmin2), (tmax1, tmax2), (ts1, ts2), (d1 / 100.0, d2 / 100.0))
+
+
+#: Table 1 as printed.
+TABLE1: tuple[Table1Row, ...] = (
+    Table1Row(1.0, 0.6864, 0.3822, _row(-20.21, 26.28, -0.78, 1.43, 4.86, 4.86, 0.5, 0.5)),
+    Table1Row(2.0, 0.3432, 0.0955, _row(-22.20, 45.14, -3.13, 5.64, 2.42, 2.42, 0.5, 0.5)),
+    Table1Row(3.5, 0.1961, 0.0312, _row(-33.33, 96.97, -9.57, 17.54, 1.4, 1.4, 0.5, 0.5)),
+    Table1Row(4.0, 0.1716, 0.0239, _row(-39.46, 120.49, -12.56, 22.92, 1.22, 1.22, 0.5, 0.5)),
+)
+
+#: Table 2 as printed.
+TABLE2: tuple[Table2Row, ...] = (
+    Table2Row(1.0, "1", _row(-21.15, 26.28, -1.21, 1.76, 6.19, 6.19, 13.56, 13.56)),
+    Table2Row(1 / 100, "1/100", _row(-39.46, 82.83, -12.21, 17.80, 1.96, 1.96, 13.56, 13.56)),
+    Table2Row(1 / 150, "1/150", _row(-44.88, 96.95, -14.75, 21.48, 1.78, 1.78, 13.56, 13.56)),
+    Table2Row(1 / 200, "1/200", _row(-49.19, 108.85, -17.09, 25.03, 1.64, 1.64, 13.56, 13.56)),
+)
+
+#: Gains quoted in Section 5 (k1, k2).
+SECTION5_MPC_GAINS: tuple[float, float] = (12.25, 6.30)
+SECTION5_LQ_GAINS: tuple[float, float] = (12.24, 4.94)
+
+
+@dataclass(frozen=True)
+class RowResult:
+    """Our simulation of one table row beside the paper's numbers.
+
+    Attributes:
+        parameters: the row's tuning (``w0, h, rho`` or ``R``) and gains ``k1, k2``.
+        metrics: our metrics.
+        paper: the printed metrics.
+        trajectory: the simulated run.
+    """
+
+    parameters: dict
+    metrics: StepMetrics
+    paper: PaperMetrics
+    trajectory: Trajectory = field(repr=False)
+    paper_parameters: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        """The JSON form of ``twolink-pin reproduce --format json``."""
+        m = self.metrics
+        return {
+            **self.parameters,
+            "tau_min": m.tau_min,
+            "tau_max": m.tau_max,
+            "settling_time": m.settling_time,
+            "overshoot": m.overshoot,
+            "paper": {**self.paper_parameters, **self.paper.as_dict()},
+        }
+
+
+def paper_robot() -> RobotModel:
+    """The bundled arm with the tables' gravity (10 m/s^2)."""
+    return load_two_link(gravity=PAPER_GRAVITY)
+
+
+def mpc_outer_loop(w0: float, zeta: float = ZETA) -> AnalyticMPC:
+    """Table 1's controller for natural frequency ``w0`` [rad/s]."""
+    return AnalyticMPC.from_damping(zeta=zeta, w0=w0)
+
+
+def lq_outer_loop(R: float) -> LQRegulator:
+    """Table 2's controller for control weight ``R``."""
+    return LQRegulator(R)
+
+
+def run_scenario(
+    outer_loop: LinearOuterLoop,
+    robot: RobotModel | None = None,
+    options: SimulationOptions | None = None,
+    label: str = "",
+) -> Trajectory:
+    """The Section 5 maneuver under computed torque with ``outer_loop``."""
+    robot = robot or paper_robot()
+    options = options or SimulationOptions(duration=DURATION)
+    controller = ComputedTorque(robot, outer_loop)
+    return simulate(robot, controller, Q_REF, Q0, options=options, label=label)
+
+
+def reproduce_table1(
+    robot: RobotModel | None = None, options: SimulationOptions | None = None
+) -> list[RowResult]:
+    """Simulate every row of Table 1."""
+    robot = robot or paper_robot()
+    out = []
+    for row in TABLE1:
+        outer = mpc_outer_loop(row.w0)
+        traj = run_scenario(outer, robot, options, label=f"MPC w0={row.w0:g}")
+        params = {
+            "w0": row.w0,
+            "h": float(outer.h),
+            "rho": float(outer.rho),
+            "k1": float(outer.k1),
+            "k2": float(outer.k2),
+        }
+        metrics = step_metrics(traj, DEFAULT_BAND)
+        out.append(RowResult(params, metrics, row.metrics, traj, {"h": row.h, "rho": row.rho}))
+    return out
+
+
+def reproduce_table2(
+    robot: RobotModel | None = None, options: SimulationOptions | None = None
+) -> list[RowResult]:
+    """Simulate every row of Table 2."""
+    robot = robot or paper_robot()
+    out = []
+    for row in TABLE2:
+        outer = lq_outer_loop(row.R)
+        traj = run_scenario(outer, robot, options, label=f"LQ R={row.R_label}")
+        params = {"R": row.R, "R_label": row.R_label, "k1": float(outer.k1), "k2": float(outer.k2)}
+        out.append(RowResult(params, step_metrics(traj, DEFAULT_BAND), row.metrics, traj))
+    return out
+
+
+def section5_trajectories(
+    robot: RobotModel | None = None, options: SimulationOptions | None = None
+) -> tuple[Trajectory, Trajectory]:
+    """The comparison of Section 5 (Figures 3-7): MPC ``w0 = 3.5`` and LQ ``R = 1/150``."""
+    robot = robot or paper_robot()
+    mpc = run_scenario(mpc_outer_loop(SECTION5_W0), robot, options, label="MPC")
+    lq = run_scenario(lq_outer_loop(SECTION5_R), robot, options, label="LQ")
+    return mpc, lq

@@ -1,0 +1,375 @@
+"""A robot loaded from a URDF into Pinocchio.
+
+:class:`RobotModel` implements :class:`controllers.RobotDynamics` with
+Pinocchio's algorithms:
+
+- ``M(q)``: composite rigid-body algorithm (``pin.crba``, full symmetric matrix);
+- ``C(q, v)`` (vector) and ``G(q)``: recursive Newton-Euler
+  (``pin.nonLinearEffects`` minus ``pin.computeGeneralizedGravity``);
+- inverse dynamics ``M a + C + G``: ``pin.rnea``, which is the whole computed
+  torque law of Guechi et al., Eq. (8), in one call;
+- forward dynamics ``M^-1 (tau - C - G)``: articulated-body algorithm (``pin.aba``).
+
+The same class serves as the *plant* of a simulation and as the *model* inside
+a controller; building two instances with different parameters (gravity, a
+URDF with other masses) gives a model mismatch.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from .exceptions import ParameterError, UrdfError, UrdfNotFoundError
+
+Vector = NDArray[np.float64]
+Matrix = NDArray[np.float64]
+
+#: Frame names tried, in order, when no end-effector frame is given.
+DEFAULT_EE_FRAMES: tuple[str, ...] = ("ee", "tool0", "ee_link", "end_effector", "tcp")
+
+
+@dataclass(frozen=True)
+class JointInfo:
+    """One actuated joint of the (possibly reduced) model.
+
+    Attributes:
+        name: joint name in the URDF.
+        nq: number of configuration entries (2 for a continuous joint: cos, sin).
+        nv: number of velocity entries.
+        idx_q: first index in the configuration vector.
+        idx_v: first index in the velocity vector.
+    """
+
+    name: str
+    nq: int
+    nv: int
+    idx_q: int
+    idx_v: int
+
+
+class RobotModel:
+    """A fixed-base robot: Pinocchio model, data, end-effector frame and gravity.
+
+    Use :meth:`from_urdf` to build one. The model's gravity vector is
+    ``(0, 0, -gravity)`` [m/s^2] in the world frame.
+
+    Attributes:
+        model: the Pinocchio model (after locking joints, if any).
+        data: a Pinocchio data buffer for ``model``.
+        urdf_path: the URDF file the model came from.
+        package_dirs: folders searched for ``package://`` meshes.
+        ee_frame: name of the end-effector frame.
+        gravity: gravity magnitude [m/s^2].
+        locked_joints: names of the joints locked at their reference value.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        *,
+        urdf_path: Path | None = None,
+        package_dirs: Sequence[Path] = (),
+        ee_frame: str | None = None,
+        gravity: float = 9.81,
+        locked_joints: Sequence[str] = (),
+        full_model: pin.Model | None = None,
+        lock_configuration: Vector | None = None,
+    ) -> None:
+        _check_gravity(gravity)
+        self.model = model
+        self.model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
+        self.data = model.createData()
+        self.urdf_path = urdf_path
+        self.package_dirs = tuple(Path(p) for p in package_dirs)
+        self.gravity = float(gravity)
+        self.locked_joints = tuple(locked_joints)
+        self._full_model = full_model if full_model is not None else model
+        self._lock_configuration = lock_configuration
+        self.ee_frame = _choose_ee_frame(model, ee_frame, urdf_path)
+        self.ee_frame_id = model.getFrameId(self.ee_frame)
+        # Continuous joints have nq = 2, nv = 1: the configuration is not a vector space.
+        self.is_euclidean = model.nq == model.nv
+        self._pool: pin.ModelPool | None = None
+
+    # ------------------------------------------------------------------ loading
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | Path,
+        *,
+        gravity: float = 9.81,
+        ee_frame: str | None = None,
+        package_dirs: Iterable[str | Path] = (),
+        locked_joints: Iterable[str] = (),
+    ) -> RobotModel:
+        """Load a URDF file.
+
+        Args:
+            path: the URDF file.
+            gravity: gravity magnitude [m/s^2], along -z of the world frame.
+            ee_frame: end-effector frame name; default: the first of
+                :data:`DEFAULT_EE_FRAMES` present, else the last frame of the chain.
+            package_dirs: folders in which ``package://`` mesh paths are resolved.
+            locked_joints: joints to remove from the model, locked at their
+                neutral value (``pin.buildReducedModel``).
+
+        Raises:
+            UrdfNotFoundError: the file does not exist.
+            UrdfError: the file does not parse, or names an unknown joint to lock.
+            ParameterError: ``gravity`` is not a finite non-negative number.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise UrdfNotFoundError(path)
+        _check_gravity(gravity)
+        try:
+            full = pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError) as error:
+            first = str(error).strip().splitlines()[0] if str(error).strip() else "parse error"
+            raise UrdfError(path, f"Pinocchio cannot parse it ({first})") from error
+        if full.nv == 0:
+            raise UrdfError(path, "it has no movable joint")
+        locked = list(locked_joints)
+        model, q_lock = _lock(full, locked, path)
+        robot = cls(
+            model,
+            urdf_path=path,
+            package_dirs=tuple(Path(p) for p in package_dirs),
+            ee_frame=ee_frame,
+            gravity=gravity,
+            locked_joints=locked,
+            full_model=full,
+            lock_configuration=q_lock,
+        )
+        robot._check_mass_matrix()
+        return robot
+
+    def _check_mass_matrix(self) -> None:
+        """Raise :class:`UrdfError` naming the link whose missing inertia makes M singular."""
+        rng = np.random.default_rng(0)
+        q = pin.integrate(self.model, self.neutral(), 0.3 * rng.standard_normal(self.nv))
+        M = self.mass_matrix(q)
+        eig = np.linalg.eigvalsh(M)
+        if eig.min() > 1e-12 * max(1.0, eig.max()):
+            return
+        for j in range(1, self.model.njoints):
+            if self.model.inertias[j].mass <= 0.0 and not _has_massive_descendant(self.model, j):
+                link = _body_name(self.model, j)
+                raise UrdfError(
+                    self.urdf_path,
+                    f"the mass matrix is singular: link '{link}' (moved by joint "
+                    f"'{self.model.names[j]}') and the links after it have no mass/inertia",
+                )
+        raise UrdfError(self.urdf_path, f"the mass matrix is singular (eigenvalues {eig})")
+
+    # --------------------------------------------------------------- properties
+    @property
+    def nq(self) -> int:
+        """Size of the configuration vector."""
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        """Size of the velocity vector (number of degrees of freedom)."""
+        return self.model.nv
+
+    @cached_property
+    def joints(self) -> tuple[JointInfo, ...]:
+        """The movable joints, in configuration order."""
+        out = []
+        for j in range(1, self.model.njoints):
+            jm = self.model.joints[j]
+            if jm.nv == 0:
+                continue
+            out.append(JointInfo(self.model.names[j], jm.nq, jm.nv, jm.idx_q, jm.idx_v))
+        return tuple(out)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Names of the movable joints."""
+        return tuple(j.name for j in self.joints)
+
+    @property
+    def name(self) -> str:
+        """The robot's name in its URDF."""
+        return self.model.name
+
+    @property
+    def torque_limits(self) -> Vector | None:
+        """Effort limits [N m] from the URDF, ``inf`` where a limit is zero or missing.
+
+        ``None`` when no joint has a positive limit (example-robot-data's double
+        pendulum writes all limits as zero: that means "no limit", not "no torque").
+        """
+        lim = np.asarray(self.model.effortLimit, dtype=float).copy()
+        lim[~(lim > 0.0)] = np.inf
+        lim[~np.isfinite(lim)] = np.inf
+        return None if np.all(np.isinf(lim)) else lim
+
+    def neutral(self) -> Vector:
+        """The neutral configuration (zero angles; ``(1, 0)`` for continuous joints)."""
+        return pin.neutral(self.model)
+
+    # ------------------------------------------------------ dynamics interface
+    def mass_matrix(self, q: Vector) -> Matrix:
+        """Joint-space inertia matrix ``M(q)`` [kg m^2] (CRBA, full symmetric matrix)."""
+        return pin.crba(self.model, self.data, np.asarray(q, dtype=float)).copy()
+
+    def nonlinear_effects(self, q: Vector, v: Vector) -> Vector:
+        """``C(q, v) + G(q)`` [N m] (RNEA with zero acceleration)."""
+        return pin.nonLinearEffects(self.model, self.data, q, v).copy()
+
+    def gravity_torque(self, q: Vector) -> Vector:
+        """``G(q)`` [N m]: the torque that holds the robot still against gravity."""
+        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+
+    def coriolis(self, q: Vector, v: Vector) -> Vector:
+        """``C(q, v)`` [N m]: Coriolis and centrifugal torques (the vector of Eq. 6)."""
+        return self.nonlinear_effects(q, v) - self.gravity_torque(q)
+
+    def inverse_dynamics(self, q: Vector, v: Vector, a: Vector) -> Vector:
+        """``M(q) a + C(q, v) + G(q)`` [N m] (RNEA)."""
+        return pin.rnea(self.model, self.data, q, v, a)
+
+    def forward_dynamics(self, q: Vector, v: Vector, tau: Vector) -> Vector:
+        """``M(q)^-1 (tau - C(q, v) - G(q))`` [rad/s^2] (ABA)."""
+        return pin.aba(self.model, self.data, q, v, tau)
+
+    def difference(self, q0: Vector, q1: Vector) -> Vector:
+        """Tangent vector from ``q0`` to ``q1`` (``q1 - q0`` for ordinary joints)."""
+        if self.is_euclidean:
+            return q1 - q0
+        return pin.difference(self.model, q0, q1)
+
+    def integrate(self, q: Vector, dq: Vector) -> Vector:
+        """Configuration reached from ``q`` along the tangent vector ``dq``."""
+        if self.is_euclidean:
+            return q + dq
+        return pin.integrate(self.model, q, dq)
+
+    # ------------------------------------------------------------ batch forms
+    def _model_pool(self) -> pin.ModelPool:
+        if self._pool is None:
+            self._pool = pin.ModelPool(self.model, 2)
+        return self._pool
+
+    def inverse_dynamics_batch(self, q: Matrix, v: Matrix, a: Matrix) -> Matrix:
+        """Row-wise :meth:`inverse_dynamics` for ``N`` states (shape ``(N, nv)``).
+
+        One C++ call (``pin.rneaInParallel``) instead of ``N`` Python calls.
+        """
+        q, v, a = (np.ascontiguousarray(np.asarray(x, dtype=float).T) for x in (q, v, a))
+        if q.shape[1] == 0:
+            return np.zeros((0, self.nv))
+        return np.asarray(pin.rneaInParallel(2, self._model_pool(), q, v, a)).T.copy()
+
+    def difference_batch(self, q0: Matrix, q1: Matrix) -> Matrix:
+        """Row-wise :meth:`difference`."""
+        if self.is_euclidean:
+            return np.asarray(q1, dtype=float) - np.asarray(q0, dtype=float)
+        return np.array([pin.difference(self.model, a, b) for a, b in zip(q0, q1)])
+
+    # ------------------------------------------------------------- kinematics
+    def frame_position(self, q: Vector, frame: str | None = None) -> Vector:
+        """World position [m] of a frame (default: the end effector)."""
+        fid = self.ee_frame_id if frame is None else self.frame_id(frame)
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, fid).translation.copy()
+
+    def ee_position(self, q: Vector) -> Vector:
+        """World position [m] of the end-effector frame."""
+        return self.frame_position(q)
+
+    def ee_positions(self, q: Matrix) -> Matrix:
+        """End-effector positions for a batch of configurations (shape ``(N, 3)``)."""
+        out = np.empty((len(q), 3))
+        model, data, fid = self.model, self.data, self.ee_frame_id
+        for i, qi in enumerate(q):
+            pin.forwardKinematics(model, data, qi)
+            out[i] = pin.updateFramePlacement(model, data, fid).translation
+        return out
+
+    def frame_id(self, name: str) -> int:
+        """Index of a frame, or :class:`ParameterError` listing the frames."""
+        if not self.model.existFrame(name):
+            raise ParameterError("frame", name, f"one of {frame_names(self.model)}")
+        return self.model.getFrameId(name)
+
+    # ----------------------------------------------------------------- visuals
+    def visual_model(self) -> pin.GeometryModel:
+        """VISUAL geometry of the URDF, reduced consistently with the locked joints."""
+        if self.urdf_path is None:
+            raise UrdfError("<in memory>", "no URDF file to read visual geometry from")
+        dirs = [str(p) for p in self.package_dirs] or [str(self.urdf_path.parent)]
+        try:
+            geom = pin.buildGeomFromUrdf(
+                self._full_model, str(self.urdf_path), pin.GeometryType.VISUAL, dirs
+            )
+        except (RuntimeError, ValueError) as error:
+            raise UrdfError(self.urdf_path, f"cannot load its visual geometry ({error})") from error
+        if self.locked_joints:
+            ids = [self._full_model.getJointId(n) for n in self.locked_joints]
+            _, geom = pin.buildReducedModel(self._full_model, geom, ids, self._lock_configuration)
+        return geom
+
+    def __repr__(self) -> str:
+        return (
+            f"RobotModel(name={self.name!r}, nq={self.nq}, nv={self.nv}, "
+            f"ee_frame={self.ee_frame!r}, gravity={self.gravity})"
+        )
+
+
+# ---------------------------------------------------------------------- helpers
+def frame_names(model: pin.Model) -> list[str]:
+    """Names of the frames of a model, universe excluded."""
+    return [f.name for f in model.frames][1:]
+
+
+def _check_gravity(gravity: float) -> None:
+    if not (isinstance(gravity, (int, float)) and math.isfinite(gravity) and gravity >= 0.0):
+        raise ParameterError("gravity", gravity, "a finite number >= 0 [m/s^2]")
+
+
+def _lock(full: pin.Model, names: list[str], path: Path) -> tuple[pin.Model, Vector | None]:
+    if not names:
+        return full, None
+    ids = []
+    for name in names:
+        if not full.existJointName(name):
+            movable = [full.names[j] for j in range(1, full.njoints) if full.joints[j].nv > 0]
+            raise UrdfError(path, f"no joint named '{name}' to lock; joints: {movable}")
+        ids.append(full.getJointId(name))
+    q_lock = pin.neutral(full)
+    return pin.buildReducedModel(full, ids, q_lock), q_lock
+
+
+def _choose_ee_frame(model: pin.Model, requested: str | None, path: Path | None) -> str:
+    names = frame_names(model)
+    if requested is not None:
+        if not model.existFrame(requested):
+            raise ParameterError("ee_frame", requested, f"a frame of {path}: one of {names}")
+        return requested
+    for candidate in DEFAULT_EE_FRAMES:
+        if model.existFrame(candidate):
+            return candidate
+    # The last frame attached to the deepest movable joint: the tip of the chain.
+    last_joint = max(range(1, model.njoints), key=lambda j: (len(model.supports[j]), j))
+    on_last = [f.name for f in model.frames if f.parentJoint == last_joint]
+    return on_last[-1] if on_last else names[-1]
+
+
+def _has_massive_descendant(model: pin.Model, joint: int) -> bool:
+    return any(model.inertias[k].mass > 0.0 for k in model.subtrees[joint] if k != joint)
+
+
+def _body_name(model: pin.Model, joint: int) -> str:
+    bodies = [f.name for f in model.frames if f.parentJoint == joint and f.type == pin.BODY]
+    return bodies[0] if bodies else model.names[joint]

@@ -1,0 +1,267 @@
+"""Closed-loop simulation of a Pinocchio plant under any :class:`controllers.Controller`.
+
+The plant is integrated with its forward dynamics (ABA),
+``qdd = M(q)^-1 (tau - C(q, qd) - G(q))``, by the adaptive Dormand-Prince
+integrator of :mod:`twolink_pin.integrator`. The plant is a
+:class:`~twolink_pin.robot_model.RobotModel` of its own: the controller's
+model may be another instance (other masses, other gravity), which is how a
+model mismatch is simulated.
+
+Two ways of applying the control law:
+
+- **continuous** (default, ``control_rate=None``): the law is evaluated at
+  every integrator stage, so the simulation is the continuous-time closed loop
+  of the paper's tables (Guechi et al., Sections 3-5); only stateless
+  controllers are allowed;
+- **sampled**: the law is evaluated at ``control_rate`` Hz on the measured
+  state and its torque is held constant in between (zero-order hold); the
+  controller may keep state between calls.
+
+Applied torques may be clipped to ``torque_limits`` (actuator saturation).
+Outputs are sampled every ``output_dt`` seconds (1 ms by default) from the
+integrator's continuous extension; torques and synthetic controls at the
+samples are those of the law at the sampled state (continuous mode) or the
+held values (sampled mode).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from controllers import ConstantReference, Controller, Reference
+
+from .exceptions import ParameterError, SimulationDiverged
+from .integrator import IntegrationCounters, IntegratorSettings, integrate_interval
+from .robot_model import RobotModel
+from .trajectory import Trajectory
+
+Vector = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class SimulationOptions:
+    """How to simulate.
+
+    Attributes:
+        duration: simulated time [s] (> 0).
+        output_dt: period of the recorded samples [s] (> 0).
+        control_rate: control frequency [Hz] with zero-order hold, or ``None``
+            for a control law evaluated continuously.
+        torque_limits: applied torques are clipped to ``[-limit, limit]``
+            [N m], scalar or per joint (``inf`` = no limit); ``None``: no clipping.
+        integrator: tolerances and divergence bound of the integrator.
+        record_ee: record the end-effector position (one forward-kinematics
+            call per sample); ``False`` fills it with NaN.
+    """
+
+    duration: float = 5.0
+    output_dt: float = 1e-3
+    control_rate: float | None = None
+    torque_limits: ArrayLike | None = None
+    integrator: IntegratorSettings = field(default_factory=IntegratorSettings)
+    record_ee: bool = True
+
+    def __post_init__(self) -> None:
+        _positive("duration", self.duration, "s")
+        _positive("output_dt", self.output_dt, "s")
+        if self.output_dt > self.duration:
+            raise ParameterError(
+                "output_dt", self.output_dt, f"at most the duration ({self.duration} s)"
+            )
+        if self.control_rate is not None:
+            _positive("control_rate", self.control_rate, "Hz")
+        if self.torque_limits is not None:
+            lim = np.asarray(self.torque_limits, dtype=float)
+            if lim.ndim > 1 or np.any(np.isnan(lim)) or np.any(lim <= 0):
+                raise ParameterError(
+                    "torque_limits", lim.tolist(), "numbers > 0 [N m], scalar or one per joint"
+                )
+
+
+def simulate(
+    plant: RobotModel,
+    controller: Controller,
+    reference: Reference | ArrayLike,
+    q0: ArrayLike,
+    v0: ArrayLike | None = None,
+    options: SimulationOptions | None = None,
+    *,
+    label: str = "",
+    counters: IntegrationCounters | None = None,
+) -> Trajectory:
+    """Simulate the closed loop and return the sampled trajectory.
+
+    Args:
+        plant: the simulated robot.
+        controller: the control law (its own model may differ from the plant).
+        reference: a :class:`controllers.Reference`, or a target configuration
+            (constant reference).
+        q0: initial configuration [rad], ``plant.nq`` values.
+        v0: initial velocity [rad/s], ``plant.nv`` values (default zero).
+        options: durations, control rate, limits, tolerances.
+        label: stored in the trajectory ("MPC", "LQ").
+        counters: filled with the integrator's work, if given.
+
+    Raises:
+        ParameterError: wrong size or non-finite ``q0``, ``v0`` or reference, or
+            a stateful controller in continuous mode.
+        SimulationDiverged: the closed loop left the bounds of
+            ``options.integrator`` (or the controller returned NaN).
+    """
+    options = options or SimulationOptions()
+    nq, nv = plant.nq, plant.nv
+    q0 = _vector("q0", q0, nq, plant)
+    v0 = np.zeros(nv) if v0 is None else _vector("v0", v0, nv, plant)
+    if not isinstance(reference, Reference):
+        reference = ConstantReference(_vector("q_ref", reference, nq, plant), nv=nv)
+    _vector("q_ref", reference.sample(0.0).q, nq, plant)
+    if options.control_rate is None and not controller.stateless:
+        raise ParameterError(
+            "control_rate",
+            None,
+            f"a control rate [Hz]: {type(controller).__name__} keeps state between steps "
+            "and cannot be evaluated continuously",
+        )
+    limits = _limits(options.torque_limits, nv)
+    counters = counters if counters is not None else IntegrationCounters()
+    controller.reset()
+
+    n_out = int(math.floor(options.duration / options.output_dt + 1e-9)) + 1
+    t_out = np.arange(n_out) * options.output_dt
+    forward = plant.forward_dynamics
+    integrate = plant.integrate
+
+    if options.control_rate is None:
+        sample_ref = reference.sample
+        compute = controller.torque
+
+        def accel(t: float, q: Vector, v: Vector) -> Vector:
+            tau = compute(t, q, v, sample_ref(t))
+            if limits is not None:
+                tau = np.clip(tau, -limits, limits)
+            return forward(q, v, tau)
+
+        _, _, Q, V, _ = integrate_interval(
+            accel, integrate, 0.0, q0, v0, options.duration, t_out,
+            options.integrator, counters, euclidean=plant.is_euclidean,
+        )  # fmt: skip
+        q_ref, v_ref, a_ref = reference.sample_batch(t_out)
+        tau, v_cmd = controller.compute_batch(t_out, Q, V, q_ref, v_ref, a_ref)
+        if not np.all(np.isfinite(tau)):
+            bad = int(np.argmax(~np.all(np.isfinite(tau), axis=1)))
+            raise SimulationDiverged(float(t_out[bad]), "the controller returned a non-finite torque")
+    else:
+        Q, V, tau, v_cmd = _simulate_sampled(
+            plant, controller, reference, q0, v0, options, t_out, limits, counters
+        )
+        q_ref = reference.sample_batch(t_out)[0]
+    if limits is not None:
+        tau = np.clip(tau, -limits, limits)
+    ee = plant.ee_positions(Q) if options.record_ee else np.full((n_out, 3), np.nan)
+    return Trajectory(
+        t=t_out,
+        q=Q,
+        v=V,
+        tau=tau,
+        v_cmd=v_cmd,
+        q_ref=q_ref,
+        ee=ee,
+        error=plant.difference_batch(Q, q_ref),
+        joint_names=plant.joint_names,
+        label=label,
+    )
+
+
+def _simulate_sampled(
+    plant: RobotModel,
+    controller: Controller,
+    reference: Reference,
+    q0: Vector,
+    v0: Vector,
+    options: SimulationOptions,
+    t_out: Vector,
+    limits: Vector | None,
+    counters: IntegrationCounters,
+) -> tuple[Vector, Vector, Vector, Vector]:
+    """Zero-order hold: one control evaluation per period, torque held in between."""
+    period = 1.0 / float(options.control_rate)
+    n_periods = int(math.ceil(options.duration / period - 1e-9))
+    nv = plant.nv
+    Q = np.empty((len(t_out), plant.nq))
+    V = np.empty((len(t_out), nv))
+    held_tau = np.empty((n_periods, nv))
+    held_v = np.empty((n_periods, nv))
+    forward = plant.forward_dynamics
+    q, v = q0, v0
+    h = None
+    settings = options.integrator
+    if settings.max_step > period:
+        settings = IntegratorSettings(
+            rtol=settings.rtol, atol=settings.atol, max_step=period,
+            first_step=min(settings.first_step, period), bound=settings.bound,
+        )  # fmt: skip
+    k_out = 0
+    for k in range(n_periods):
+        t0 = k * period
+        t1 = min((k + 1) * period, options.duration)
+        out = controller.compute(t0, q, v, reference.sample(t0))
+        tau = np.asarray(out.tau, dtype=float)
+        if not np.all(np.isfinite(tau)):
+            raise SimulationDiverged(t0, "the controller returned a non-finite torque")
+        if limits is not None:
+            tau = np.clip(tau, -limits, limits)
+        held_tau[k], held_v[k] = tau, out.v_cmd
+        # Samples in [t0, t1) belong to this period; the last period also takes t1.
+        last = k == n_periods - 1
+        j = k_out
+        while j < len(t_out) and (t_out[j] < t1 - 1e-12 or (last and t_out[j] <= t1 + 1e-12)):
+            j += 1
+
+        def accel(t: float, qq: Vector, vv: Vector, tau: Vector = tau) -> Vector:
+            return forward(qq, vv, tau)
+
+        q, v, Qk, Vk, h = integrate_interval(
+            accel, plant.integrate, t0, q, v, t1, t_out[k_out:j], settings, counters, h,
+            euclidean=plant.is_euclidean,
+        )  # fmt: skip
+        Q[k_out:j], V[k_out:j] = Qk, Vk
+        k_out = j
+    index = np.minimum((t_out / period + 1e-9).astype(int), n_periods - 1)
+    return Q, V, held_tau[index], held_v[index]
+
+
+def _positive(name: str, value: float | None, unit: str) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ParameterError(name, value, f"a finite number > 0 [{unit}]")
+
+
+def _vector(name: str, value: ArrayLike, size: int, plant: RobotModel) -> Vector:
+    try:
+        arr = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as error:
+        raise ParameterError(name, value, f"{size} numbers") from error
+    if arr.size != size:
+        what = "configuration" if size == plant.nq else "velocity"
+        raise ParameterError(
+            name,
+            arr.tolist(),
+            f"{size} {what} values (joints: {', '.join(plant.joint_names)})",
+        )
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(name, arr.tolist(), "finite numbers (no NaN or inf)")
+    return arr
+
+
+def _limits(value: ArrayLike | None, nv: int) -> Vector | None:
+    if value is None:
+        return None
+    lim = np.asarray(value, dtype=float).reshape(-1)
+    if lim.size == 1:
+        return np.full(nv, lim[0])
+    if lim.size != nv:
+        raise ParameterError("torque_limits", lim.tolist(), f"1 or {nv} values")
+    return lim

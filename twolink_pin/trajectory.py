@@ -1,0 +1,294 @@
+"""The result of a simulation: one typed, sampled closed-loop trajectory.
+
+A :class:`Trajectory` saves to CSV with the header
+
+``t,q1..q<nq>,v1..v<nv>,tau1..tau<nv>,qref1..qref<nq>,ee_x,ee_y,ee_z``
+
+(one row per output sample) and to NPZ (which also keeps the synthetic control
+``v_cmd``, the joint names and the label). Both writes are atomic: the file
+appears whole or not at all.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .exceptions import OutputPathError, TrajectoryFileError
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """A sampled closed-loop trajectory.
+
+    Attributes:
+        t: sample times [s], shape ``(N,)``, increasing.
+        q: joint configurations [rad], shape ``(N, nq)``.
+        v: joint velocities [rad/s], shape ``(N, nv)``.
+        tau: applied joint torques [N m], shape ``(N, nv)``.
+        v_cmd: synthetic control (commanded acceleration of Eq. 7) [rad/s^2],
+            shape ``(N, nv)``; NaN where the controller has none.
+        q_ref: reference configuration [rad], shape ``(N, nq)``.
+        ee: end-effector position in the world frame [m], shape ``(N, 3)``;
+            NaN when it was not recorded.
+        error: tangent-space error ``q_ref (-) q`` [rad], shape ``(N, nv)``
+            (``q_ref - q`` for ordinary joints; computed with the robot's
+            ``difference`` for continuous joints).
+        joint_names: names of the joints, one per velocity entry.
+        label: a short name for plots and replays ("MPC", "LQ").
+    """
+
+    t: Array
+    q: Array
+    v: Array
+    tau: Array
+    v_cmd: Array
+    q_ref: Array
+    ee: Array
+    error: Array = field(default=None)  # type: ignore[assignment]
+    joint_names: tuple[str, ...] = ()
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t, dtype=float)
+        n = t.shape[0]
+        for name in ("q", "v", "tau", "v_cmd", "q_ref", "ee"):
+            arr = np.atleast_2d(np.asarray(getattr(self, name), dtype=float))
+            if arr.shape[0] != n:
+                raise TrajectoryFileError(
+                    self.label or "<trajectory>", f"{name} has {arr.shape[0]} rows, t has {n}"
+                )
+            object.__setattr__(self, name, arr)
+        object.__setattr__(self, "t", t)
+        if self.error is None:
+            if self.q.shape[1] != self.v.shape[1]:
+                raise TrajectoryFileError(
+                    self.label or "<trajectory>",
+                    "error must be given for continuous joints (nq != nv)",
+                )
+            object.__setattr__(self, "error", self.q_ref - self.q)
+        else:
+            object.__setattr__(self, "error", np.asarray(self.error, dtype=float))
+        if not self.joint_names:
+            names = tuple(f"joint{i + 1}" for i in range(self.v.shape[1]))
+            object.__setattr__(self, "joint_names", names)
+
+    # ---------------------------------------------------------------- shape
+    @property
+    def nq(self) -> int:
+        """Size of a configuration."""
+        return self.q.shape[1]
+
+    @property
+    def nv(self) -> int:
+        """Number of degrees of freedom."""
+        return self.v.shape[1]
+
+    @property
+    def n_samples(self) -> int:
+        """Number of output samples."""
+        return self.t.shape[0]
+
+    @property
+    def duration(self) -> float:
+        """Time span covered [s]."""
+        return float(self.t[-1] - self.t[0]) if self.n_samples else 0.0
+
+    def with_label(self, label: str) -> Trajectory:
+        """The same trajectory under another label."""
+        return Trajectory(**{**self._fields(), "label": label})
+
+    def _fields(self) -> dict:
+        return {
+            "t": self.t,
+            "q": self.q,
+            "v": self.v,
+            "tau": self.tau,
+            "v_cmd": self.v_cmd,
+            "q_ref": self.q_ref,
+            "ee": self.ee,
+            "error": self.error,
+            "joint_names": self.joint_names,
+            "label": self.label,
+        }
+
+    # ------------------------------------------------------------------ CSV
+    def csv_header(self) -> list[str]:
+        """Column names of the CSV form."""
+        return (
+            ["t"]
+            + [f"q{i + 1}" for i in range(self.nq)]
+            + [f"v{i + 1}" for i in range(self.nv)]
+            + [f"tau{i + 1}" for i in range(self.nv)]
+            + [f"qref{i + 1}" for i in range(self.nq)]
+            + ["ee_x", "ee_y", "ee_z"]
+        )
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write the CSV form atomically and return the path."""
+        table = np.column_stack([self.t, self.q, self.v, self.tau, self.q_ref, self.ee])
+        buffer = io.StringIO()
+        buffer.write(",".join(self.csv_header()) + "\n")
+        np.savetxt(buffer, table, delimiter=",", fmt="%.17g")
+        data = buffer.getvalue().encode()
+        return atomic_write(path, lambda f: f.write(data))
+
+    def to_npz(self, path: str | Path) -> Path:
+        """Write every field (NumPy ``.npz``) atomically and return the path."""
+        fields = self._fields()
+        fields["joint_names"] = np.array(self.joint_names)
+        fields["label"] = np.array(self.label)
+        return atomic_write(path, lambda f: np.savez(f, **fields))
+
+    def save(self, path: str | Path) -> Path:
+        """Write CSV or NPZ according to the suffix."""
+        suffix = Path(path).suffix.lower()
+        if suffix == ".csv":
+            return self.to_csv(path)
+        if suffix == ".npz":
+            return self.to_npz(path)
+        raise OutputPathError(path, f"unknown suffix '{suffix}': expected .csv or .npz")
+
+    @classmethod
+    def from_csv(cls, path: str | Path, label: str | None = None) -> Trajectory:
+        """Read the CSV form; the joint counts are deduced from the header.
+
+        The error is recomputed as ``q_ref - q`` (exact for ordinary joints; for
+        continuous joints use NPZ, which keeps the tangent-space error).
+        """
+        path = Path(path)
+        try:
+            with path.open(newline="") as f:
+                header = next(csv.reader(f), None)
+            if not header:
+                raise TrajectoryFileError(path, "the file is empty")
+            header = [h.strip() for h in header]
+            nq = _count(header, "q")
+            nv = _count(header, "v")
+            expected = (
+                ["t"]
+                + [f"q{i + 1}" for i in range(nq)]
+                + [f"v{i + 1}" for i in range(nv)]
+                + [f"tau{i + 1}" for i in range(nv)]
+                + [f"qref{i + 1}" for i in range(nq)]
+                + ["ee_x", "ee_y", "ee_z"]
+            )
+            if nq == 0 or nv == 0 or header != expected:
+                raise TrajectoryFileError(
+                    path,
+                    "unexpected columns: expected t,q1..qn,v1..vn,tau1..taun,qref1..qrefn,"
+                    f"ee_x,ee_y,ee_z; found {','.join(header)}",
+                )
+            table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        except OSError as error:
+            raise TrajectoryFileError(path, f"cannot read it ({error.strerror or error})") from error
+        except ValueError as error:
+            raise TrajectoryFileError(path, f"not numeric ({error})") from error
+        if table.shape[0] == 0:
+            raise TrajectoryFileError(path, "it has no data rows")
+        if table.shape[1] != len(expected):
+            raise TrajectoryFileError(path, f"rows have {table.shape[1]} values, expected {len(expected)}")
+        if not np.all(np.isfinite(table[:, : 1 + 2 * nq + 2 * nv + nq])):
+            raise TrajectoryFileError(path, "it holds NaN or infinite values")
+        if np.any(np.diff(table[:, 0]) <= 0):
+            raise TrajectoryFileError(path, "column t is not strictly increasing")
+        c = np.cumsum([1, nq, nv, nv, nq])
+        q, v, tau, q_ref = table[:, 1 : c[1]], table[:, c[1] : c[2]], table[:, c[2] : c[3]], table[:, c[3] : c[4]]
+        error = q_ref - q if nq == nv else np.full((len(table), nv), np.nan)
+        return cls(
+            t=table[:, 0],
+            q=q,
+            v=v,
+            tau=tau,
+            v_cmd=np.full_like(v, np.nan),
+            q_ref=q_ref,
+            ee=table[:, c[4] :],
+            error=error,
+            label=path.stem if label is None else label,
+        )
+
+    @classmethod
+    def from_npz(cls, path: str | Path) -> Trajectory:
+        """Read the NPZ form written by :meth:`to_npz`."""
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                missing = {"t", "q", "v", "tau", "v_cmd", "q_ref", "ee", "error"} - set(z.files)
+                if missing:
+                    raise TrajectoryFileError(path, f"missing arrays {sorted(missing)}")
+                kw = {k: z[k] for k in ("t", "q", "v", "tau", "v_cmd", "q_ref", "ee", "error")}
+                names = tuple(str(n) for n in z["joint_names"]) if "joint_names" in z.files else ()
+                label = str(z["label"]) if "label" in z.files else path.stem
+        except OSError as error:
+            raise TrajectoryFileError(path, f"cannot read it ({error})") from error
+        except ValueError as error:
+            raise TrajectoryFileError(path, f"not a valid .npz file ({error})") from error
+        return cls(**kw, joint_names=names, label=label)
+
+    @classmethod
+    def load(cls, path: str | Path) -> Trajectory:
+        """Read a CSV or NPZ trajectory according to its suffix."""
+        path = Path(path)
+        if not path.is_file():
+            raise TrajectoryFileError(path, "no such file")
+        if path.suffix.lower() == ".npz":
+            return cls.from_npz(path)
+        return cls.from_csv(path)
+
+
+def _count(header: list[str], prefix: str) -> int:
+    n = 0
+    while f"{prefix}{n + 1}" in header:
+        n += 1
+    return n
+
+
+def atomic_write(path: str | Path, write: Callable[[io.BufferedWriter], object]) -> Path:
+    """Write a file through a temporary file in the same folder, then rename it.
+
+    Nothing is left behind if ``write`` fails: either the whole file appears or
+    none does. Errors of the file system become :class:`OutputPathError`.
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise OutputPathError(path, f"folder {folder} does not exist")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as error:
+        raise OutputPathError(path, error.strerror or str(error)) from error
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except OSError as error:
+        _remove(tmp)
+        raise OutputPathError(path, error.strerror or str(error)) from error
+    except BaseException:
+        _remove(tmp)
+        raise
+    return path
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _remove(tmp: str) -> None:
+    try:
+        os.unlink(tmp)
+    except FileNotFoundError:
+        pass
