@@ -57,7 +57,9 @@ def run_baseline(robot, k1: float, k2: float) -> Trajectory:
 
     t_eval = np.arange(int(round(DURATION / OUTPUT_DT)) + 1) * OUTPUT_DT
     y0 = np.concatenate([Q0, np.zeros(2)])
-    sol = solve_ivp(rhs, (0.0, DURATION), y0, method="DOP853", rtol=1e-10, atol=1e-12, t_eval=t_eval)
+    sol = solve_ivp(
+        rhs, (0.0, DURATION), y0, method="DOP853", rtol=1e-10, atol=1e-12, t_eval=t_eval
+    )
     q, v = sol.y[:2].T, sol.y[2:].T
     v_cmd = k1 * (Q_REF - q) - k2 * v
     tau = np.array([rnea(model, data, qi, vi, ai) for qi, vi, ai in zip(q, v, v_cmd)])
@@ -72,7 +74,9 @@ def metric_difference(a: Trajectory, b: Trajectory) -> dict[str, float]:
     ma, mb = step_metrics(a), step_metrics(b)
     out = {}
     for key in ("tau_min", "tau_max", "settling_time", "overshoot"):
-        out[key] = float(np.max(np.abs(np.asarray(getattr(ma, key)) - np.asarray(getattr(mb, key)))))
+        out[key] = float(
+            np.max(np.abs(np.asarray(getattr(ma, key)) - np.asarray(getattr(mb, key))))
+        )
     return out
 
 
@@ -99,7 +103,9 @@ def main() -> None:
     diffs = metric_difference(ours, base)
     state_err = max(np.abs(ours.q - base.q).max(), np.abs(ours.v - base.v).max())
     med_ours, med_base = statistics.median(t_ours), statistics.median(t_base)
-    print(f"scenario: paper MPC w0=3.5 zeta=0.9, {DURATION:g} s, output every {OUTPUT_DT * 1e3:g} ms")
+    print(
+        f"scenario: paper MPC w0=3.5 zeta=0.9, {DURATION:g} s, output every {OUTPUT_DT * 1e3:g} ms"
+    )
     print(f"ours_ms: {med_ours * 1e3:.2f}")
     print(f"baseline_ms: {med_base * 1e3:.2f}")
     print(f"max_state_difference: {state_err:.3e}")

@@ -8,7 +8,7 @@ Pinocchio.
 
 from .analytic_mpc import MIN_DAMPING, AnalyticMPC, mpc_gains, mpc_tuning
 from .computed_torque import ComputedTorque
-from .controller import ControlOutput, Controller
+from .controller import Controller, ControlOutput
 from .dynamics import RobotDynamics
 from .exceptions import ControllerError, DimensionError, InvalidParameterError
 from .lq_regulator import PAPER_Q, LQRegulator, closed_form_solution, riccati_solution

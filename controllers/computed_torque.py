@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from .controller import ControlOutput, Controller
+from .controller import Controller, ControlOutput
 from .dynamics import RobotDynamics, difference_batch, inverse_dynamics_batch
 from .outer_loop import OuterLoop
 from .reference import ReferenceSample

@@ -63,9 +63,7 @@ class RobotDynamics(Protocol):
         ...
 
 
-def inverse_dynamics_batch(
-    dynamics: RobotDynamics, q: Matrix, v: Matrix, a: Matrix
-) -> Matrix:
+def inverse_dynamics_batch(dynamics: RobotDynamics, q: Matrix, v: Matrix, a: Matrix) -> Matrix:
     """``M a + C + G`` for a batch of states, one row each (shape ``(N, nv)``).
 
     Uses ``dynamics.inverse_dynamics_batch`` when the implementation offers one

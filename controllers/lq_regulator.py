@@ -49,7 +49,9 @@ def riccati_solution(R: float, Q: ArrayLike = PAPER_Q) -> Matrix:
     try:
         P = scipy.linalg.solve_continuous_are(A, B, Q, np.array([[R]]))
     except (np.linalg.LinAlgError, ValueError) as error:
-        raise InvalidParameterError("Q", Q.tolist(), f"a weight with a stabilizing solution ({error})") from error
+        raise InvalidParameterError(
+            "Q", Q.tolist(), f"a weight with a stabilizing solution ({error})"
+        ) from error
     return P
 
 

@@ -100,7 +100,9 @@ def positive_array(name: str, value: ArrayLike, unit: str, *, allow_zero: bool =
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as error:
-        raise InvalidParameterError(name, value, f"a number or a list of numbers [{unit}]") from error
+        raise InvalidParameterError(
+            name, value, f"a number or a list of numbers [{unit}]"
+        ) from error
     if arr.ndim > 1 or arr.size == 0:
         raise InvalidParameterError(name, value, f"a number or one number per joint [{unit}]")
     bad = ~np.isfinite(arr) | ((arr < 0.0) if allow_zero else (arr <= 0.0))

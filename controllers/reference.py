@@ -98,9 +98,7 @@ class QuinticReference(Reference):
         q_start = np.asarray(q_start, dtype=float).reshape(-1)
         q_end = np.asarray(q_end, dtype=float).reshape(-1)
         if q_start.shape != q_end.shape:
-            raise InvalidParameterError(
-                "q_end", q_end, f"{q_start.size} values, like q_start"
-            )
+            raise InvalidParameterError("q_end", q_end, f"{q_start.size} values, like q_start")
         if not (math.isfinite(duration) and duration > 0.0):
             raise InvalidParameterError("duration", duration, "a finite number > 0 [s]")
         self.q_start, self.q_end, self.duration = q_start, q_end, float(duration)

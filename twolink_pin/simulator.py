@@ -153,7 +153,9 @@ def simulate(
         tau, v_cmd = controller.compute_batch(t_out, Q, V, q_ref, v_ref, a_ref)
         if not np.all(np.isfinite(tau)):
             bad = int(np.argmax(~np.all(np.isfinite(tau), axis=1)))
-            raise SimulationDiverged(float(t_out[bad]), "the controller returned a non-finite torque")
+            raise SimulationDiverged(
+                float(t_out[bad]), "the controller returned a non-finite torque"
+            )
     else:
         Q, V, tau, v_cmd = _simulate_sampled(
             plant, controller, reference, q0, v0, options, t_out, limits, counters

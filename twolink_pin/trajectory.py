@@ -191,19 +191,28 @@ class Trajectory:
                 )
             table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
         except OSError as error:
-            raise TrajectoryFileError(path, f"cannot read it ({error.strerror or error})") from error
+            raise TrajectoryFileError(
+                path, f"cannot read it ({error.strerror or error})"
+            ) from error
         except ValueError as error:
             raise TrajectoryFileError(path, f"not numeric ({error})") from error
         if table.shape[0] == 0:
             raise TrajectoryFileError(path, "it has no data rows")
         if table.shape[1] != len(expected):
-            raise TrajectoryFileError(path, f"rows have {table.shape[1]} values, expected {len(expected)}")
+            raise TrajectoryFileError(
+                path, f"rows have {table.shape[1]} values, expected {len(expected)}"
+            )
         if not np.all(np.isfinite(table[:, : 1 + 2 * nq + 2 * nv + nq])):
             raise TrajectoryFileError(path, "it holds NaN or infinite values")
         if np.any(np.diff(table[:, 0]) <= 0):
             raise TrajectoryFileError(path, "column t is not strictly increasing")
         c = np.cumsum([1, nq, nv, nv, nq])
-        q, v, tau, q_ref = table[:, 1 : c[1]], table[:, c[1] : c[2]], table[:, c[2] : c[3]], table[:, c[3] : c[4]]
+        q, v, tau, q_ref = (
+            table[:, 1 : c[1]],
+            table[:, c[1] : c[2]],
+            table[:, c[2] : c[3]],
+            table[:, c[3] : c[4]],
+        )
         error = q_ref - q if nq == nv else np.full((len(table), nv), np.nan)
         return cls(
             t=table[:, 0],

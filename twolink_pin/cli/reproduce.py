@@ -63,7 +63,7 @@ def run(args) -> int:
 
 
 def format_tables(table1: list[RowResult], table2: list[RowResult]) -> str:
-    """Both tables as text: for every row, each quantity with ours, the paper's and the difference."""
+    """Both tables as text: each quantity of every row, ours, the paper's and the difference."""
     lines = [
         "Guechi et al., two-link arm, g = 10 m/s^2, q0 = (-pi/2, pi/2) -> q_ref = (pi/2, -pi/2)",
         "Settling band: |q - q_ref| <= 0.05 rad; D = 100 x overshoot [rad] (as in the paper).",
@@ -75,7 +75,8 @@ def format_tables(table1: list[RowResult], table2: list[RowResult]) -> str:
         pp = r.paper_parameters
         lines.append(
             f"  w0 = {p['w0']:g} rad/s:  h = {p['h']:.4f} s (paper {pp['h']:.4f}),  "
-            f"rho = {p['rho']:.4f} (paper {pp['rho']:.4f}),  k1 = {p['k1']:.4f},  k2 = {p['k2']:.4f}"
+            f"rho = {p['rho']:.4f} (paper {pp['rho']:.4f}),  "
+            f"k1 = {p['k1']:.4f},  k2 = {p['k2']:.4f}"
         )
         lines.extend(_metric_lines(r))
     lines += ["", "Table 2 - LQ regulator, Q = diag(1, 0)"]
@@ -99,9 +100,7 @@ def _metric_lines(r: RowResult) -> list[str]:
                 continue
             a *= scale
             diff = a - b
-            out.append(
-                f"    {label.format(j=j + 1):<18}{a:>10.3f}{b:>10.2f}{_signed(diff):>10}"
-            )
+            out.append(f"    {label.format(j=j + 1):<18}{a:>10.3f}{b:>10.2f}{_signed(diff):>10}")
     return out
 
 

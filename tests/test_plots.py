@@ -1,0 +1,155 @@
+"""Figures 3-7: the drawn data is the trajectories' data; the PNGs are written whole."""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pytest
+from _browser import Q0, QD, synthetic_run
+
+from twolink_pin.assets import load_two_link
+from twolink_pin.exceptions import OutputPathError, ParameterError
+from twolink_pin.plots import (
+    FIGURE_FILES,
+    plot_end_effector,
+    plot_errors,
+    plot_joint_angles,
+    plot_synthetic_controls,
+    plot_torques,
+    save_paper_figures,
+)
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+KINEMATICS_ATOL = 1e-12  # [m] closed-form link positions vs Pinocchio
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_two_link(10.0)
+
+
+@pytest.fixture(scope="module")
+def runs(robot):
+    return (
+        synthetic_run(0.9, label="MPC", robot=robot),
+        synthetic_run(math.sqrt(0.5), label="LQ", robot=robot),
+    )
+
+
+def _line(ax, label):
+    (line,) = [line for line in ax.get_lines() if line.get_label() == label]
+    return line
+
+
+def _assert_line(ax, label, x, y):
+    line = _line(ax, label)
+    np.testing.assert_array_equal(line.get_xdata(), x)
+    np.testing.assert_array_equal(line.get_ydata(), y)
+    return line
+
+
+@pytest.mark.parametrize(
+    ("plot", "column", "unit"),
+    [
+        (plot_joint_angles, "q", "rad"),
+        (plot_torques, "tau", "N m"),
+        (plot_synthetic_controls, "v_cmd", "rad/s"),
+        (plot_errors, "error", "rad"),
+    ],
+)
+def test_time_series_draw_each_joint_of_both_runs(runs, plot, column, unit):
+    mpc, lq = runs
+    fig = plot(mpc, lq)
+    axes = fig.axes
+    assert len(axes) == 2  # one panel per joint
+    for j, ax in enumerate(axes):
+        full = _assert_line(ax, "MPC", mpc.t, getattr(mpc, column)[:, j])
+        dotted = _assert_line(ax, "LQ", lq.t, getattr(lq, column)[:, j])
+        assert full.get_linestyle() == "-"
+        assert dotted.get_linestyle() == ":"
+        assert full.get_color() != dotted.get_color()
+        assert unit in ax.get_ylabel()
+        assert ax.get_legend() is not None
+    assert "[s]" in axes[-1].get_xlabel()
+
+
+def test_joint_angles_show_the_reference(runs):
+    mpc, lq = runs
+    fig = plot_joint_angles(mpc, lq)
+    for j, ax in enumerate(fig.axes):
+        # Both runs share the reference: drawn once.
+        _assert_line(ax, "reference", mpc.t, np.full(mpc.n_samples, QD[j]))
+
+
+def test_errors_are_reference_minus_angle(runs):
+    mpc, lq = runs
+    fig = plot_errors(mpc, lq)
+    for j, ax in enumerate(fig.axes):
+        np.testing.assert_allclose(_line(ax, "LQ").get_ydata(), QD[j] - lq.q[:, j], atol=1e-15)
+
+
+def test_end_effector_path_poses_and_target(runs, robot):
+    mpc, lq = runs
+    fig = plot_end_effector(mpc, lq, robot=robot)
+    full, zoom = fig.axes
+    for ax in (full, zoom):
+        _assert_line(ax, "MPC", mpc.ee[:, 0], mpc.ee[:, 2])
+        _assert_line(ax, "LQ", lq.ee[:, 0], lq.ee[:, 2])
+        assert _line(ax, "LQ").get_linestyle() == ":"
+        target = _line(ax, "target")
+        # Closed form: x = sin q1 + sin(q1 + q2), z = cos q1 + cos(q1 + q2) at q_d.
+        np.testing.assert_allclose(target.get_xydata(), [[1.0, 1.0]], atol=KINEMATICS_ATOL)
+        assert "[m]" in ax.get_xlabel() and "[m]" in ax.get_ylabel()
+    # The arm: base, elbow (sin q1, cos q1), tip.
+    for name, q in (("initial pose", Q0), ("final pose", mpc.q[-1])):
+        elbow = [math.sin(q[0]), math.cos(q[0])]
+        tip = [elbow[0] + math.sin(q[0] + q[1]), elbow[1] + math.cos(q[0] + q[1])]
+        np.testing.assert_allclose(
+            _line(full, name).get_xydata(), [[0, 0], elbow, tip], atol=KINEMATICS_ATOL
+        )
+    # The zoomed panel is centred on the target and much smaller than the whole path.
+    x0, x1 = zoom.get_xlim()
+    z0, z1 = zoom.get_ylim()
+    assert (x0 + x1) / 2 == pytest.approx(1.0) and (z0 + z1) / 2 == pytest.approx(1.0)
+    assert x1 - x0 < 0.5 * (full.get_xlim()[1] - full.get_xlim()[0])
+    # ...and wide enough for LQ's overshoot after it first came near the goal.
+    dist = np.linalg.norm(lq.ee[:, [0, 2]] - [1.0, 1.0], axis=1)
+    after = dist[np.flatnonzero(dist <= 0.2)[0] :]
+    assert (x1 - x0) / 2 >= after.max()
+
+
+def test_single_run_is_accepted(runs):
+    fig = plot_torques(runs[0])
+    assert [line.get_label() for line in fig.axes[0].get_lines()] == ["MPC"]
+
+
+def test_runs_with_different_joint_counts_are_rejected(runs):
+    mpc = runs[0]
+    other = type(mpc)(
+        t=mpc.t, q=mpc.q[:, :1], v=mpc.v[:, :1], tau=mpc.tau[:, :1],
+        v_cmd=mpc.v_cmd[:, :1], q_ref=mpc.q_ref[:, :1], ee=mpc.ee, label="one",
+    )  # fmt: skip
+    with pytest.raises(ParameterError):
+        plot_torques(mpc, other)
+
+
+def test_save_paper_figures_writes_five_pngs(tmp_path, runs, robot):
+    out = tmp_path / "new" / "figures"
+    paths = save_paper_figures(*runs, out, robot=robot)
+    assert [p.name for p in paths] == list(FIGURE_FILES)
+    assert sorted(os.listdir(out)) == sorted(FIGURE_FILES)  # no temporary file left
+    for path in paths:
+        data = path.read_bytes()
+        assert data.startswith(PNG_SIGNATURE)
+        assert len(data) > 10_000
+
+
+def test_save_into_a_file_is_an_output_path_error(tmp_path, runs):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(OutputPathError):
+        save_paper_figures(*runs, blocker)
+    with pytest.raises(OutputPathError):
+        save_paper_figures(*runs, blocker / "sub")

@@ -1,0 +1,345 @@
+"""The Meshcat replay: scene contents, animation timing, camera, files, live serving.
+
+The scene is checked by decoding the Meshcat commands embedded in the static
+HTML (msgpack, base64), independently of the code that wrote them.
+"""
+
+from __future__ import annotations
+
+import _thread
+import base64
+import io
+import math
+import os
+import re
+import threading
+import time
+import urllib.request
+
+import numpy as np
+import pytest
+import umsgpack
+from _browser import QD, listening_sockets, synthetic_run
+
+from twolink_pin.assets import load_two_link
+from twolink_pin.exceptions import OutputPathError, ParameterError, TrajectoryFileError
+from twolink_pin.meshcat_server import MeshcatServer
+from twolink_pin.replay import (
+    CAMERA_FOV_DEG,
+    LiveReplay,
+    build_replay_scene,
+    replay_html,
+    serve_live,
+)
+from twolink_pin.trajectory import Trajectory
+
+FLOAT32_ATOL = 1e-6  # [m] positions travel as float32 in geometry buffers
+POSE_ATOL = 1e-9  # [m] animation key values travel as float64
+HTTP_TIMEOUT_S = 5.0
+THREAD_TIMEOUT_S = 10.0
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_two_link(10.0)
+
+
+@pytest.fixture(scope="module")
+def runs(robot):
+    return [
+        synthetic_run(0.9, label="MPC", robot=robot),
+        synthetic_run(math.sqrt(0.5), label="LQ", robot=robot),
+    ]
+
+
+def _commands(page: str) -> list[dict]:
+    blobs = re.findall(r"data:application/octet-binary;base64,([^\"]+)\"", page)
+    return [umsgpack.unpackb(base64.b64decode(blob)) for blob in blobs]
+
+
+@pytest.fixture(scope="module")
+def built(runs, robot):
+    """(scene, decoded commands) of the replay of both runs."""
+    with MeshcatServer(port=0) as server:
+        vis = server.visualizer()
+        scene = build_replay_scene(vis, runs, robot)
+        page = vis.static_html()
+    return scene, _commands(page)
+
+
+def _objects(commands: list[dict]) -> dict[str, dict]:
+    return {c["path"]: c["object"] for c in commands if c["type"] == "set_object"}
+
+
+def _animation(commands: list[dict]) -> dict[str, dict]:
+    (anim,) = [c for c in commands if c["type"] == "set_animation"]
+    return {a["path"]: a["clip"] for a in anim["animations"]}
+
+
+def _track(clip: dict, name: str) -> list[dict]:
+    (track,) = [t for t in clip["tracks"] if t["name"] == f".{name}"]
+    return track["keys"]
+
+
+# ------------------------------------------------------------------- scene
+def test_scene_holds_both_robots_traces_and_the_target(built):
+    scene, commands = built
+    objects = _objects(commands)
+    assert scene.slugs == ("mpc", "lq")
+    assert scene.robot_paths == ("/meshcat/replay/mpc/robot", "/meshcat/replay/lq/robot")
+    for links in scene.link_paths:
+        assert len(links) == 4  # two link cylinders and two tip masses
+        assert all(path in objects for path in links)
+    assert all(path in objects for path in scene.trace_paths)
+    assert "/meshcat/replay/base/visuals/base_link_0" in objects  # drawn once
+    (target_path,) = scene.target_paths
+    (transform,) = [
+        c["matrix"] for c in commands if c["type"] == "set_transform" and c["path"] == target_path
+    ]
+    # Closed form: q_d = (pi/2, -pi/2) puts the tip at x = 1, z = 1.
+    np.testing.assert_allclose(
+        np.reshape(transform, (4, 4), order="F")[:3, 3], [1, 0, 1], atol=1e-12
+    )
+
+
+def test_traces_are_the_end_effector_paths_solid_then_dashed(built, runs):
+    scene, commands = built
+    objects = _objects(commands)
+    kinds = []
+    for path, run in zip(scene.trace_paths, runs, strict=True):
+        obj = objects[path]
+        assert obj["object"]["type"] == "Line"
+        attributes = obj["geometries"][0]["data"]["attributes"]
+        points = np.frombuffer(attributes["position"]["array"].data, dtype=np.float32)
+        np.testing.assert_allclose(points.reshape(-1, 3), run.ee, atol=FLOAT32_ATOL)
+        kinds.append(obj["materials"][0]["type"])
+        assert obj["materials"][0]["color"] in scene.colors
+    assert kinds == ["LineBasicMaterial", "LineDashedMaterial"]
+    assert scene.colors[0] != scene.colors[1]
+    dashed = objects[scene.trace_paths[1]]["geometries"][0]["data"]["attributes"]
+    distance = np.frombuffer(dashed["lineDistance"]["array"].data, dtype=np.float32)
+    steps = np.linalg.norm(np.diff(runs[1].ee, axis=0), axis=1)
+    np.testing.assert_allclose(distance[1:], np.cumsum(steps), rtol=1e-5)
+
+
+def test_animation_lasts_the_trajectory_at_real_time(built, runs):
+    scene, commands = built
+    clips = _animation(commands)
+    assert set(clips) == {p for links in scene.link_paths for p in links}
+    duration = runs[0].duration
+    assert scene.duration == pytest.approx(duration)
+    for clip in clips.values():
+        keys = _track(clip, "position")
+        assert keys[-1]["time"] / clip["fps"] == pytest.approx(duration)
+        assert len(keys) == scene.n_frames == math.ceil(duration * 30) + 1
+
+
+def test_animation_poses_follow_the_trajectory(built, runs):
+    """At key k (time k/30 s, a sample every 3 keys) the tip mass sits at the recorded ee."""
+    scene, commands = built
+    clips = _animation(commands)
+    for links, run in zip(scene.link_paths, runs, strict=True):
+        tip = [p for p in links if p.endswith("link2_1")][0]
+        keys = _track(clips[tip], "position")
+        for k in range(0, len(keys), 3):
+            sample = int(round(k / 30 / (run.t[1] - run.t[0])))
+            np.testing.assert_allclose(keys[k]["value"], run.ee[sample], atol=POSE_ATOL)
+
+
+@pytest.mark.parametrize("speed", [0.5, 2.0])
+def test_speed_scales_the_animation(runs, robot, speed):
+    with MeshcatServer(port=0) as server:
+        scene = build_replay_scene(server.visualizer(), runs, robot, speed=speed, fps=10)
+    assert scene.duration == pytest.approx(runs[0].duration / speed)
+    assert scene.n_frames == math.ceil(runs[0].duration / speed * 10) + 1
+
+
+def test_camera_faces_the_xz_plane_and_sees_the_whole_motion(built, runs):
+    scene, commands = built
+    target, position = scene.camera_target, scene.camera_position
+    offset = position - target
+    assert offset[1] < 0 and abs(offset[0]) < 1e-12 and abs(offset[2]) < 1e-12
+    (prop,) = [c for c in commands if c["path"] == "/Cameras/default/rotated/<object>"]
+    np.testing.assert_allclose(prop["value"], [offset[0], offset[2], -offset[1]])
+    # The scene is shifted so that the camera's look-at point (viewer origin) is `target`.
+    (shift,) = [c["matrix"] for c in commands if c["path"] == "/meshcat/replay"]
+    np.testing.assert_allclose(np.reshape(shift, (4, 4), order="F")[:3, 3], -target)
+    half_fov = math.radians(CAMERA_FOV_DEG) / 2
+    for run in runs:
+        rel = run.ee - position
+        depth = rel[:, 1]
+        assert np.all(depth > 0)
+        assert np.all(np.abs(rel[:, 0]) / depth < math.tan(half_fov))
+        assert np.all(np.abs(rel[:, 2]) / depth < math.tan(half_fov))
+    base = -position
+    assert abs(base[2]) / base[1] < math.tan(half_fov)
+
+
+# -------------------------------------------------------------------- files
+def test_replay_html_is_one_self_contained_file(tmp_path, runs, robot):
+    path = replay_html(runs, tmp_path / "replay.html", robot)
+    assert path == tmp_path / "replay.html"
+    page = path.read_text(encoding="utf-8")
+    assert page.lstrip().startswith("<!DOCTYPE html>")
+    assert "var viewer = new MeshCat.Viewer" in page
+    assert not re.search(r"<script[^>]+src=|<link[^>]+href=", page), "external resource"
+    assert "twolink-legend" in page and ">MPC<" in page and ">LQ<" in page
+    commands = _commands(page)
+    assert any(c["type"] == "set_animation" for c in commands)
+    assert sorted(os.listdir(tmp_path)) == ["replay.html"]
+
+
+def test_single_trajectory_and_default_robot(tmp_path, runs):
+    path = replay_html(runs[0], tmp_path / "one.html")
+    objects = _objects(_commands(path.read_text()))
+    assert "/meshcat/replay/mpc/trace" in objects
+    assert not any(p.startswith("/meshcat/replay/lq") for p in objects)
+
+
+def test_joint_count_mismatch_names_label_counts_and_joints(tmp_path, runs, robot):
+    run = runs[0]
+    bad = Trajectory(
+        t=run.t,
+        q=np.column_stack([run.q, run.q[:, :1]]),
+        v=np.column_stack([run.v, run.v[:, :1]]),
+        tau=np.column_stack([run.tau, run.tau[:, :1]]),
+        v_cmd=np.column_stack([run.v_cmd, run.v_cmd[:, :1]]),
+        q_ref=np.column_stack([run.q_ref, run.q_ref[:, :1]]),
+        ee=run.ee,
+        joint_names=("a", "b", "c"),
+        label="three_joints",
+    )
+    with pytest.raises(TrajectoryFileError) as info:
+        replay_html([runs[0], bad], tmp_path / "x.html", robot)
+    message = str(info.value)
+    for part in ("three_joints", "3 joint", "nq = 2", "joint1", "joint2", "a, b, c"):
+        assert part in message
+    assert os.listdir(tmp_path) == []
+
+
+def test_output_path_errors_leave_nothing(tmp_path, runs):
+    with pytest.raises(OutputPathError, match="does not exist"):
+        replay_html(runs, tmp_path / "missing" / "replay.html")
+    with pytest.raises(OutputPathError, match="folder"):
+        replay_html(runs, tmp_path)
+    assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root can write into a read-only folder")
+def test_read_only_folder_is_an_output_path_error(tmp_path, runs):
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    folder.chmod(0o500)
+    try:
+        with pytest.raises(OutputPathError):
+            replay_html(runs, folder / "replay.html")
+        assert os.listdir(folder) == []
+    finally:
+        folder.chmod(0o700)
+
+
+def test_failure_while_writing_keeps_the_old_file(tmp_path, runs, monkeypatch):
+    path = tmp_path / "replay.html"
+    path.write_text("old")
+
+    def broken(self):
+        raise RuntimeError("export failed")
+
+    monkeypatch.setattr("meshcat.visualizer.Visualizer.static_html", broken)
+    with pytest.raises(RuntimeError, match="export failed"):
+        replay_html(runs, path)
+    assert path.read_text() == "old"
+    assert os.listdir(tmp_path) == ["replay.html"]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [({"speed": 0}, "speed"), ({"speed": float("nan")}, "speed"), ({"fps": 0}, "fps")],
+)
+def test_bad_rates_are_parameter_errors(tmp_path, runs, kwargs, name):
+    with pytest.raises(ParameterError, match=name):
+        replay_html(runs, tmp_path / "x.html", **kwargs)
+
+
+def test_no_trajectory_is_a_parameter_error(tmp_path):
+    with pytest.raises(ParameterError, match="trajectories"):
+        replay_html([], tmp_path / "x.html")
+
+
+# --------------------------------------------------------------------- live
+def test_live_replay_serves_and_stops(runs, robot):
+    before = listening_sockets()
+    with LiveReplay(runs, robot, port=0) as live:
+        assert live.url.startswith("http://127.0.0.1:")
+        with urllib.request.urlopen(live.url, timeout=HTTP_TIMEOUT_S) as reply:
+            assert reply.status == 200
+        live.play()
+        assert live.scene.duration == pytest.approx(runs[0].duration)
+        assert all(ip == "127.0.0.1" for ip, _ in listening_sockets() - before)
+    assert listening_sockets() == before
+
+
+def _wait_for_url(out: io.StringIO) -> str:
+    deadline = time.monotonic() + THREAD_TIMEOUT_S
+    while time.monotonic() < deadline:
+        found = re.search(r"http://127\.0\.0\.1:\d+/static/", out.getvalue())
+        if found:
+            return found.group(0)
+        time.sleep(0.02)
+    raise AssertionError(f"no URL printed: {out.getvalue()!r}")
+
+
+def test_serve_live_stops_on_event_from_a_thread(runs, robot):
+    before = listening_sockets()
+    out, stop = io.StringIO(), threading.Event()
+    worker = threading.Thread(
+        target=serve_live,
+        args=(runs, robot),
+        kwargs={"speed": 4.0, "stop_event": stop, "out": out, "port": 0},
+    )
+    worker.start()
+    try:
+        url = _wait_for_url(out)
+        with urllib.request.urlopen(url, timeout=HTTP_TIMEOUT_S) as reply:
+            assert reply.status == 200
+    finally:
+        stop.set()
+        worker.join(THREAD_TIMEOUT_S)
+    assert not worker.is_alive()
+    assert "stopped" in out.getvalue()
+    assert listening_sockets() == before
+
+
+def test_serve_live_stops_on_keyboard_interrupt(runs, robot):
+    before = listening_sockets()
+    out = io.StringIO()
+
+    def interrupt_when_serving():
+        _wait_for_url(out)
+        time.sleep(0.2)
+        _thread.interrupt_main()
+
+    trigger = threading.Thread(target=interrupt_when_serving)
+    trigger.start()
+    try:
+        serve_live(runs, robot, out=out, port=0)  # returns: Ctrl-C is the normal way out
+    finally:
+        trigger.join(THREAD_TIMEOUT_S)
+    assert "stopped" in out.getvalue()
+    assert listening_sockets() == before
+
+
+def test_target_of_each_distinct_reference(robot):
+    """Two runs to different goals give two target spheres."""
+    runs = [synthetic_run(0.9, robot=robot, label="a")]
+    other = runs[0]
+    q_ref = np.tile(-QD, (other.n_samples, 1))
+    runs.append(
+        Trajectory(
+            t=other.t, q=other.q, v=other.v, tau=other.tau, v_cmd=other.v_cmd,
+            q_ref=q_ref, ee=other.ee, label="b",
+        )
+    )  # fmt: skip
+    with MeshcatServer(port=0) as server:
+        scene = build_replay_scene(server.visualizer(), runs, robot)
+    np.testing.assert_allclose(scene.targets, [[1, 0, 1], [-1, 0, 1]], atol=1e-12)

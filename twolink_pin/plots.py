@@ -1,0 +1,307 @@
+"""Figures 3-7 of Guechi et al. (Section 5) for an MPC run and an LQ run.
+
+Every function returns a :class:`matplotlib.figure.Figure` built without
+``pyplot`` (so no global backend is switched and nothing is shown; PNGs are
+rendered by the Agg canvas), with the trajectories' data drawn unchanged: line
+``k`` of a panel holds exactly ``traj.t`` and one column of ``traj.q``,
+``traj.tau``... so tests can read the data back. The first run (MPC) is a full
+blue line, the second (LQ) a dotted red one, as in the paper; references are
+thin black dashes. Line labels are the trajectories' labels (``"MPC"``,
+``"LQ"``; "trajectory k" when empty) and ``"reference"``.
+
+- Fig. 3 (:func:`plot_end_effector`): the tip's path in the vertical plane
+  (x against height z) with the arm in its initial and final pose and the
+  target, and a zoomed panel around the goal (Fig. 3a, 3b);
+- Fig. 4 (:func:`plot_joint_angles`): ``q1, q2`` and their references [rad];
+- Fig. 5 (:func:`plot_torques`): ``tau1, tau2`` [N m];
+- Fig. 6 (:func:`plot_synthetic_controls`): the synthetic controls ``v1, v2``
+  of Eq. (7) [rad/s^2];
+- Fig. 7 (:func:`plot_errors`): the tracking errors ``e1, e2 = q_d - q`` [rad].
+
+:func:`save_paper_figures` writes the five PNGs atomically.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from .exceptions import OutputPathError, ParameterError
+from .trajectory import Trajectory, atomic_write
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from .robot_model import RobotModel
+
+__all__ = [
+    "COLORS",
+    "FIGURE_FILES",
+    "LINESTYLES",
+    "plot_end_effector",
+    "plot_errors",
+    "plot_joint_angles",
+    "plot_synthetic_controls",
+    "plot_torques",
+    "save_paper_figures",
+]
+
+Array = NDArray[np.float64]
+
+#: Colours of the 1st, 2nd, ... run (the same as :data:`twolink_pin.replay.PALETTE`).
+COLORS: tuple[str, ...] = ("#1f77b4", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf")
+#: Line styles of the 1st, 2nd, ... run: MPC full, LQ dotted (as in the paper).
+LINESTYLES: tuple[str, ...] = ("-", ":", "--", "-.")
+TARGET_COLOR = "#2ca02c"
+#: File names written by :func:`save_paper_figures`, in order.
+FIGURE_FILES: tuple[str, ...] = (
+    "fig3_end_effector.png",
+    "fig4_joint_angles.png",
+    "fig5_torques.png",
+    "fig6_synthetic_controls.png",
+    "fig7_errors.png",
+)
+#: Resolution of the saved PNGs [dots per inch].
+DPI: int = 120
+#: Half-width of the zoomed panel at least [m].
+MIN_ZOOM_HALF_WIDTH: float = 0.01
+
+
+def _runs(mpc: Trajectory, lq: Trajectory | None) -> list[Trajectory]:
+    runs = [mpc] if lq is None else [mpc, lq]
+    for name, run in zip(("mpc", "lq"), runs, strict=False):
+        if not isinstance(run, Trajectory):
+            raise ParameterError(name, type(run).__name__, "a Trajectory")
+        if run.n_samples == 0:
+            raise ParameterError(name, run.label, "a trajectory with at least one sample")
+    return runs
+
+
+def _label(run: Trajectory, index: int) -> str:
+    return run.label or f"trajectory {index + 1}"
+
+
+def _style(index: int) -> dict:
+    return {
+        "color": COLORS[index % len(COLORS)],
+        "linestyle": LINESTYLES[index % len(LINESTYLES)],
+        "linewidth": 1.6 if index == 0 else 2.0,
+    }
+
+
+def _new_figure(n_panels: int, title: str) -> tuple[Figure, list[Axes]]:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.0, 2.6 * n_panels + 0.6), layout="constrained")
+    axes = list(fig.subplots(n_panels, 1, sharex=True, squeeze=False)[:, 0])
+    fig.suptitle(title)
+    return fig, axes
+
+
+# --------------------------------------------------------------- time series
+def _time_series(
+    runs: Sequence[Trajectory],
+    values: Callable[[Trajectory], Array],
+    symbol: str,
+    unit: str,
+    title: str,
+    reference: Callable[[Trajectory], Array] | None = None,
+) -> Figure:
+    """One panel per column of ``values(run)``; every run on the same axes."""
+    n = values(runs[0]).shape[1]
+    for run in runs[1:]:
+        if values(run).shape[1] != n:
+            raise ParameterError(
+                "trajectories", [values(r).shape[1] for r in runs], f"the same number of {symbol}"
+            )
+    fig, axes = _new_figure(n, title)
+    for j, ax in enumerate(axes):
+        for i, run in enumerate(runs):
+            ax.plot(run.t, values(run)[:, j], label=_label(run, i), **_style(i))
+        if reference is not None:
+            drawn: list[Array] = []
+            for run in runs:
+                ref = reference(run)[:, j]
+                if any(r.shape == ref.shape and np.array_equal(r, ref) for r in drawn):
+                    continue
+                ax.plot(run.t, ref, color="black", linestyle="--", linewidth=0.9, label="reference")
+                drawn.append(ref)
+        ax.set_ylabel(f"${symbol}_{{{j + 1}}}$ [{unit}]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize="small")
+    axes[-1].set_xlabel("time $t$ [s]")
+    return fig
+
+
+def plot_joint_angles(mpc: Trajectory, lq: Trajectory | None = None) -> Figure:
+    """Fig. 4: joint angles ``q_i(t)`` [rad] of both runs and the reference ``q_id``."""
+    return _time_series(
+        _runs(mpc, lq),
+        lambda r: r.q,
+        r"\theta",
+        "rad",
+        "Fig. 4: joint angles",
+        reference=lambda r: r.q_ref,
+    )
+
+
+def plot_torques(mpc: Trajectory, lq: Trajectory | None = None) -> Figure:
+    """Fig. 5: applied torques ``tau_i(t)`` [N m] of both runs."""
+    return _time_series(_runs(mpc, lq), lambda r: r.tau, r"\tau", "N m", "Fig. 5: joint torques")
+
+
+def plot_synthetic_controls(mpc: Trajectory, lq: Trajectory | None = None) -> Figure:
+    """Fig. 6: synthetic controls ``v_i(t)`` [rad/s^2] (Eq. 7: ``qdd = v``) of both runs."""
+    return _time_series(
+        _runs(mpc, lq),
+        lambda r: r.v_cmd,
+        "v",
+        "rad/s$^2$",
+        "Fig. 6: synthetic controls",
+    )
+
+
+def plot_errors(mpc: Trajectory, lq: Trajectory | None = None) -> Figure:
+    """Fig. 7: tracking errors ``e_i(t) = q_id - q_i`` [rad] of both runs."""
+    return _time_series(_runs(mpc, lq), lambda r: r.error, "e", "rad", "Fig. 7: tracking errors")
+
+
+# -------------------------------------------------------------- end effector
+def _chain_points(robot: RobotModel, q: Array) -> Array:
+    """World positions [m] of the joints from the base to the end effector, then the tip."""
+    model, data = robot.model, robot.model.createData()
+    pin.forwardKinematics(model, data, np.asarray(q, dtype=float))
+    frame = model.frames[robot.ee_frame_id]
+    joints = [j for j in model.supports[frame.parentJoint] if j > 0]
+    points = [data.oMi[j].translation.copy() for j in joints]
+    points.append(robot.ee_position(q))
+    return np.array(points)
+
+
+def _zoom_half_width(points: Sequence[Array], target: Array, start: Array) -> float:
+    """Half-width [m] of a window around ``target`` showing the final approach."""
+    reach = max(float(np.linalg.norm(start - target)), 1e-9)
+    half = MIN_ZOOM_HALF_WIDTH
+    for xz in points:
+        dist = np.linalg.norm(xz - target, axis=1)
+        near = np.flatnonzero(dist <= 0.1 * reach)
+        if near.size:
+            half = max(half, 1.2 * float(dist[near[0] :].max()))
+    return half
+
+
+def plot_end_effector(
+    mpc: Trajectory, lq: Trajectory | None = None, *, robot: RobotModel | None = None
+) -> Figure:
+    """Fig. 3: the end effector's path in the vertical x-z plane [m].
+
+    Panel (a) shows the whole path of each run (height ``z`` against ``x``, equal
+    scales), the arm (a polyline through its joints and tip) in the first run's
+    initial and final configurations, and the target: the tip position of the
+    final reference. Panel (b) zooms on the goal: the window is centred on the
+    target and wide enough for the paths from the moment they first come within
+    10 % of the start-to-target distance (overshoot included).
+
+    Args:
+        mpc: the first run (full line).
+        lq: the second run (dotted), or ``None``.
+        robot: the robot, for the arm poses and the target; default the bundled
+            two-link arm.
+    """
+    from matplotlib.figure import Figure
+
+    runs = _runs(mpc, lq)
+    if robot is None:
+        from .assets import load_two_link
+
+        robot = load_two_link()
+    paths = [
+        (run.ee if np.all(np.isfinite(run.ee)) else robot.ee_positions(run.q))[:, [0, 2]]
+        for run in runs
+    ]
+    target = robot.ee_position(runs[0].q_ref[-1])[[0, 2]]
+
+    fig = Figure(figsize=(11.0, 5.0), layout="constrained")
+    ax_full, ax_zoom = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.4, 1.0]})
+    fig.suptitle("Fig. 3: end-effector path in the vertical plane")
+    for ax in (ax_full, ax_zoom):
+        for i, (run, xz) in enumerate(zip(runs, paths, strict=True)):
+            ax.plot(xz[:, 0], xz[:, 1], label=_label(run, i), **_style(i))
+        ax.plot(
+            [target[0]], [target[1]], marker="*", markersize=14, color=TARGET_COLOR,
+            linestyle="none", label="target",
+        )  # fmt: skip
+        ax.set_xlabel("$x$ [m]")
+        ax.set_ylabel("height $z$ [m]")
+        ax.grid(True, alpha=0.3)
+    for name, q, shade in (
+        ("initial pose", runs[0].q[0], "0.6"),
+        ("final pose", runs[0].q[-1], "0.2"),
+    ):
+        arm = _chain_points(robot, q)[:, [0, 2]]
+        ax_full.plot(
+            arm[:, 0], arm[:, 1], color=shade, linewidth=3.0, marker="o", markersize=6,
+            alpha=0.8, label=name, zorder=1,
+        )  # fmt: skip
+    ax_full.set_aspect("equal", adjustable="datalim")
+    ax_full.set_title("(a) path and arm poses")
+    ax_full.legend(loc="best", fontsize="small")
+
+    half = _zoom_half_width(paths, target, paths[0][0])
+    ax_zoom.set_xlim(target[0] - half, target[0] + half)
+    ax_zoom.set_ylim(target[1] - half, target[1] + half)
+    ax_zoom.set_aspect("equal", adjustable="box")
+    ax_zoom.set_title(f"(b) around the goal (\u00b1{half:.3g} m)")
+    ax_zoom.legend(loc="best", fontsize="small")
+    return fig
+
+
+# ---------------------------------------------------------------------- files
+def save_paper_figures(
+    mpc: Trajectory,
+    lq: Trajectory,
+    out_dir: str | Path,
+    *,
+    robot: RobotModel | None = None,
+    dpi: int = DPI,
+) -> list[Path]:
+    """Write Figures 3-7 as PNG files (:data:`FIGURE_FILES`) into ``out_dir``.
+
+    The folder is created if needed. Each file is rendered in memory and then
+    written atomically (temporary file + rename): a failure leaves no partial
+    file.
+
+    Returns:
+        The paths written, in the order of :data:`FIGURE_FILES`.
+
+    Raises:
+        OutputPathError: ``out_dir`` cannot be created or a file cannot be written.
+    """
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise OutputPathError(out, error.strerror or str(error)) from error
+    if not out.is_dir():
+        raise OutputPathError(out, "it is not a folder")
+    figures = (
+        lambda: plot_end_effector(mpc, lq, robot=robot),
+        lambda: plot_joint_angles(mpc, lq),
+        lambda: plot_torques(mpc, lq),
+        lambda: plot_synthetic_controls(mpc, lq),
+        lambda: plot_errors(mpc, lq),
+    )
+    written = []
+    for name, make in zip(FIGURE_FILES, figures, strict=True):
+        buffer = io.BytesIO()
+        make().savefig(buffer, format="png", dpi=dpi)
+        png = buffer.getvalue()
+        written.append(atomic_write(out / name, lambda f, png=png: f.write(png)))
+    return written
