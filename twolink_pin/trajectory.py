@@ -15,6 +15,7 @@ import csv
 import io
 import os
 import tempfile
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -189,13 +190,16 @@ class Trajectory:
                     "unexpected columns: expected t,q1..qn,v1..vn,tau1..taun,qref1..qrefn,"
                     f"ee_x,ee_y,ee_z; found {','.join(header)}",
                 )
-            table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)  # "input contained no data"
+                table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        except TrajectoryFileError:
+            raise
         except OSError as error:
-            raise TrajectoryFileError(
-                path, f"cannot read it ({error.strerror or error})"
-            ) from error
-        except ValueError as error:
-            raise TrajectoryFileError(path, f"not numeric ({error})") from error
+            reason = f"cannot read it ({error.strerror or error})"
+            raise TrajectoryFileError(path, reason) from error
+        except (ValueError, UnicodeDecodeError) as error:
+            raise TrajectoryFileError(path, f"not a numeric CSV table ({error})") from error
         if table.shape[0] == 0:
             raise TrajectoryFileError(path, "it has no data rows")
         if table.shape[1] != len(expected):

@@ -1,0 +1,155 @@
+"""The ``twolink-pin`` command line: reproduce, simulate, and every bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from twolink_pin import Trajectory
+from twolink_pin.cli import main
+from twolink_pin.paper import TABLE1, TABLE2
+
+
+def run(capsys, *argv):
+    status = main(list(argv))
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def assert_user_error(status, err, *fragments):
+    assert status == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("twolink-pin"), err
+    assert "Traceback" not in err
+    for fragment in fragments:
+        assert fragment in lines[0], (fragment, lines[0])
+
+
+def test_reproduce_json(capsys):
+    status, out, _ = run(capsys, "reproduce", "--format", "json")
+    assert status == 0
+    doc = json.loads(out)
+    assert [r["w0"] for r in doc["table1"]] == [r.w0 for r in TABLE1]
+    assert [r["R"] for r in doc["table2"]] == pytest.approx([r.R for r in TABLE2])
+    row = doc["table1"][2]
+    for key in ("h", "rho", "k1", "k2"):
+        assert key in row
+    for key in ("tau_min", "tau_max", "settling_time", "overshoot"):
+        assert len(row[key]) == 2 and len(row["paper"][key]) == 2
+    assert row["paper"]["overshoot"] == [0.005, 0.005]  # radians (D = 0.5 %)
+    assert row["tau_max"][0] == pytest.approx(96.97, abs=0.01)
+    assert doc["table2"][2]["k1"] == pytest.approx(12.247, abs=5e-4)
+
+
+def test_reproduce_table_prints_ours_paper_and_difference(capsys):
+    status, out, _ = run(capsys, "reproduce")
+    assert status == 0
+    assert "Table 1" in out and "Table 2" in out
+    assert "h = 0.1961 s (paper 0.1961)" in out
+    line = next(ln for ln in out.splitlines() if "max tau1" in ln and "96.969" in ln)
+    assert line.split()[-3:] == ["96.969", "96.97", "-0.001"]
+
+
+def test_simulate_json_and_save(capsys, tmp_path):
+    path = tmp_path / "run.csv"
+    status, out, _ = run(
+        capsys, "simulate", "--controller", "lq", "--R", "1/150", "--gravity", "10",
+        "--duration", "5", "--format", "json", "--save", str(path),
+    )  # fmt: skip
+    assert status == 0
+    doc = json.loads(out)
+    assert doc["controller"]["name"] == "lq"
+    np.testing.assert_allclose(doc["controller"]["k1"], [12.2474487] * 2, rtol=1e-6)
+    assert doc["controller"]["R"] == pytest.approx([1 / 150] * 2)
+    for key in ("tau_min", "tau_max", "settling_time", "overshoot", "iae", "ise", "effort", "work"):
+        assert len(doc["metrics"][key]) == 2
+    traj = Trajectory.load(path)
+    assert traj.n_samples == 5001
+    assert doc["metrics"]["tau_max"][0] == pytest.approx(traj.tau[:, 0].max(), rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--controller", "mpc", "--h", "0.1961", "--rho", "0.0312"],
+        ["--controller", "pd", "--kp", "12.25", "--kd", "7"],
+        ["--controller", "mpc", "--w0", "3.5", "2", "--zeta", "0.9"],
+        ["--q0", "0", "0", "--qref", "0.5", "-0.3", "--control-rate", "500", "--duration", "3"],
+    ],
+)
+def test_simulate_variants(capsys, argv):
+    status, out, _ = run(capsys, "simulate", *argv, "--duration", "3")
+    assert status == 0
+    assert "joint1" in out and "joint2" in out
+
+
+def test_simulate_npz(capsys, tmp_path):
+    status, _, _ = run(capsys, "simulate", "--duration", "1", "--save", str(tmp_path / "run.npz"))
+    assert status == 0
+    assert Trajectory.load(tmp_path / "run.npz").v_cmd.shape == (1001, 2)
+
+
+BAD_INPUTS = [
+    (["--urdf", "missing.urdf"], ["missing.urdf", "no such file"]),
+    (["--zeta", "0.6"], ["zeta", "0.6", "sqrt(2)/2"]),
+    (["--w0", "0"], ["w0", "> 0"]),
+    (["--w0", "-2"], ["w0", "> 0"]),
+    (["--controller", "lq", "--R", "0"], ["R", "> 0"]),
+    (["--controller", "lq", "--R=-1/100"], ["R", "> 0"]),
+    (["--h", "0", "--rho", "0.1"], ["h", "> 0"]),
+    (["--h", "0.1", "--rho", "-0.1"], ["rho", "> 0"]),
+    (["--duration", "0"], ["duration", "> 0"]),
+    (["--duration", "-3"], ["duration", "> 0"]),
+    (["--q0", "0", "0", "0"], ["q0", "expected 2", "joint1, joint2"]),
+    (["--qref", "1"], ["q_ref", "expected 2"]),
+    (["--q0", "nan", "0"], ["--q0", "nan"]),
+    (["--qref", "inf", "0"], ["--qref", "inf"]),
+    (["--w0", "inf"], ["--w0", "inf"]),
+    (["--controller", "ilqr"], ["--controller", "ilqr"]),
+    (["--R", "1"], ["--R", "does not apply"]),
+    (["--w0", "3", "--h", "0.1", "--rho", "0.1"], ["either"]),
+    (["--w0", "100", "--control-rate", "20", "--duration", "5"], ["diverged", "exceeds"]),
+    (["--settling-band", "0"], ["settling_band", "> 0"]),
+    (["--control-rate", "0"], ["control_rate", "> 0"]),
+]
+
+
+@pytest.mark.parametrize("argv,fragments", BAD_INPUTS, ids=[" ".join(a) for a, _ in BAD_INPUTS])
+def test_simulate_bad_input(capsys, tmp_path, argv, fragments):
+    out_file = tmp_path / "run.csv"
+    status, _, err = run(capsys, "simulate", *argv, "--save", str(out_file))
+    assert_user_error(status, err, *fragments)
+    assert list(tmp_path.iterdir()) == []  # no output, no temporary file
+
+
+def test_malformed_urdf(capsys, tmp_path):
+    bad = tmp_path / "arm.urdf"
+    bad.write_text("<robot name='arm'><link name='a'>")
+    status, _, err = run(capsys, "simulate", "--urdf", str(bad))
+    assert_user_error(status, err, str(bad))
+
+
+@pytest.mark.parametrize(
+    "save,fragment", [("run.txt", "suffix"), ("nowhere/run.csv", "does not exist")]
+)
+def test_bad_save_path_fails_before_simulating(capsys, tmp_path, save, fragment):
+    status, out, err = run(capsys, "simulate", "--save", str(tmp_path / save))
+    assert_user_error(status, err, fragment)
+    assert out == ""
+
+
+def test_console_script_exit_status_and_no_traceback():
+    proc = subprocess.run(
+        [sys.executable, "-m", "twolink_pin.cli", "simulate", "--zeta", "0.5"],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        "twolink-pin: error: zeta = 0.5 is invalid: expected > sqrt(2)/2 = 0.707107 "
+        "(Eqs. 26-28 need 4 zeta^2 > 2)"
+    ]

@@ -1,0 +1,86 @@
+"""Files written by ``twolink-pin reproduce --out DIR``: Section 5 of the paper, seen.
+
+The comparison of Section 5 is MPC (``w0 = 3.5``, ``zeta = 0.9``) against LQ
+(``R = 1/150``), i.e. the third row of each table. Written files:
+``fig3_end_effector.png`` ... ``fig7_errors.png``, ``mpc.csv``, ``lq.csv``,
+``metrics.json`` (both tables, ours and the paper's) and ``replay.html``.
+Each file is written atomically (temporary file, then rename).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from ..exceptions import OutputPathError, ParameterError
+from ..paper import SECTION5_R, SECTION5_W0, RowResult, paper_robot
+from ..trajectory import atomic_write
+
+
+def check_out_dir(out: Path) -> None:
+    """Create ``out`` if needed; fail before any simulation if it cannot be used."""
+    if out.exists() and not out.is_dir():
+        raise OutputPathError(out, "it exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise OutputPathError(out, error.strerror or str(error)) from error
+    probe = out / ".twolink-pin-write-test"
+    try:
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as error:
+        raise OutputPathError(out, f"the folder is not writable ({error.strerror})") from error
+
+
+def section5_rows(table1: list[RowResult], table2: list[RowResult]) -> tuple[RowResult, RowResult]:
+    """The MPC and LQ rows compared in Section 5."""
+    mpc = next(r for r in table1 if r.parameters["w0"] == SECTION5_W0)
+    lq = next(r for r in table2 if abs(r.parameters["R"] - SECTION5_R) < 1e-12)
+    return mpc, lq
+
+
+def write_paper_outputs(
+    out: Path, table1: list[RowResult], table2: list[RowResult], speed: float = 1.0
+) -> list[Path]:
+    """Write the figures, trajectories, metrics and replay; return the paths.
+
+    ``speed`` is checked first, so that a bad value leaves no file behind (not
+    the figures and CSVs of a set whose replay then cannot be written).
+    """
+    from ..plots import save_paper_figures
+    from ..replay import replay_html
+
+    if (
+        isinstance(speed, bool)
+        or not isinstance(speed, (int, float))
+        or not (math.isfinite(speed) and speed > 0.0)
+    ):
+        raise ParameterError("--speed", speed, "a finite number > 0 (1 = real time)")
+    mpc_row, lq_row = section5_rows(table1, table2)
+    mpc = mpc_row.trajectory.with_label("MPC")
+    lq = lq_row.trajectory.with_label("LQ")
+    robot = paper_robot()
+    written = list(save_paper_figures(mpc, lq, out, robot=robot))
+    written.append(mpc.to_csv(out / "mpc.csv"))
+    written.append(lq.to_csv(out / "lq.csv"))
+    doc = {
+        "scenario": {
+            "gravity": robot.gravity,
+            "q0": mpc.q[0].tolist(),
+            "q_ref": mpc.q_ref[0].tolist(),
+            "duration": mpc.duration,
+            "settling_band": mpc_row.metrics.band,
+        },
+        "section5": {
+            "mpc": {**mpc_row.parameters, "metrics": mpc_row.metrics.as_dict()},
+            "lq": {**lq_row.parameters, "metrics": lq_row.metrics.as_dict()},
+        },
+        "table1": [r.as_dict() for r in table1],
+        "table2": [r.as_dict() for r in table2],
+    }
+    text = (json.dumps(doc, indent=2) + "\n").encode()
+    written.append(atomic_write(out / "metrics.json", lambda f: f.write(text)))
+    written.append(replay_html([mpc, lq], out / "replay.html", robot=robot, speed=speed))
+    return written

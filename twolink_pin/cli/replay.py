@@ -1,0 +1,69 @@
+"""``twolink-pin replay``: a Meshcat replay of saved trajectories, as HTML or live."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..assets import TWO_LINK_URDF
+from ..robot_model import RobotModel
+from ..trajectory import Trajectory
+from ._args import UsageError, positive
+
+
+def add_replay(sub) -> None:
+    parser = sub.add_parser(
+        "replay",
+        help="replay saved trajectories in Meshcat (self-contained HTML or a live server)",
+        description=(
+            "Replay one or more trajectory files (.csv or .npz, as written by simulate --save or "
+            "reproduce --out) with the robot drawn from its URDF and the end-effector traces. "
+            "--html writes one self-contained page; --live serves the scene on 127.0.0.1 (a free "
+            "port) until Ctrl-C."
+        ),
+    )
+    parser.add_argument("trajectories", nargs="+", type=Path, metavar="TRAJ")
+    robot = parser.add_mutually_exclusive_group()
+    robot.add_argument("--urdf", type=Path, help="URDF of the robot (default: the bundled arm)")
+    robot.add_argument("--robot", metavar="NAME", help="a robot of example-robot-data")
+    parser.add_argument(
+        "--package-dir", type=Path, action="append", default=[], metavar="DIR",
+        help="folder where package:// meshes are found (repeatable)",
+    )  # fmt: skip
+    parser.add_argument("--lock", nargs="+", default=None, metavar="JOINT", help="joints to lock")
+    mode = parser.add_mutually_exclusive_group(required=True)
+    mode.add_argument("--html", type=Path, metavar="OUT", help="write a self-contained HTML file")
+    mode.add_argument("--live", action="store_true", help="serve on 127.0.0.1 until Ctrl-C")
+    parser.add_argument("--speed", type=positive, default=1.0, help="replay speed (default 1)")
+    parser.add_argument("--port", type=int, default=7000, help="first web port tried (--live)")
+    parser.set_defaults(run=run_replay)
+
+
+def load_replay_robot(args) -> RobotModel:
+    """The robot the trajectories are drawn with."""
+    if args.robot is not None:
+        try:
+            from ..robots import load_robot
+        except ImportError as error:  # pragma: no cover - module missing
+            raise UsageError("--robot needs twolink_pin.robots") from error
+        kwargs = {} if args.lock is None else {"locked_joints": args.lock}
+        return load_robot(args.robot, **kwargs)
+    path = args.urdf if args.urdf is not None else TWO_LINK_URDF
+    return RobotModel.from_urdf(
+        path, package_dirs=args.package_dir, locked_joints=args.lock or ()
+    )
+
+
+def run_replay(args) -> int:
+    from ..replay import replay_html, serve_live
+
+    trajectories = [Trajectory.load(p) for p in args.trajectories]
+    robot = load_replay_robot(args)
+    if args.html is not None:
+        path = replay_html(trajectories, args.html, robot=robot, speed=args.speed)
+        print(f"wrote {path}", file=sys.stderr)
+        return 0
+    if not 0 <= args.port <= 65535:
+        raise UsageError(f"--port = {args.port} is invalid: expected 0..65535")
+    serve_live(trajectories, robot=robot, speed=args.speed, port=args.port)
+    return 0
