@@ -6,8 +6,15 @@ from pathlib import Path
 
 from .robot_model import RobotModel
 
-#: Folder of the bundled URDF files (the repository's top-level ``urdf/``).
-URDF_DIR: Path = Path(__file__).resolve().parent.parent / "urdf"
+def _urdf_dir() -> Path:
+    """``twolink_pin/urdf`` in an installed wheel, else the repository's ``urdf/``."""
+    here = Path(__file__).resolve().parent
+    installed = here / "urdf"
+    return installed if (installed / "two_link.urdf").is_file() else here.parent / "urdf"
+
+
+#: Folder of the bundled URDF files.
+URDF_DIR: Path = _urdf_dir()
 
 #: The two-link arm of Guechi et al.: point masses M1 = M2 = 1 kg at the tips,
 #: L1 = L2 = 1 m, angles from the upward vertical, effort limits 100 N m.
