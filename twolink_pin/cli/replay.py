@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 from ..assets import TWO_LINK_URDF
+from ..exceptions import TrajectoryFileError
 from ..robot_model import RobotModel
 from ..trajectory import Trajectory
 from ._args import UsageError, positive
@@ -59,6 +60,13 @@ def run_replay(args) -> int:
 
     trajectories = [Trajectory.load(p) for p in args.trajectories]
     robot = load_replay_robot(args)
+    for path, traj in zip(args.trajectories, trajectories):
+        if traj.nq != robot.nq:
+            raise TrajectoryFileError(
+                path,
+                f"it has {traj.nq} joint coordinates but {robot.name} has {robot.nq} "
+                f"({', '.join(robot.joint_names)}); pass the robot with --urdf or --robot",
+            )
     if args.html is not None:
         path = replay_html(trajectories, args.html, robot=robot, speed=args.speed)
         print(f"wrote {path}", file=sys.stderr)

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from ..paper import ZETA, RowResult, reproduce_table1, reproduce_table2
+from ._args import positive
 
 _QUANTITIES = (
     # (metric key, row label, factor to the paper's printed unit)
@@ -37,7 +38,7 @@ def add_reproduce(sub) -> None:
         help="also write Figures 3-7, mpc.csv, lq.csv, metrics.json and replay.html to DIR",
     )
     parser.add_argument(
-        "--speed", type=float, default=1.0, help="replay speed factor for replay.html (default 1)"
+        "--speed", type=positive, default=1.0, help="replay speed factor for replay.html (default 1)"
     )
     parser.set_defaults(run=run)
 
