@@ -153,3 +153,41 @@ def test_console_script_exit_status_and_no_traceback():
         "twolink-pin: error: zeta = 0.5 is invalid: expected > sqrt(2)/2 = 0.707107 "
         "(Eqs. 26-28 need 4 zeta^2 > 2)"
     ]
+
+
+def test_simulate_html_writes_a_replay(capsys, tmp_path):
+    out = tmp_path / "run.html"
+    status, _, _ = run(capsys, "simulate", "--duration", "1", "--html", str(out))
+    assert status == 0
+    page = out.read_text()
+    assert "MeshCat.Viewer" in page and "<script src=" not in page
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.html"]
+
+
+def test_simulate_html_bad_suffix(capsys, tmp_path):
+    status, out, err = run(capsys, "simulate", "--html", str(tmp_path / "run.png"))
+    assert_user_error(status, err, ".html")
+    assert out == "" and list(tmp_path.iterdir()) == []
+
+
+def test_replay_of_another_robot(capsys, tmp_path):
+    traj = tmp_path / "pendulum.csv"
+    argv = ["--robot", "double_pendulum", "--duration", "1", "--save", str(traj)]
+    assert run(capsys, "simulate", *argv)[0] == 0
+    status, _, _ = run(
+        capsys,
+        "replay",
+        str(traj),
+        "--robot",
+        "double_pendulum",
+        "--html",
+        str(tmp_path / "r.html"),
+    )
+    assert status == 0 and (tmp_path / "r.html").stat().st_size > 0
+    # The default two-link arm has the same joint count but other joint names: still drawable;
+    # a 6-DOF robot is not.
+    status, _, err = run(
+        capsys, "replay", str(traj), "--robot", "ur5", "--html", str(tmp_path / "u.html")
+    )
+    assert_user_error(status, err, "2 joint coordinates", "ur5")
+    assert not (tmp_path / "u.html").exists()

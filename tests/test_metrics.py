@@ -47,7 +47,7 @@ def test_settling_edge_cases():
 
 
 def test_overshoot_of_second_order_step_matches_formula():
-    """e'' + 2 zeta w e' + w^2 e = 0 from e(0) = pi: overshoot = pi exp(-pi zeta / sqrt(1 - zeta^2))."""
+    """e'' + 2 zeta w e' + w^2 e = 0, e(0) = pi: overshoot pi exp(-pi zeta / sqrt(1 - zeta^2))."""
     zeta, w = np.sqrt(2) / 2, 3.0
     t = np.arange(0, 8, 1e-4)
     wd = w * np.sqrt(1 - zeta**2)

@@ -25,7 +25,9 @@ def test_ci_runs_the_readme_test_command():
 
 
 def test_readme_python_example_runs():
-    block = re.search(r"From Python:\n\n```python\n(.+?)\n```", (ROOT / "README.md").read_text(), re.S)
+    block = re.search(
+        r"From Python:\n\n```python\n(.+?)\n```", (ROOT / "README.md").read_text(), re.S
+    )
     code = block.group(1).replace('traj.to_csv("mpc.csv")', "")
     namespace: dict = {}
     exec(compile(code, "README.md", "exec"), namespace)

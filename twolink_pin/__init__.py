@@ -17,19 +17,24 @@ from .exceptions import (
 )
 from .integrator import IntegrationCounters, IntegratorSettings
 from .metrics import DEFAULT_BAND, StepMetrics, settling_time, step_metrics
-from .robot_model import RobotModel
+from .robot_model import ExtraFrame, RobotModel
+from .robots import ROBOTS, RobotSpec, load_robot
 from .simulator import SimulationOptions, simulate
 from .trajectory import Trajectory
+from .urdf_builder import validate_urdf, write_two_link
 
 __all__ = [
     "DEFAULT_BAND",
+    "ROBOTS",
     "PAPER_GRAVITY",
     "TWO_LINK_URDF",
+    "ExtraFrame",
     "IntegrationCounters",
     "IntegratorSettings",
     "OutputPathError",
     "ParameterError",
     "RobotModel",
+    "RobotSpec",
     "SimulationDiverged",
     "SimulationOptions",
     "StepMetrics",
@@ -38,8 +43,11 @@ __all__ = [
     "TwoLinkPinError",
     "UrdfError",
     "UrdfNotFoundError",
+    "load_robot",
     "load_two_link",
     "settling_time",
     "simulate",
     "step_metrics",
+    "validate_urdf",
+    "write_two_link",
 ]

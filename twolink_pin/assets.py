@@ -6,6 +6,7 @@ from pathlib import Path
 
 from .robot_model import RobotModel
 
+
 def _urdf_dir() -> Path:
     """``twolink_pin/urdf`` in an installed wheel, else the repository's ``urdf/``."""
     here = Path(__file__).resolve().parent
@@ -26,4 +27,5 @@ PAPER_GRAVITY: float = 10.0
 
 def load_two_link(gravity: float = 9.81, ee_frame: str | None = None) -> RobotModel:
     """The bundled two-link arm as a :class:`RobotModel` (gravity in m/s^2)."""
-    return RobotModel.from_urdf(TWO_LINK_URDF, gravity=gravity, ee_frame=ee_frame)
+    # The bundled file is checked by the tests; skipping the yourdfpy check saves ~1 s.
+    return RobotModel.from_urdf(TWO_LINK_URDF, gravity=gravity, ee_frame=ee_frame, validate=False)

@@ -18,14 +18,17 @@ URDF with other masses) gives a model mismatch.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+import os
+import tempfile
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import ParameterError, UrdfError, UrdfNotFoundError
 
@@ -53,6 +56,27 @@ class JointInfo:
     nv: int
     idx_q: int
     idx_v: int
+
+
+@dataclass(frozen=True)
+class ExtraFrame:
+    """A frame to add to a model when it is loaded (e.g. a tool tip the URDF lacks).
+
+    Attributes:
+        name: the new frame's name (must not exist yet).
+        parent: the frame it is attached to (a link or joint frame of the URDF).
+        translation: its position in the parent frame [m], 3 values.
+    """
+
+    name: str
+    parent: str
+    translation: tuple[float, float, float]
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.translation, dtype=float).reshape(-1)
+        if t.size != 3 or not np.all(np.isfinite(t)):
+            raise ParameterError("translation", self.translation, "3 finite numbers [m]")
+        object.__setattr__(self, "translation", tuple(float(x) for x in t))
 
 
 class RobotModel:
@@ -109,8 +133,17 @@ class RobotModel:
         ee_frame: str | None = None,
         package_dirs: Iterable[str | Path] = (),
         locked_joints: Iterable[str] = (),
+        lock_values: Mapping[str, float] | None = None,
+        extra_frames: Iterable[ExtraFrame] = (),
+        validate: bool = True,
     ) -> RobotModel:
         """Load a URDF file.
+
+        The file is first checked by
+        :func:`twolink_pin.urdf_builder.validate_urdf` (lxml and yourdfpy), so
+        that a broken file is reported in one line naming the link or joint at
+        fault; then Pinocchio builds the model (its parser's own messages on the
+        C stderr are captured into the error).
 
         Args:
             path: the URDF file.
@@ -118,27 +151,43 @@ class RobotModel:
             ee_frame: end-effector frame name; default: the first of
                 :data:`DEFAULT_EE_FRAMES` present, else the last frame of the chain.
             package_dirs: folders in which ``package://`` mesh paths are resolved.
-            locked_joints: joints to remove from the model, locked at their
-                neutral value (``pin.buildReducedModel``).
+            locked_joints: joints to remove from the model (``pin.buildReducedModel``).
+            lock_values: the value [rad or m] at which each locked joint is held
+                (an angle for a continuous joint); default: its neutral value (0).
+            extra_frames: frames to add before locking (e.g. a tool tip).
+            validate: check the file with :func:`~twolink_pin.urdf_builder.validate_urdf`
+                first (``False`` for files known to be good, which saves loading yourdfpy).
 
         Raises:
             UrdfNotFoundError: the file does not exist.
-            UrdfError: the file does not parse, or names an unknown joint to lock.
+            UrdfError: the file does not parse, describes no usable robot (no
+                movable joint, a singular mass matrix), or names an unknown
+                joint to lock or an unknown parent frame.
             ParameterError: ``gravity`` is not a finite non-negative number.
         """
         path = Path(path)
         if not path.is_file():
             raise UrdfNotFoundError(path)
         _check_gravity(gravity)
-        try:
-            full = pin.buildModelFromUrdf(str(path))
-        except (RuntimeError, ValueError) as error:
-            first = str(error).strip().splitlines()[0] if str(error).strip() else "parse error"
-            raise UrdfError(path, f"Pinocchio cannot parse it ({first})") from error
+        locked = list(dict.fromkeys(locked_joints))
+        if validate:
+            from .urdf_builder import validate_urdf
+
+            validate_urdf(path, locked_joints=locked)
+        with _captured_stderr() as captured:
+            try:
+                full = pin.buildModelFromUrdf(str(path))
+                error = None
+            except (RuntimeError, ValueError) as caught:
+                error = caught
+        if error is not None:
+            detail = _first_line(captured()) or _first_line(str(error)) or "parse error"
+            raise UrdfError(path, f"Pinocchio cannot parse it ({detail})") from error
         if full.nv == 0:
             raise UrdfError(path, "it has no movable joint")
-        locked = list(locked_joints)
-        model, q_lock = _lock(full, locked, path)
+        for frame in extra_frames:
+            _add_frame(full, frame, path)
+        model, q_lock = _lock(full, locked, path, lock_values or {})
         robot = cls(
             model,
             urdf_path=path,
@@ -218,6 +267,52 @@ class RobotModel:
         """The neutral configuration (zero angles; ``(1, 0)`` for continuous joints)."""
         return pin.neutral(self.model)
 
+    def configuration(self, values: ArrayLike, name: str = "q") -> Vector:
+        """A configuration from one value per joint, or from a whole configuration vector.
+
+        ``nv`` values are joint coordinates [rad or m] -- for a continuous
+        joint its angle, turned into ``(cos, sin)`` by
+        ``pin.integrate(model, neutral, values)``; ``nq`` values (when
+        ``nq != nv``) are taken as a configuration vector as it is.
+
+        Raises:
+            ParameterError: another number of values (the message gives the
+                expected length and the joint names), non-finite values, or
+                ``(cos, sin)`` pairs that are not of unit norm.
+        """
+        try:
+            arr = np.asarray(values, dtype=float).reshape(-1)
+        except (TypeError, ValueError) as error:
+            raise ParameterError(name, values, self._expected_values()) from error
+        if arr.size not in (self.nv, self.nq):
+            raise ParameterError(name, arr.tolist(), self._expected_values())
+        if not np.all(np.isfinite(arr)):
+            raise ParameterError(name, arr.tolist(), "finite numbers (no NaN or inf)")
+        if arr.size == self.nv:
+            return pin.integrate(self.model, self.neutral(), arr)
+        if not pin.isNormalized(self.model, arr, 1e-9):
+            raise ParameterError(
+                name,
+                arr.tolist(),
+                "(cos, sin) pairs of unit norm for the continuous joints "
+                f"({self._expected_values()})",
+            )
+        return arr
+
+    def joint_values(self, q: Vector) -> Vector:
+        """One value per joint [rad or m]; the inverse of :meth:`configuration`.
+
+        ``pin.difference(neutral, q)``: for a continuous joint its angle in (-pi, pi].
+        """
+        return self.difference(self.neutral(), np.asarray(q, dtype=float))
+
+    def _expected_values(self) -> str:
+        names = ", ".join(self.joint_names)
+        text = f"{self.nv} values, one per joint (joints: {names})"
+        if self.nq != self.nv:
+            text += f", or {self.nq} configuration values (cos, sin for continuous joints)"
+        return text
+
     # ------------------------------------------------------ dynamics interface
     def mass_matrix(self, q: Vector) -> Matrix:
         """Joint-space inertia matrix ``M(q)`` [kg m^2] (CRBA, full symmetric matrix)."""
@@ -281,7 +376,7 @@ class RobotModel:
     def frame_position(self, q: Vector, frame: str | None = None) -> Vector:
         """World position [m] of a frame (default: the end effector)."""
         fid = self.ee_frame_id if frame is None else self.frame_id(frame)
-        pin.forwardKinematics(self.model, self.data, q)
+        pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
         return pin.updateFramePlacement(self.model, self.data, fid).translation.copy()
 
     def ee_position(self, q: Vector) -> Vector:
@@ -311,7 +406,7 @@ class RobotModel:
         dirs = [str(p) for p in self.package_dirs] or [str(self.urdf_path.parent)]
         try:
             geom = pin.buildGeomFromUrdf(
-                self._full_model, str(self.urdf_path), pin.GeometryType.VISUAL, dirs
+                self._full_model, str(self.urdf_path), pin.GeometryType.VISUAL, package_dirs=dirs
             )
         except (RuntimeError, ValueError) as error:
             raise UrdfError(self.urdf_path, f"cannot load its visual geometry ({error})") from error
@@ -338,17 +433,81 @@ def _check_gravity(gravity: float) -> None:
         raise ParameterError("gravity", gravity, "a finite number >= 0 [m/s^2]")
 
 
-def _lock(full: pin.Model, names: list[str], path: Path) -> tuple[pin.Model, Vector | None]:
+def _lock(
+    full: pin.Model, names: list[str], path: Path, values: Mapping[str, float]
+) -> tuple[pin.Model, Vector | None]:
+    movable = [full.names[j] for j in range(1, full.njoints) if full.joints[j].nv > 0]
+    for name in values:
+        if name not in names:
+            raise ParameterError("lock_values", name, f"one of the locked joints {names}")
     if not names:
         return full, None
     ids = []
+    dq = np.zeros(full.nv)
     for name in names:
         if not full.existJointName(name):
-            movable = [full.names[j] for j in range(1, full.njoints) if full.joints[j].nv > 0]
             raise UrdfError(path, f"no joint named '{name}' to lock; joints: {movable}")
-        ids.append(full.getJointId(name))
-    q_lock = pin.neutral(full)
+        jid = full.getJointId(name)
+        ids.append(jid)
+        if name in values:
+            if full.joints[jid].nv != 1:
+                raise ParameterError("lock_values", name, "a joint with one degree of freedom")
+            dq[full.joints[jid].idx_v] = float(values[name])
+    q_lock = pin.integrate(full, pin.neutral(full), dq)
+    if len(ids) == len(movable):
+        raise UrdfError(path, f"locking {names} leaves no movable joint")
     return pin.buildReducedModel(full, ids, q_lock), q_lock
+
+
+def _add_frame(model: pin.Model, frame: ExtraFrame, path: Path) -> None:
+    """Append an operational frame (the caller then creates a new data buffer)."""
+    if model.existFrame(frame.name):
+        raise UrdfError(path, f"cannot add frame '{frame.name}': a frame of that name exists")
+    if not model.existFrame(frame.parent):
+        raise ParameterError(
+            "parent", frame.parent, f"a frame of {path}: one of {frame_names(model)}"
+        )
+    parent_id = model.getFrameId(frame.parent)
+    parent = model.frames[parent_id]
+    placement = parent.placement * pin.SE3(np.eye(3), np.array(frame.translation))
+    model.addFrame(
+        pin.Frame(frame.name, parent.parentJoint, parent_id, placement, pin.FrameType.OP_FRAME)
+    )
+
+
+@contextmanager
+def _captured_stderr() -> Iterator[Callable[[], str]]:
+    """Redirect the process's stderr (file descriptor 2) into a buffer for the block.
+
+    Pinocchio's URDF parser (urdfdom) prints its diagnostics on the C stderr;
+    they are captured here so that the CLI can report one line.
+    """
+    text: list[str] = []
+    try:
+        saved = os.dup(2)
+    except OSError:  # pragma: no cover - no stderr at all
+        yield lambda: ""
+        return
+    with tempfile.TemporaryFile() as buffer:
+        os.dup2(buffer.fileno(), 2)
+        try:
+            yield lambda: "".join(text)
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            buffer.seek(0)
+            text.append(buffer.read().decode("utf-8", "replace"))
+
+
+def _first_line(text: str) -> str:
+    """The first non-empty line, without urdfdom's ``Error:`` prefix."""
+    for line in text.splitlines():
+        line = line.strip()
+        if line.startswith("Error:"):
+            line = line[len("Error:") :].strip()
+        if line and not line.startswith("at line"):
+            return line
+    return ""
 
 
 def _choose_ee_frame(model: pin.Model, requested: str | None, path: Path | None) -> str:

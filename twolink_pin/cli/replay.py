@@ -5,7 +5,6 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..assets import TWO_LINK_URDF
 from ..exceptions import TrajectoryFileError
 from ..robot_model import RobotModel
 from ..trajectory import Trajectory
@@ -27,11 +26,15 @@ def add_replay(sub) -> None:
     robot = parser.add_mutually_exclusive_group()
     robot.add_argument("--urdf", type=Path, help="URDF of the robot (default: the bundled arm)")
     robot.add_argument("--robot", metavar="NAME", help="a robot of example-robot-data")
+    parser.add_argument("--ee-frame", metavar="NAME", help="frame whose trace is drawn")
     parser.add_argument(
         "--package-dir", type=Path, action="append", default=[], metavar="DIR",
         help="folder where package:// meshes are found (repeatable)",
     )  # fmt: skip
-    parser.add_argument("--lock", nargs="+", default=None, metavar="JOINT", help="joints to lock")
+    parser.add_argument(
+        "--lock", nargs="+", default=None, metavar="JOINT",
+        help="joints to lock (added to the robot's default locks), as in simulate",
+    )  # fmt: skip
     mode = parser.add_mutually_exclusive_group(required=True)
     mode.add_argument("--html", type=Path, metavar="OUT", help="write a self-contained HTML file")
     mode.add_argument("--live", action="store_true", help="serve on 127.0.0.1 until Ctrl-C")
@@ -41,18 +44,11 @@ def add_replay(sub) -> None:
 
 
 def load_replay_robot(args) -> RobotModel:
-    """The robot the trajectories are drawn with."""
-    if args.robot is not None:
-        try:
-            from ..robots import load_robot
-        except ImportError as error:  # pragma: no cover - module missing
-            raise UsageError("--robot needs twolink_pin.robots") from error
-        kwargs = {} if args.lock is None else {"locked_joints": args.lock}
-        return load_robot(args.robot, **kwargs)
-    path = args.urdf if args.urdf is not None else TWO_LINK_URDF
-    return RobotModel.from_urdf(
-        path, package_dirs=args.package_dir, locked_joints=args.lock or ()
-    )
+    """The robot the trajectories are drawn with, loaded as ``simulate`` loads it."""
+    from .simulate import load_robot
+
+    args.gravity = 9.81  # kinematics only: gravity plays no part in a replay
+    return load_robot(args)
 
 
 def run_replay(args) -> int:

@@ -38,7 +38,7 @@ def add_reproduce(sub) -> None:
         help="also write Figures 3-7, mpc.csv, lq.csv, metrics.json and replay.html to DIR",
     )
     parser.add_argument(
-        "--speed", type=positive, default=1.0, help="replay speed factor for replay.html (default 1)"
+        "--speed", type=positive, default=1.0, help="replay speed of replay.html (default 1)"
     )
     parser.set_defaults(run=run)
 

@@ -9,6 +9,7 @@ import numpy as np
 
 from controllers import PD, AnalyticMPC, ComputedTorque, LinearOuterLoop, LQRegulator
 
+from .. import robots
 from ..assets import TWO_LINK_URDF
 from ..exceptions import OutputPathError
 from ..metrics import DEFAULT_BAND, StepMetrics, step_metrics
@@ -16,7 +17,7 @@ from ..paper import Q0, Q_REF, SECTION5_R, SECTION5_W0, ZETA
 from ..robot_model import RobotModel
 from ..simulator import SimulationOptions, simulate
 from ..trajectory import Trajectory
-from ._args import UsageError, number, one_or_list, positive
+from ._args import UsageError, number, one_or_list
 
 #: Default duration of ``simulate`` [s].
 DEFAULT_DURATION = 10.0
@@ -31,8 +32,12 @@ def add_simulate(sub) -> None:
             "mpc (analytic MPC, Eqs. 15-26), lq (LQ regulator, Eqs. 29-37) or pd (Eq. 11). "
             "Gains and tunings take one value for all joints or one per joint. "
             "Defaults: the bundled two-link arm, the paper's q0 and q_ref, mpc with "
-            f"w0 = {SECTION5_W0:g}, zeta = {ZETA:g}; lq with R = 1/150; pd with w0 = {SECTION5_W0:g}, "
-            "zeta = 1."
+            f"w0 = {SECTION5_W0:g}, zeta = {ZETA:g}; lq with R = 1/150; "
+            f"pd with w0 = {SECTION5_W0:g}, zeta = 1. "
+            "With --robot NAME, q0 and q_ref default to that robot's documented step "
+            "(see twolink_pin.robots); with --urdf FILE, to the neutral configuration and a step "
+            "of +0.5 rad on every joint. --q0/--qref take one value per joint (an angle for a "
+            "continuous joint) or, for continuous joints, the whole configuration vector."
         ),
     )
     parser.add_argument("--controller", choices=("mpc", "lq", "pd"), default="mpc")
@@ -45,9 +50,35 @@ def add_simulate(sub) -> None:
     tune.add_argument("--kp", type=number, nargs="+", help="PD position gain k1 [1/s^2]")
     tune.add_argument("--kd", type=number, nargs="+", help="PD velocity gain k2 [1/s]")
     robot = parser.add_argument_group("robot")
+    robot.add_argument(
+        "--robot",
+        metavar="NAME",
+        help=f"a known robot: {', '.join(robots.robot_names())} (default: two_link)",
+    )
     robot.add_argument("--urdf", type=Path, help=f"URDF file (default: {TWO_LINK_URDF.name})")
     robot.add_argument(
+        "--package-dir",
+        type=Path,
+        action="append",
+        metavar="DIR",
+        help="folder where package:// meshes of --urdf resolve (repeatable)",
+    )
+    robot.add_argument(
+        "--lock",
+        nargs="+",
+        action="extend",
+        metavar="JOINT",
+        help="joints to lock (held at 0, or at the robot's default q0), besides the robot's "
+        "default locks (panda: its fingers)",
+    )
+    robot.add_argument("--ee-frame", metavar="NAME", help="end-effector frame (recorded in --save)")
+    robot.add_argument(
         "--gravity", type=number, default=9.81, help="gravity [m/s^2] (default 9.81; paper: 10)"
+    )
+    robot.add_argument(
+        "--saturate",
+        action="store_true",
+        help="clip the applied torque to the URDF's effort limits",
     )
     run = parser.add_argument_group("run")
     run.add_argument("--q0", type=number, nargs="+", help="initial configuration [rad]")
@@ -58,36 +89,131 @@ def add_simulate(sub) -> None:
         "--settling-band", type=number, default=DEFAULT_BAND, help="[rad] (default 0.05)"
     )
     run.add_argument("--format", choices=("table", "json"), default="table")
-    run.add_argument("--save", type=Path, metavar="FILE", help="write the trajectory (.csv or .npz)")
+    run.add_argument(
+        "--save", type=Path, metavar="FILE", help="write the trajectory (.csv or .npz)"
+    )
+    run.add_argument(
+        "--html", type=Path, metavar="OUT", help="write a self-contained Meshcat replay (.html)"
+    )
     parser.set_defaults(run=run_simulate)
 
 
 def run_simulate(args) -> int:
     if args.save is not None:
         check_output_file(args.save, (".csv", ".npz"))
+    if args.html is not None:
+        check_output_file(args.html, (".html", ".htm"))
     robot = load_robot(args)
     outer = build_outer_loop(args)
-    q0 = np.array(args.q0 if args.q0 is not None else default_q0(robot))
-    q_ref = np.array(args.qref if args.qref is not None else default_qref(robot, q0))
-    options = SimulationOptions(duration=args.duration, control_rate=args.control_rate)
+    check_tuning(args, robot)
+    spec = robot_spec_of(args)
+    if args.q0 is not None:
+        q0 = robot.configuration(args.q0, "q0")
+    else:
+        q0 = robots.default_q0(spec, robot) if spec is not None else default_q0(robot)
+    if args.qref is not None:
+        q_ref = robot.configuration(args.qref, "q_ref")
+    else:
+        q_ref = (
+            robots.default_qref(spec, robot, q0) if spec is not None else default_qref(robot, q0)
+        )
+    options = SimulationOptions(
+        duration=args.duration,
+        control_rate=args.control_rate,
+        torque_limits=saturation_limits(args, robot),
+    )
     controller = ComputedTorque(robot, outer)
     traj = simulate(robot, controller, q_ref, q0, options=options, label=args.controller)
     metrics = step_metrics(traj, band=args.settling_band, torque_limits=robot.torque_limits)
     report = controller_report(args.controller, outer, robot.nv)
     if args.format == "json":
-        print(json.dumps({"controller": report, "metrics": metrics_dict(metrics)}, indent=2))
+        doc = {
+            "robot": robot_dict(robot, traj),
+            "controller": report,
+            "metrics": metrics_dict(metrics),
+        }
+        print(json.dumps(doc, indent=2))
     else:
         print(format_run(robot, report, metrics, traj, options))
     if args.save is not None:
         traj.save(args.save)
+    if args.html is not None:
+        from ..replay import replay_html
+
+        replay_html([traj], args.html, robot=robot)
     return 0
 
 
 # ----------------------------------------------------------------- building
 def load_robot(args) -> RobotModel:
-    """The robot named by ``--urdf`` (default: the bundled arm) with ``--gravity``."""
+    """The robot of ``--robot`` or ``--urdf`` (default: the bundled arm).
+
+    Also applies ``--gravity``, ``--lock`` (added to the robot's default locks),
+    ``--ee-frame`` and ``--package-dir`` (only with ``--urdf``).
+    """
+    robot_name = getattr(args, "robot", None)
+    lock = list(getattr(args, "lock", None) or ())
+    ee_frame = getattr(args, "ee_frame", None)
+    package_dirs = getattr(args, "package_dir", None) or ()
+    if robot_name is not None:
+        if args.urdf is not None:
+            raise UsageError("give either --robot or --urdf, not both")
+        if package_dirs:
+            raise UsageError("--package-dir goes with --urdf (a --robot knows its meshes)")
+        spec = robots.robot_spec(robot_name)
+        return robots.load_robot(
+            robot_name,
+            gravity=args.gravity,
+            ee_frame=ee_frame,
+            locked_joints=tuple(dict.fromkeys((*spec.locked_joints, *lock))),
+        )
     path = args.urdf if args.urdf is not None else TWO_LINK_URDF
-    return RobotModel.from_urdf(path, gravity=args.gravity)
+    bundled = args.urdf is None  # the bundled file is known to be good: skip yourdfpy
+    for folder in package_dirs:
+        if not folder.is_dir():
+            raise UsageError(f"--package-dir {folder}: no such folder")
+    return RobotModel.from_urdf(
+        path,
+        gravity=args.gravity,
+        ee_frame=ee_frame,
+        package_dirs=package_dirs,
+        locked_joints=lock,
+        validate=not bundled,
+    )
+
+
+def robot_spec_of(args) -> robots.RobotSpec | None:
+    """The registry entry of ``--robot``, if one was given."""
+    name = getattr(args, "robot", None)
+    return robots.robot_spec(name) if name is not None else None
+
+
+def saturation_limits(args, robot: RobotModel) -> np.ndarray | None:
+    """``robot.torque_limits`` when ``--saturate`` is given, else ``None``.
+
+    Raises:
+        UsageError: ``--saturate`` on a robot whose URDF gives no effort limit.
+    """
+    if not getattr(args, "saturate", False):
+        return None
+    limits = robot.torque_limits
+    if limits is None:
+        raise UsageError(
+            f"--saturate: robot '{robot.name}' ({robot.urdf_path}) has no effort limit in its "
+            "URDF (all zero or missing, which means 'no limit'); drop --saturate"
+        )
+    return limits
+
+
+def check_tuning(args, robot: RobotModel) -> None:
+    """Each tuning flag has one value (all joints) or one per joint of ``robot``."""
+    for name in ("w0", "zeta", "h", "rho", "R", "kp", "kd"):
+        values = getattr(args, name)
+        if values is not None and len(values) not in (1, robot.nv):
+            raise UsageError(
+                f"--{name} has {len(values)} values: expected 1 (all joints) or {robot.nv}, "
+                f"one per joint ({', '.join(robot.joint_names)})"
+            )
 
 
 def default_q0(robot: RobotModel) -> np.ndarray:
@@ -155,6 +281,24 @@ def controller_report(name: str, outer: LinearOuterLoop, nv: int) -> dict:
     return report
 
 
+def robot_dict(robot: RobotModel, traj: Trajectory) -> dict:
+    """The ``robot`` object of the JSON output (joint values [rad], limits [N m] or null)."""
+    limits = robot.torque_limits
+    return {
+        "name": robot.name,
+        "urdf": str(robot.urdf_path),
+        "joints": list(robot.joint_names),
+        "locked_joints": list(robot.locked_joints),
+        "ee_frame": robot.ee_frame,
+        "gravity": robot.gravity,
+        "q0": robot.joint_values(traj.q[0]).tolist(),
+        "q_ref": robot.joint_values(traj.q_ref[0]).tolist(),
+        "torque_limits": None
+        if limits is None
+        else [None if not np.isfinite(x) else float(x) for x in limits],
+    }
+
+
 def metrics_dict(m: StepMetrics) -> dict:
     """The ``metrics`` object of the JSON output."""
     keys = ("tau_min", "tau_max", "settling_time", "overshoot", "iae", "ise", "effort", "work")
@@ -167,7 +311,9 @@ def metrics_dict(m: StepMetrics) -> dict:
 def check_output_file(path: Path, suffixes: tuple[str, ...]) -> None:
     """Fail before any work when an output file cannot be written."""
     if path.suffix.lower() not in suffixes:
-        raise OutputPathError(path, f"unknown suffix '{path.suffix}': expected {' or '.join(suffixes)}")
+        raise OutputPathError(
+            path, f"unknown suffix '{path.suffix}': expected {' or '.join(suffixes)}"
+        )
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise OutputPathError(path, f"folder {folder} does not exist")
@@ -180,29 +326,45 @@ def format_run(
     robot: RobotModel, report: dict, m: StepMetrics, traj: Trajectory, options: SimulationOptions
 ) -> str:
     """Human-readable summary of one run."""
-    params = "  ".join(
-        f"{k} = {_fmt_list(v)}" for k, v in report.items() if k != "name"
-    )
+    params = "  ".join(f"{k} = {_fmt_list(v)}" for k, v in report.items() if k != "name")
     rate = "continuous" if options.control_rate is None else f"{options.control_rate:g} Hz (ZOH)"
     lines = [
-        f"robot: {robot.name} ({robot.urdf_path}), {robot.nv} joints, gravity {robot.gravity:g} m/s^2",
+        f"robot: {robot.name} ({robot.urdf_path}), {robot.nv} joints, "
+        f"gravity {robot.gravity:g} m/s^2, end effector {robot.ee_frame}",
         f"controller: {report['name']}  {params}",
-        f"run: {options.duration:g} s, control {rate}, q0 = {_fmt_list(traj.q[0].tolist())}, "
-        f"q_ref = {_fmt_list(traj.q_ref[0].tolist())}",
+        f"run: {options.duration:g} s, control {rate}, "
+        f"q0 = {_fmt_list(robot.joint_values(traj.q[0]).tolist())}, "
+        f"q_ref = {_fmt_list(robot.joint_values(traj.q_ref[0]).tolist())}",
         "",
-        f"{'joint':<12}{'tau_min':>10}{'tau_max':>10}{'t_settle':>10}{'overshoot':>11}"
-        f"{'IAE':>9}{'ISE':>9}{'effort':>10}{'work':>9}",
-        f"{'':<12}{'[N m]':>10}{'[N m]':>10}{'[s]':>10}{'[rad]':>11}"
-        f"{'[rad s]':>9}{'[rad2 s]':>9}{'[N2m2s]':>10}{'[J]':>9}",
     ]
-    for j, name in enumerate(traj.joint_names):
+    lines += format_metrics_table(traj.joint_names, m)
+    if options.torque_limits is not None:
+        lines.append("applied torques clipped to the URDF effort limits (--saturate)")
+    return "\n".join(lines)
+
+
+def format_metrics_table(joint_names, m: StepMetrics) -> list[str]:
+    """The per-joint metrics table (header, units, one line per joint).
+
+    ``peak/lim`` is ``max |tau| / effort limit`` (``-`` where the URDF gives none).
+    """
+    width = max(12, max((len(n) for n in joint_names), default=0) + 2)
+    lines = [
+        f"{'joint':<{width}}{'tau_min':>10}{'tau_max':>10}{'t_settle':>10}{'overshoot':>11}"
+        f"{'IAE':>9}{'ISE':>9}{'effort':>10}{'work':>9}{'peak/lim':>10}",
+        f"{'':<{width}}{'[N m]':>10}{'[N m]':>10}{'[s]':>10}{'[rad]':>11}"
+        f"{'[rad s]':>9}{'[rad2 s]':>9}{'[N2m2s]':>10}{'[J]':>9}{'[-]':>10}",
+    ]
+    for j, name in enumerate(joint_names):
         ts = m.settling_time[j]
+        frac = m.peak_torque_fraction[j]
         lines.append(
-            f"{name:<12}{m.tau_min[j]:>10.3f}{m.tau_max[j]:>10.3f}"
+            f"{name:<{width}}{m.tau_min[j]:>10.3f}{m.tau_max[j]:>10.3f}"
             f"{('never' if ts is None else f'{ts:.3f}'):>10}{m.overshoot[j]:>11.4f}"
             f"{m.iae[j]:>9.3f}{m.ise[j]:>9.3f}{m.effort[j]:>10.1f}{m.work[j]:>9.2f}"
+            f"{('-' if frac is None else f'{frac:.3f}'):>10}"
         )
-    return "\n".join(lines)
+    return lines
 
 
 def _fmt_list(values) -> str:

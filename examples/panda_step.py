@@ -1,0 +1,84 @@
+"""Franka Emika Panda of example-robot-data: the paper's controllers on a 7-DOF arm.
+
+The Panda URDF has nine joints; its two finger joints are locked by default
+(``pin.buildReducedModel``), so the controlled arm has 7 DOF. Its neutral
+configuration violates joint 4's limits (-3.07, -0.07) rad, so the run starts
+from the SRDF's "default" posture ``(0, -pi/4, 0, -3 pi/4, 0, pi/2, pi/4)`` and
+steps by +0.3 rad on every joint (the registry's documented default step).
+
+Computed torque ``tau = M(q) v + C(q, qd) + G(q)`` (Guechi et al., Eq. 8) with
+the analytic-MPC outer loop (``w0 = 3.5 rad/s``, ``zeta = 0.9``) or the LQ one
+(``R = 1/150``): with an exact model every joint follows
+``e'' + k2 e' + k1 e = 0``. Prints the per-joint step metrics (torques [N m],
+settling time [s], overshoot [rad], peak torque / URDF effort limit) and the
+displacement of the end effector ("panda_hand_tcp") [m]. ``--lock JOINT ...``
+locks more joints (held at their default-posture value); ``--html OUT.html``
+writes a self-contained Meshcat replay; no browser is ever opened.
+
+    python examples/panda_step.py [--duration 4] [--saturate] [--lock panda_joint7]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from controllers import AnalyticMPC, ComputedTorque, ControllerError, LQRegulator
+from twolink_pin import SimulationOptions, TwoLinkPinError, simulate, step_metrics
+from twolink_pin.cli.simulate import format_metrics_table
+from twolink_pin.robots import default_q0, default_qref, load_robot, robot_spec
+
+ROBOT = "panda"
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=4.0, help="simulated time [s]")
+    parser.add_argument("--controller", choices=("mpc", "lq"), default="mpc")
+    parser.add_argument("--w0", type=float, default=3.5, help="MPC natural frequency [rad/s]")
+    parser.add_argument("--zeta", type=float, default=0.9, help="MPC damping [-]")
+    parser.add_argument("--R", type=float, default=1 / 150, help="LQ control weight")
+    parser.add_argument("--saturate", action="store_true", help="clip torques to URDF limits")
+    parser.add_argument("--lock", nargs="+", default=[], metavar="JOINT", help="lock more joints")
+    parser.add_argument("--html", metavar="OUT.html", help="write a Meshcat replay")
+    parser.add_argument("--headless", action="store_true", help="accepted; no browser is opened")
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        spec = robot_spec(ROBOT)
+        robot = load_robot(ROBOT, locked_joints=(*spec.locked_joints, *args.lock))
+        q0 = default_q0(spec, robot)
+        q_ref = default_qref(spec, robot, q0)
+        if args.controller == "mpc":
+            outer = AnalyticMPC.from_damping(zeta=args.zeta, w0=args.w0)
+        else:
+            outer = LQRegulator(args.R)
+        options = SimulationOptions(
+            duration=args.duration, torque_limits=robot.torque_limits if args.saturate else None
+        )
+        traj = simulate(
+            robot, ComputedTorque(robot, outer), q_ref, q0, options=options, label=args.controller
+        )
+        metrics = step_metrics(traj, torque_limits=robot.torque_limits)
+        print(f"{ROBOT}: {robot.nv} joints, end effector {robot.ee_frame}, {args.controller}")
+        print("\n".join(format_metrics_table(robot.joint_names, metrics)))
+        move = traj.ee[-1] - traj.ee[0]
+        print(f"end effector moved by {np.round(move, 4).tolist()} m")
+        print(f"max |final error| = {np.max(np.abs(traj.error[-1])):.2e} rad")
+        if args.html:
+            from twolink_pin.replay import replay_html
+
+            print(f"wrote {replay_html([traj], args.html, robot=robot)}")
+    except (TwoLinkPinError, ControllerError) as error:
+        print(f"{ROBOT}_step: error: {error}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,77 @@
+"""examples/: every script runs headless, quickly, and prints its metrics."""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+#: (script, joint names it must print, extra arguments)
+CASES = [
+    ("ur5_step.py", ["shoulder_pan_joint", "wrist_3_joint"], []),
+    ("ur5_step.py", ["elbow_joint"], ["--controller", "lq", "--saturate"]),
+    ("panda_step.py", ["panda_joint1", "panda_joint7"], []),
+    ("panda_step.py", ["panda_joint6"], ["--lock", "panda_joint7"]),
+    ("double_pendulum.py", ["joint1", "joint2"], []),
+    ("double_pendulum.py", ["joint1", "joint2"], ["--revolute"]),
+]
+
+
+def run_example(script: str, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, str(EXAMPLES / script), "--headless", *args],
+        capture_output=True, text=True, timeout=120, cwd=EXAMPLES.parent,
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("script,joints,args", CASES, ids=[" ".join([c[0], *c[2]]) for c in CASES])
+def test_example_prints_its_metrics(script, joints, args):
+    proc = run_example(script, "--duration", "1.5", *args)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""
+    out = proc.stdout
+    assert "t_settle" in out and "peak/lim" in out
+    for name in joints:
+        assert re.search(rf"^{name}\s+-?\d", out, re.MULTILINE), (name, out)
+    if "--lock" in args:
+        assert "panda_joint7" not in out
+
+
+def test_every_example_has_a_docstring_main_and_argparse():
+    scripts = sorted(EXAMPLES.glob("*.py"))
+    assert {p.name for p in scripts} >= {c[0] for c in CASES}
+    for path in scripts:
+        text = path.read_text()
+        assert text.startswith('"""'), path
+        assert "def main(" in text and "argparse" in text and "--headless" in text, path
+
+
+def test_continuous_pendulum_example_goes_the_short_way():
+    proc = run_example("double_pendulum.py", "--duration", "4")
+    assert proc.returncode == 0, proc.stderr
+    assert "nq = 4, nv = 2" in proc.stdout
+    assert "travelled [0.683" in proc.stdout
+
+
+def test_bad_input_is_one_line_and_exit_2():
+    proc = run_example("panda_step.py", "--lock", "no_such_joint", "--duration", "0.5")
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "no_such_joint" in lines[0] and "panda_joint1" in lines[0]
+
+
+@pytest.mark.skipif(
+    importlib.util.find_spec("twolink_pin.replay") is None, reason="twolink_pin.replay not present"
+)
+def test_html_replay(tmp_path):
+    out = tmp_path / "pendulum.html"
+    proc = run_example("double_pendulum.py", "--duration", "1", "--html", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert out.is_file() and out.stat().st_size > 10_000
+    assert "<html" in out.read_text()[:2000].lower()

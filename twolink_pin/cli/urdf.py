@@ -1,0 +1,70 @@
+"""``twolink-pin urdf``: write a two-link URDF with other masses and lengths.
+
+The file is built with yourdfpy's object model and checked by
+:func:`twolink_pin.urdf_builder.validate_urdf`'s rules before it is written
+(atomically, to ``--out``; to stdout without it). Robustness studies use it to
+make a plant that differs from the controller's model::
+
+    twolink-pin urdf --m2 1.5 --out heavy.urdf
+    twolink-pin simulate --urdf heavy.urdf
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..exceptions import OutputPathError, ParameterError
+from ..urdf_builder import TwoLinkParameters, check_urdf_text, two_link_xml, write_two_link
+from ._args import number
+
+_FLAGS = {
+    "m1": "point mass at the tip of link 1 [kg] (default 1)",
+    "m2": "point mass at the tip of link 2 [kg] (default 1)",
+    "l1": "length of link 1 [m] (default 1)",
+    "l2": "length of link 2 [m] (default 1)",
+    "effort": "torque limit of each joint [N m] (default 100)",
+}
+
+
+def add_urdf(sub) -> None:
+    parser = sub.add_parser(
+        "urdf",
+        help="write a two-link URDF with other masses and lengths",
+        description=(
+            "Write the paper's planar two-link arm (point masses at the link tips, angles from "
+            "the upward vertical, joints about +y) with the given masses and lengths, built and "
+            "validated with yourdfpy. Defaults are the paper's: m1 = m2 = 1 kg, l1 = l2 = 1 m."
+        ),
+    )
+    defaults = TwoLinkParameters()
+    for name, text in _FLAGS.items():
+        parser.add_argument(f"--{name}", type=number, default=getattr(defaults, name), help=text)
+    parser.add_argument("--name", default=defaults.name, help="robot name in the URDF")
+    parser.add_argument(
+        "--out", type=Path, metavar="FILE", help="file to write (default: standard output)"
+    )
+    parser.set_defaults(run=run_urdf)
+
+
+def run_urdf(args) -> int:
+    try:
+        params = TwoLinkParameters(
+            m1=args.m1, m2=args.m2, l1=args.l1, l2=args.l2, effort=args.effort, name=args.name
+        )
+    except ParameterError as error:  # report the flag as the user spelled it
+        flag = f"--{error.name}" if error.name in _FLAGS or error.name == "name" else error.name
+        raise ParameterError(flag, error.value, error.expected) from None
+    if args.out is None:
+        text = two_link_xml(params)
+        check_urdf_text(text, "<generated two-link URDF>")
+        sys.stdout.write(text)
+        return 0
+    if args.out.is_dir():
+        raise OutputPathError(args.out, "it is a folder")
+    path = write_two_link(args.out, params)
+    print(
+        f"wrote {path}: two-link arm m1 = {params.m1:g} kg, m2 = {params.m2:g} kg, "
+        f"l1 = {params.l1:g} m, l2 = {params.l2:g} m"
+    )
+    return 0
