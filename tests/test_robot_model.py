@@ -109,7 +109,7 @@ def test_gravity_is_configurable():
     q = np.array([0.4, 0.2])
     np.testing.assert_allclose(load_two_link(gravity=0.0).gravity_torque(q), 0.0, atol=1e-15)
     g981 = load_two_link().gravity_torque(q)
-    np.testing.assert_allclose(g981, cf.gravity(q, cf.TwoLinkParameters(g=9.81)), atol=MODEL_ATOL)
+    np.testing.assert_allclose(g981, cf.gravity(q, cf.PointMassParameters(g=9.81)), atol=MODEL_ATOL)
 
 
 def test_urdf_metadata(paper_arm):

@@ -21,7 +21,8 @@ from .robot_model import ExtraFrame, RobotModel
 from .robots import ROBOTS, RobotSpec, load_robot
 from .simulator import SimulationOptions, simulate
 from .trajectory import Trajectory
-from .urdf_builder import validate_urdf, write_two_link
+from .urdf_builder import TwoLinkParameters, write_two_link
+from .urdf_check import validate_urdf
 
 __all__ = [
     "DEFAULT_BAND",
@@ -39,6 +40,7 @@ __all__ = [
     "SimulationOptions",
     "StepMetrics",
     "Trajectory",
+    "TwoLinkParameters",
     "TrajectoryFileError",
     "TwoLinkPinError",
     "UrdfError",

@@ -32,7 +32,7 @@ Matrix = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
-class TwoLinkParameters:
+class PointMassParameters:
     """Masses [kg], lengths [m] and gravity [m/s^2] of the point-mass two-link arm.
 
     Defaults are the paper's simulation values (Section 5) with g = 10.
@@ -53,7 +53,7 @@ class TwoLinkParameters:
             raise ParameterError("g", self.g, "a finite number >= 0 [m/s^2]")
 
 
-def mass_matrix(q: ArrayLike, p: TwoLinkParameters = TwoLinkParameters()) -> Matrix:
+def mass_matrix(q: ArrayLike, p: PointMassParameters = PointMassParameters()) -> Matrix:
     """``M(q)`` [kg m^2] of Eq. (6)."""
     c2 = math.cos(q[1])
     d2 = p.m2 * p.l2**2 + p.m2 * p.l1 * p.l2 * c2
@@ -61,7 +61,7 @@ def mass_matrix(q: ArrayLike, p: TwoLinkParameters = TwoLinkParameters()) -> Mat
     return np.array([[d1, d2], [d2, p.m2 * p.l2**2]])
 
 
-def gravity(q: ArrayLike, p: TwoLinkParameters = TwoLinkParameters()) -> Vector:
+def gravity(q: ArrayLike, p: PointMassParameters = PointMassParameters()) -> Vector:
     """``G(q)`` [N m] of Eq. (6)."""
     s1, s12 = math.sin(q[0]), math.sin(q[0] + q[1])
     return np.array(
@@ -69,14 +69,14 @@ def gravity(q: ArrayLike, p: TwoLinkParameters = TwoLinkParameters()) -> Vector:
     )
 
 
-def coriolis(q: ArrayLike, qd: ArrayLike, p: TwoLinkParameters = TwoLinkParameters()) -> Vector:
+def coriolis(q: ArrayLike, qd: ArrayLike, p: PointMassParameters = PointMassParameters()) -> Vector:
     """``C(q, qd)`` [N m] derived from the kinetic energy (Eq. 2)."""
     k = p.m2 * p.l1 * p.l2 * math.sin(q[1])
     return np.array([-k * (2.0 * qd[0] * qd[1] + qd[1] ** 2), k * qd[0] ** 2])
 
 
 def coriolis_as_printed(
-    q: ArrayLike, qd: ArrayLike, p: TwoLinkParameters = TwoLinkParameters()
+    q: ArrayLike, qd: ArrayLike, p: PointMassParameters = PointMassParameters()
 ) -> Vector:
     """The Coriolis vector exactly as printed in Eq. (6) (wrong unless ``qd2 = -qd1``)."""
     k = p.m2 * p.l1 * p.l2 * math.sin(q[1])
@@ -84,20 +84,20 @@ def coriolis_as_printed(
 
 
 def kinetic_energy(
-    q: ArrayLike, qd: ArrayLike, p: TwoLinkParameters = TwoLinkParameters()
+    q: ArrayLike, qd: ArrayLike, p: PointMassParameters = PointMassParameters()
 ) -> float:
     """Kinetic energy [J], ``1/2 qd^T M(q) qd`` (Eq. 2)."""
     qd = np.asarray(qd, dtype=float)
     return float(0.5 * qd @ mass_matrix(q, p) @ qd)
 
 
-def potential_energy(q: ArrayLike, p: TwoLinkParameters = TwoLinkParameters()) -> float:
+def potential_energy(q: ArrayLike, p: PointMassParameters = PointMassParameters()) -> float:
     """Potential energy [J] (Eq. 3)."""
     h1 = p.l1 * math.cos(q[0])
     return float(p.m1 * p.g * h1 + p.m2 * p.g * (h1 + p.l2 * math.cos(q[0] + q[1])))
 
 
-def tip_position(q: ArrayLike, p: TwoLinkParameters = TwoLinkParameters()) -> Vector:
+def tip_position(q: ArrayLike, p: PointMassParameters = PointMassParameters()) -> Vector:
     """Tip position ``(x, z)`` [m] in the vertical plane (Eq. 1)."""
     return np.array(
         [

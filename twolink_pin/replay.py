@@ -1,72 +1,42 @@
 """Meshcat replays of trajectories: one self-contained HTML file, or a live viewer.
 
-The scene (built by :func:`build_replay_scene`) holds, for each trajectory:
-
-- a copy of the robot, its VISUAL geometry from Pinocchio, **overlaid** on the
-  others at the same base (the paper's comparison is MPC against LQ on the same
-  arm, so the two poses are easiest to compare on top of each other). Each copy
-  has its own colour (:data:`PALETTE`: blue, red, ...); the first is opaque, the
-  others are translucent. Geometry fixed to the world (the base) is drawn once,
-  in its URDF colours;
-- its end-effector trace as a polyline: the first trajectory's solid, the
-  others' dashed (``LineDashedMaterial`` with per-vertex line distances), in the
-  robot's colour;
-
-plus a small green sphere at each distinct target (the end-effector position of
-the final reference configuration), and the camera aimed at the centre of the
-motion's bounding box. Meshcat's orbit controls always look at the viewer's
-origin, so the whole scene (with Meshcat's grid and axes) is shifted by minus
-that centre: in the viewer, world coordinates are offset by
-``-ReplayScene.camera_target``. The camera looks horizontally along the world axis (y or x) in
-which the motion is thinnest, from far enough for the whole box to be in view:
-for the two-link arm, which moves in the x-z plane, it faces that plane with x
-to the right and z up (Meshcat's default view is distant and from above).
-
-A :class:`meshcat.animation.Animation` moves every copy: key frames at ``fps``
-per second of *animation* time, the configuration at each key sampled from the
-trajectory by time (``pin.interpolate`` between samples). Animation time runs
-``speed`` times slower than trajectory time, so with ``speed = 1`` the replay
-lasts exactly as long as the (longest) trajectory; the last key sits exactly at
-the end, not at the next whole frame.
-
-Scene paths (see :class:`ReplayScene`)::
-
-    /meshcat/replay/base/visuals/<geometry>       world-fixed geometry
-    /meshcat/replay/<slug>/robot/visuals/<geometry>
-    /meshcat/replay/<slug>/trace
-    /meshcat/replay/targets/target<k>
-
-where ``<slug>`` is the trajectory's label in lower case ("mpc", "lq").
+The scene itself (robots overlaid, end-effector traces, targets, camera, the
+animation) is built by :func:`twolink_pin.replay_scene.build_replay_scene`;
+this module writes it as a self-contained page (:func:`replay_html`) or serves
+it on a loopback-only Meshcat server (:class:`LiveReplay`, :func:`serve_live`).
 """
 
 from __future__ import annotations
 
 import html
-import math
-import re
 import sys
 import threading
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING, TextIO
 
-import numpy as np
-import pinocchio as pin
-from numpy.typing import NDArray
-
-from .exceptions import OutputPathError, ParameterError, TrajectoryFileError
+from .exceptions import OutputPathError
 from .meshcat_server import DEFAULT_WEB_PORT, MeshcatServer
+from .replay_scene import (
+    CAMERA_FOV_DEG,
+    PALETTE,
+    TARGET_COLOR,
+    ReplayScene,
+    _as_list,
+    _check_against_robot,
+    _check_rates,
+    _default_robot,
+    build_replay_scene,
+)
 from .trajectory import Trajectory, atomic_write
 
 if TYPE_CHECKING:
-    import meshcat
-
     from .robot_model import RobotModel
 
 __all__ = [
+    "CAMERA_FOV_DEG",
     "PALETTE",
     "LiveReplay",
     "ReplayScene",
@@ -75,379 +45,8 @@ __all__ = [
     "serve_live",
 ]
 
-Array = NDArray[np.float64]
-
-#: Colours (0xRRGGBB) of the 1st, 2nd, ... trajectory; the same as in :mod:`.plots`.
-PALETTE: tuple[int, ...] = (0x1F77B4, 0xD62728, 0x9467BD, 0x8C564B, 0xE377C2, 0x17BECF)
-#: Colour, opacity and radius (fraction of the motion's extent) of the target markers;
-#: slightly larger than the two-link arm's tip mass, so it shows around it at the end.
-TARGET_COLOR: int = 0x2CA02C
-TARGET_OPACITY: float = 0.6
-TARGET_RADIUS: float = 0.045
-#: Opacity of the first robot copy and of the others.
-OPACITY_FIRST: float = 1.0
-OPACITY_OTHERS: float = 0.55
-#: Vertical field of view of Meshcat's default camera [deg].
-CAMERA_FOV_DEG: float = 75.0
-#: Margin around the motion's bounding box, as a fraction of its largest side.
-VIEW_MARGIN: float = 0.15
-#: Camera elevation [deg] when the motion is not planar (0 when it is).
-ELEVATION_3D_DEG: float = 20.0
-#: At most this many points per end-effector trace (longer traces are thinned).
-MAX_TRACE_POINTS: int = 4000
 #: Pause between two plays in :func:`serve_live` [s].
 LOOP_PAUSE_S: float = 1.0
-#: Highest accepted frame rate [frames/s].
-MAX_FPS: float = 240.0
-
-ROOT = "replay"
-
-
-@dataclass(frozen=True)
-class ReplayScene:
-    """What :func:`build_replay_scene` put in the Meshcat scene.
-
-    Attributes:
-        labels: trajectory labels, in order.
-        slugs: their scene-path names.
-        colors: their colours, 0xRRGGBB.
-        robot_paths: scene path of each robot copy (``/meshcat/replay/<slug>/robot``).
-        link_paths: for each copy, the scene paths of its moving geometry nodes.
-        trace_paths: scene path of each end-effector trace.
-        target_paths: scene paths of the target spheres (one per distinct target).
-        targets: target positions [m], shape ``(n_targets, 3)``.
-        duration: animation length [s] (longest trajectory duration / speed).
-        fps: key frames per second of animation time.
-        speed: trajectory seconds per animation second.
-        n_frames: number of key frames.
-        camera_target: point the camera looks at (robot world frame) [m]; the
-            scene is shown shifted by minus this point.
-        camera_position: camera position (robot world frame) [m].
-        animation: the Meshcat animation (re-sent by :meth:`LiveReplay.play`).
-    """
-
-    labels: tuple[str, ...]
-    slugs: tuple[str, ...]
-    colors: tuple[int, ...]
-    robot_paths: tuple[str, ...]
-    link_paths: tuple[tuple[str, ...], ...]
-    trace_paths: tuple[str, ...]
-    target_paths: tuple[str, ...]
-    targets: Array
-    duration: float
-    fps: float
-    speed: float
-    n_frames: int
-    camera_target: Array
-    camera_position: Array
-    animation: meshcat.animation.Animation
-
-
-# ------------------------------------------------------------------ validation
-def _as_list(trajectories: Trajectory | Sequence[Trajectory]) -> list[Trajectory]:
-    items = [trajectories] if isinstance(trajectories, Trajectory) else list(trajectories)
-    if not items:
-        raise ParameterError("trajectories", [], "at least one Trajectory")
-    for i, item in enumerate(items):
-        if not isinstance(item, Trajectory):
-            raise ParameterError(f"trajectories[{i}]", type(item).__name__, "a Trajectory")
-    return items
-
-
-def _default_robot(robot: RobotModel | None) -> RobotModel:
-    if robot is not None:
-        return robot
-    from .assets import load_two_link
-
-    return load_two_link()
-
-
-def _check_against_robot(traj: Trajectory, index: int, robot: RobotModel) -> None:
-    """Raise :class:`TrajectoryFileError` when ``traj`` does not fit ``robot``."""
-    name = traj.label or f"trajectory {index + 1}"
-    if traj.nq != robot.nq:
-        raise TrajectoryFileError(
-            name,
-            f"it has {traj.nq} joint coordinate(s) (joints {', '.join(traj.joint_names)}) "
-            f"but robot '{robot.name}' has nq = {robot.nq} "
-            f"(joints {', '.join(robot.joint_names)})",
-        )
-    if traj.n_samples == 0:
-        raise TrajectoryFileError(name, "it has no samples")
-    if not np.all(np.isfinite(traj.q)) or not np.all(np.isfinite(traj.t)):
-        raise TrajectoryFileError(name, "its times or joint positions hold NaN or infinite values")
-
-
-def _check_rates(speed: float, fps: float) -> tuple[float, float]:
-    if isinstance(speed, bool) or not isinstance(speed, (int, float)):
-        raise ParameterError("speed", speed, "a number > 0")
-    if not (math.isfinite(speed) and speed > 0.0):
-        raise ParameterError("speed", speed, "a finite number > 0 (1 = real time)")
-    if isinstance(fps, bool) or not isinstance(fps, (int, float)):
-        raise ParameterError("fps", fps, f"a number in (0, {MAX_FPS:g}] [frames/s]")
-    if not (math.isfinite(fps) and 0.0 < fps <= MAX_FPS):
-        raise ParameterError("fps", fps, f"a number in (0, {MAX_FPS:g}] [frames/s]")
-    return float(speed), float(fps)
-
-
-def _slugs(trajectories: Sequence[Trajectory]) -> list[str]:
-    out: list[str] = []
-    for i, traj in enumerate(trajectories):
-        base = re.sub(r"[^a-z0-9]+", "_", traj.label.lower()).strip("_") or f"traj{i + 1}"
-        if base in ("base", "targets"):
-            base = f"{base}_traj"
-        slug, k = base, 2
-        while slug in out:
-            slug, k = f"{base}_{k}", k + 1
-        out.append(slug)
-    return out
-
-
-# ------------------------------------------------------------------- sampling
-def _configuration_at(model: pin.Model, traj: Trajectory, t: float) -> Array:
-    """Configuration at trajectory time ``t`` [s] (held at the ends)."""
-    times = traj.t
-    if traj.n_samples == 1 or t <= times[0]:
-        return traj.q[0]
-    if t >= times[-1]:
-        return traj.q[-1]
-    i = int(np.searchsorted(times, t, side="right")) - 1
-    i = min(max(i, 0), traj.n_samples - 2)
-    alpha = (t - times[i]) / (times[i + 1] - times[i])
-    return pin.interpolate(model, traj.q[i], traj.q[i + 1], float(np.clip(alpha, 0.0, 1.0)))
-
-
-def _frame_numbers(duration: float, fps: float) -> Array:
-    """Key-frame numbers 0, 1, ..., the last one exactly at ``duration * fps``."""
-    last = duration * fps
-    whole = int(math.ceil(last - 1e-9))
-    frames = np.arange(whole + 1, dtype=float)
-    if whole > 0:
-        frames[-1] = last
-    return frames
-
-
-def _ee_points(traj: Trajectory, robot: RobotModel) -> Array:
-    """End-effector positions of ``traj`` [m], recomputed when not recorded."""
-    ee = traj.ee
-    if ee.shape[1] != 3 or not np.all(np.isfinite(ee)):
-        ee = robot.ee_positions(traj.q)
-    if len(ee) > MAX_TRACE_POINTS:
-        keep = np.unique(np.linspace(0, len(ee) - 1, MAX_TRACE_POINTS).round().astype(int))
-        ee = ee[keep]
-    return np.asarray(ee, dtype=float)
-
-
-# ----------------------------------------------------------------- geometry
-def _split_geometry(geom: pin.GeometryModel) -> tuple[pin.GeometryModel, pin.GeometryModel]:
-    """(world-fixed geometry, moving geometry)."""
-    fixed, moving = pin.GeometryModel(), pin.GeometryModel()
-    for obj in geom.geometryObjects:
-        (fixed if obj.parentJoint == 0 else moving).addGeometryObject(obj)
-    return fixed, moving
-
-
-def _rgba(color: int, opacity: float) -> list[float]:
-    return [((color >> 16) & 255) / 255, ((color >> 8) & 255) / 255, (color & 255) / 255, opacity]
-
-
-def _trace_object(points: Array, color: int, dashed: bool, dash: float) -> meshcat.geometry.Line:
-    import meshcat.geometry as mg
-
-    class _TraceGeometry(mg.PointsGeometry):
-        """A polyline's vertices plus the ``lineDistance`` attribute dashes need."""
-
-        def __init__(self, position: NDArray[np.float32], distance: NDArray[np.float32]):
-            super().__init__(position)
-            self.distance = distance
-
-        def lower(self, object_data: dict) -> dict:
-            data = super().lower(object_data)
-            data["data"]["attributes"]["lineDistance"] = mg.pack_numpy_array(self.distance)
-            return data
-
-    class _LineDashedMaterial(mg.GenericMaterial):
-        _type = "LineDashedMaterial"
-
-    position = np.ascontiguousarray(points.T, dtype=np.float32)
-    steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    distance = np.concatenate([[0.0], np.cumsum(steps)]).astype(np.float32)
-    if dashed:
-        material = _LineDashedMaterial(
-            color=color, linewidth=2.0, dashSize=dash, gapSize=0.7 * dash, scale=1.0
-        )
-    else:
-        material = mg.LineBasicMaterial(color=color, linewidth=2.0)
-    return mg.Line(_TraceGeometry(position, distance), material)
-
-
-def _camera(points: Array) -> tuple[Array, Array]:
-    """(target, position) of a camera that sees every point of ``points`` (world) [m]."""
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    center = 0.5 * (lo + hi)
-    size = hi - lo
-    largest = max(float(size.max()), 0.2)
-    half = 0.5 * size + VIEW_MARGIN * largest
-    # Look along the horizontal axis in which the motion is thinnest.
-    axis = 1 if size[1] <= size[0] else 0
-    planar = size[axis] <= 0.01 * largest
-    across = 0 if axis == 1 else 1
-    tan_half = math.tan(math.radians(CAMERA_FOV_DEG) / 2.0)
-    distance = max(half[across], half[2]) / tan_half + half[axis]
-    elevation = 0.0 if planar else math.radians(ELEVATION_3D_DEG)
-    direction = np.zeros(3)
-    # Looking along +y from -y puts +x to the right; along -x from +x puts +y to the right.
-    direction[axis] = -math.cos(elevation) if axis == 1 else math.cos(elevation)
-    direction[2] = math.sin(elevation)
-    return center, center + distance * direction
-
-
-# ---------------------------------------------------------------------- scene
-def build_replay_scene(
-    vis: meshcat.Visualizer,
-    trajectories: Trajectory | Sequence[Trajectory],
-    robot: RobotModel | None = None,
-    speed: float = 1.0,
-    fps: float = 30.0,
-    play: bool = True,
-) -> ReplayScene:
-    """Fill a Meshcat scene with the replay of ``trajectories`` (see the module doc).
-
-    Args:
-        vis: a visualizer (e.g. from :meth:`MeshcatServer.visualizer`).
-        trajectories: one trajectory or several; each must have ``nq`` equal to
-            the robot's.
-        robot: the robot they were computed for; default the bundled two-link arm.
-        speed: trajectory seconds per animation second (1 = real time, 0.5 =
-            half speed: the replay lasts twice as long).
-        fps: key frames per second of animation time [frames/s].
-        play: whether viewers start the animation as soon as it arrives.
-
-    Returns:
-        A :class:`ReplayScene` describing the paths, the animation length [s]
-        and the camera.
-
-    Raises:
-        TrajectoryFileError: a trajectory's joint count does not match the robot.
-        ParameterError: no trajectory, or a bad ``speed``/``fps``.
-    """
-    import meshcat.geometry as mg
-    from meshcat.animation import Animation
-    from pinocchio.visualize import MeshcatVisualizer
-
-    items = _as_list(trajectories)
-    speed, fps = _check_rates(speed, fps)
-    robot = _default_robot(robot)
-    for i, traj in enumerate(items):
-        _check_against_robot(traj, i, robot)
-
-    model = robot.model
-    data = model.createData()
-    fixed_geom, moving_geom = _split_geometry(robot.visual_model())
-    moving_data = moving_geom.createData()
-    slugs = _slugs(items)
-    colors = tuple(PALETTE[i % len(PALETTE)] for i in range(len(items)))
-    scene_root = vis[ROOT]
-    scene_root.delete()
-
-    # World-fixed geometry, once, in its own colours.
-    if fixed_geom.ngeoms:
-        base = MeshcatVisualizer(model, None, fixed_geom)
-        base.initViewer(viewer=scene_root)
-        base.loadViewerModel(rootNodeName="base")
-        for obj in fixed_geom.geometryObjects:
-            T = obj.placement.homogeneous @ np.diag([*obj.meshScale, 1.0])
-            scene_root[f"base/visuals/{obj.name}"].set_transform(T)
-
-    duration = max(traj.duration for traj in items) / speed
-    frames = _frame_numbers(duration, fps)
-    animation = Animation(default_framerate=fps)
-    robot_paths, link_paths, trace_paths = [], [], []
-    bbox_points = [np.zeros((1, 3))]
-    extent = max(float(np.ptp(np.vstack([_ee_points(t, robot) for t in items]), axis=0).max()), 0.2)
-
-    for i, (traj, slug, color) in enumerate(zip(items, slugs, colors, strict=True)):
-        opacity = OPACITY_FIRST if i == 0 else OPACITY_OTHERS
-        copy = MeshcatVisualizer(model, None, moving_geom, data=data, visual_data=moving_data)
-        copy.initViewer(viewer=scene_root)
-        copy.loadViewerModel(rootNodeName=f"{slug}/robot", visual_color=_rgba(color, opacity))
-        names = [obj.name for obj in moving_geom.geometryObjects]
-        nodes = [scene_root[f"{slug}/robot/visuals/{name}"] for name in names]
-        scales = [np.diag([*obj.meshScale, 1.0]) for obj in moving_geom.geometryObjects]
-        robot_paths.append(f"/meshcat/{ROOT}/{slug}/robot")
-        link_paths.append(tuple(f"/meshcat/{ROOT}/{slug}/robot/visuals/{n}" for n in names))
-
-        for k, frame in enumerate(frames):
-            q = _configuration_at(model, traj, traj.t[0] + frame / fps * speed)
-            pin.forwardKinematics(model, data, q)
-            pin.updateGeometryPlacements(model, data, moving_geom, moving_data)
-            placements = [moving_data.oMg[g].homogeneous.copy() for g in range(len(nodes))]
-            bbox_points.append(np.array([T[:3, 3] for T in placements]))
-            if k == 0:  # the pose shown before the animation plays (scale kept)
-                for node, T, S in zip(nodes, placements, scales, strict=True):
-                    node.set_transform(T @ S)
-            with animation.at_frame(scene_root, frame) as anim_frame:
-                for name, T in zip(names, placements, strict=True):
-                    anim_frame[f"{slug}/robot/visuals/{name}"].set_transform(T)
-
-        points = _ee_points(traj, robot)
-        bbox_points.append(points)
-        scene_root[f"{slug}/trace"].set_object(
-            _trace_object(points, color, dashed=i > 0, dash=0.02 * extent)
-        )
-        trace_paths.append(f"/meshcat/{ROOT}/{slug}/trace")
-
-    # Targets: one sphere per distinct final-reference end-effector position.
-    targets: list[Array] = []
-    for traj in items:
-        p = robot.ee_position(traj.q_ref[-1])
-        if all(np.linalg.norm(p - other) > 1e-6 * extent for other in targets):
-            targets.append(p)
-    target_paths = []
-    for k, p in enumerate(targets):
-        node = scene_root[f"targets/target{k}"]
-        node.set_object(
-            mg.Sphere(TARGET_RADIUS * extent),
-            mg.MeshPhongMaterial(color=TARGET_COLOR, opacity=TARGET_OPACITY),
-        )
-        T = np.eye(4)
-        T[:3, 3] = p
-        node.set_transform(T)
-        target_paths.append(f"/meshcat/{ROOT}/targets/target{k}")
-    bbox_points.append(np.array(targets))
-
-    # Meshcat's orbit controls always look at the viewer's origin (a transform on
-    # /Cameras/default moves the camera, not the point it looks at), so the scene,
-    # grid and axes are shifted to put the centre of the motion at that origin.
-    target, position = _camera(np.vstack(bbox_points))
-    shift = np.eye(4)
-    shift[:3, 3] = -target
-    for node in (scene_root, vis["/Grid"], vis["/Axes"]):
-        node.set_transform(shift)
-    vis["/Cameras/default"].set_transform(np.eye(4))
-    offset = position - target  # in the camera's "rotated" frame: (x, z, -y)
-    vis["/Cameras/default/rotated/<object>"].set_property(
-        "position", [float(offset[0]), float(offset[2]), float(-offset[1])]
-    )
-    vis.set_animation(animation, play=play)
-
-    return ReplayScene(
-        labels=tuple(traj.label for traj in items),
-        slugs=tuple(slugs),
-        colors=colors,
-        robot_paths=tuple(robot_paths),
-        link_paths=tuple(link_paths),
-        trace_paths=tuple(trace_paths),
-        target_paths=tuple(target_paths),
-        targets=np.array(targets),
-        duration=float(duration),
-        fps=fps,
-        speed=speed,
-        n_frames=len(frames),
-        camera_target=target,
-        camera_position=position,
-        animation=animation,
-    )
 
 
 # ------------------------------------------------------------------ HTML file

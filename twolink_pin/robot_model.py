@@ -171,7 +171,7 @@ class RobotModel:
         _check_gravity(gravity)
         locked = list(dict.fromkeys(locked_joints))
         if validate:
-            from .urdf_builder import validate_urdf
+            from .urdf_check import validate_urdf
 
             validate_urdf(path, locked_joints=locked)
         with _captured_stderr() as captured:
