@@ -10,12 +10,15 @@ q0 = (-pi/2, pi/2), q_ref = (pi/2, -pi/2)), 5 s, outputs every 1 ms.
 - **baseline**: ``scipy.integrate.solve_ivp(method="DOP853", rtol=1e-10,
   atol=1e-12, t_eval=...)`` on the same Pinocchio model, with the control law
   ``v = k1 (q_d - q) - k2 qd``, ``tau = rnea(q, qd, v)``, ``qdd = aba(q, qd, tau)``
-  written inline in the right-hand side, then the torque at every sample (one
-  ``rnea`` call each), which the metrics need.
+  written inline in the right-hand side, then the torque at every sample, which
+  the metrics need: one ``rnea`` call per sample as a solve_ivp user writes it
+  (``baseline``), and also with the same batched RNEA call as ours
+  (``baseline_batched``), which isolates the integration.
 
-Both are timed alternately in the same process (median of ``--repeats`` runs)
-and their metrics compared. Prints ``name: value`` lines; ``speedup`` is
-baseline time / our time.
+All three are timed alternately in the same process (median of ``--repeats``
+runs, at least 5) and every metric of :class:`~twolink_pin.StepMetrics` is
+compared. Prints ``name: value`` lines; ``speedup`` is baseline time / our
+time and ``speedup_batched`` the same against ``baseline_batched``.
 
 Run: ``python benchmarks/bench_simulator.py [--repeats 15]``
 """
@@ -45,7 +48,7 @@ def run_ours(robot, controller) -> Trajectory:
     return simulate(robot, controller, Q_REF, Q0, options=options)
 
 
-def run_baseline(robot, k1: float, k2: float) -> Trajectory:
+def run_baseline(robot, k1: float, k2: float, batched: bool = False) -> Trajectory:
     model, data = robot.model, robot.data
     rnea, aba = pin.rnea, pin.aba
 
@@ -62,7 +65,10 @@ def run_baseline(robot, k1: float, k2: float) -> Trajectory:
     )
     q, v = sol.y[:2].T, sol.y[2:].T
     v_cmd = k1 * (Q_REF - q) - k2 * v
-    tau = np.array([rnea(model, data, qi, vi, ai) for qi, vi, ai in zip(q, v, v_cmd)])
+    if batched:
+        tau = robot.inverse_dynamics_batch(q, v, v_cmd)
+    else:
+        tau = np.array([rnea(model, data, qi, vi, ai) for qi, vi, ai in zip(q, v, v_cmd)])
     n = len(t_eval)
     return Trajectory(
         t=t_eval, q=q, v=v, tau=tau, v_cmd=v_cmd, q_ref=np.tile(Q_REF, (n, 1)),
@@ -71,12 +77,13 @@ def run_baseline(robot, k1: float, k2: float) -> Trajectory:
 
 
 def metric_difference(a: Trajectory, b: Trajectory) -> dict[str, float]:
-    ma, mb = step_metrics(a), step_metrics(b)
+    """Largest difference between the two runs, for every per-joint metric."""
+    ma, mb = step_metrics(a).as_dict(), step_metrics(b).as_dict()
     out = {}
-    for key in ("tau_min", "tau_max", "settling_time", "overshoot"):
-        out[key] = float(
-            np.max(np.abs(np.asarray(getattr(ma, key)) - np.asarray(getattr(mb, key))))
-        )
+    for key, values in ma.items():
+        if not isinstance(values, list) or key == "peak_torque_fraction":
+            continue  # the band; peak fractions are None without limits
+        out[key] = float(np.max(np.abs(np.asarray(values, float) - np.asarray(mb[key], float))))
     return out
 
 
@@ -84,35 +91,43 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=15, help="timed runs of each (median)")
     args = parser.parse_args()
+    if args.repeats < 5:
+        parser.error(f"--repeats {args.repeats}: expected at least 5 (a median of fewer is noise)")
 
     robot = load_two_link(gravity=PAPER_GRAVITY)
     outer = AnalyticMPC.from_damping(zeta=0.9, w0=3.5)
     controller = ComputedTorque(robot, outer)
     k1, k2 = float(outer.k1), float(outer.k2)
-    ours, base = run_ours(robot, controller), run_baseline(robot, k1, k2)  # warm-up
-
-    t_ours, t_base = [], []
+    runs = {
+        "ours": lambda: run_ours(robot, controller),
+        "baseline": lambda: run_baseline(robot, k1, k2),
+        "baseline_batched": lambda: run_baseline(robot, k1, k2, batched=True),
+    }
+    results = {name: run() for name, run in runs.items()}  # warm-up
+    times: dict[str, list[float]] = {name: [] for name in runs}
     for _ in range(args.repeats):
-        start = time.perf_counter()
-        ours = run_ours(robot, controller)
-        t_ours.append(time.perf_counter() - start)
-        start = time.perf_counter()
-        base = run_baseline(robot, k1, k2)
-        t_base.append(time.perf_counter() - start)
+        for name, run in runs.items():
+            start = time.perf_counter()
+            results[name] = run()
+            times[name].append(time.perf_counter() - start)
 
+    ours, base = results["ours"], results["baseline"]
     diffs = metric_difference(ours, base)
     state_err = max(np.abs(ours.q - base.q).max(), np.abs(ours.v - base.v).max())
-    med_ours, med_base = statistics.median(t_ours), statistics.median(t_base)
+    med = {name: statistics.median(t) for name, t in times.items()}
     print(
-        f"scenario: paper MPC w0=3.5 zeta=0.9, {DURATION:g} s, output every {OUTPUT_DT * 1e3:g} ms"
+        f"scenario: paper MPC w0=3.5 zeta=0.9, {DURATION:g} s, "
+        f"output every {OUTPUT_DT * 1e3:g} ms, median of {args.repeats}"
     )
-    print(f"ours_ms: {med_ours * 1e3:.2f}")
-    print(f"baseline_ms: {med_base * 1e3:.2f}")
+    print(f"ours_ms: {med['ours'] * 1e3:.2f}")
+    print(f"baseline_ms: {med['baseline'] * 1e3:.2f}")
+    print(f"baseline_batched_ms: {med['baseline_batched'] * 1e3:.2f}")
     print(f"max_state_difference: {state_err:.3e}")
     for key, value in diffs.items():
         print(f"max_{key}_difference: {value:.3e}")
     print(f"max_metric_difference: {max(diffs.values()):.3e}")
-    print(f"speedup: {med_base / med_ours:.2f}")
+    print(f"speedup: {med['baseline'] / med['ours']:.2f}")
+    print(f"speedup_batched: {med['baseline_batched'] / med['ours']:.2f}")
 
 
 if __name__ == "__main__":

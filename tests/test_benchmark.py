@@ -13,7 +13,7 @@ METRIC_TARGET = 0.01
 
 def test_benchmark_prints_its_figures_and_agrees_with_the_baseline():
     proc = subprocess.run(
-        [sys.executable, str(SCRIPT), "--repeats", "1"], capture_output=True, text=True, timeout=300
+        [sys.executable, str(SCRIPT), "--repeats", "5"], capture_output=True, text=True, timeout=300
     )
     assert proc.returncode == 0, proc.stderr
     values = dict(line.split(": ", 1) for line in proc.stdout.strip().splitlines())

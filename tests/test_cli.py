@@ -191,3 +191,31 @@ def test_replay_of_another_robot(capsys, tmp_path):
     )
     assert_user_error(status, err, "2 joint coordinates", "ur5")
     assert not (tmp_path / "u.html").exists()
+
+
+def test_unwritable_output_fails_before_any_output(capsys, tmp_path, monkeypatch):
+    """/proc refuses new files even to root: nothing is printed and --save leaves no file."""
+    monkeypatch.chdir(tmp_path)
+    status, out, err = run(capsys, "simulate", "--duration", "1", "--save", "run.csv",
+                           "--html", "/proc/run.html")  # fmt: skip
+    assert_user_error(status, err, "/proc/run.html", "not writable")
+    assert out == "" and list(tmp_path.iterdir()) == []
+
+
+def test_lock_a_joint_of_the_bundled_arm(capsys):
+    status, out, _ = run(capsys, "simulate", "--lock", "joint1", "--duration", "2")
+    assert status == 0
+    assert "joint2" in out and "joint1 " not in out
+
+
+def test_runs_shorter_than_one_sample_period(capsys):
+    status, out, _ = run(capsys, "simulate", "--duration", "0.0005", "--format", "json")
+    assert status == 0
+    assert json.loads(out)["metrics"]["tau_max"][0] == pytest.approx(
+        2 * np.pi * 12.25 + 19.62, rel=1e-3
+    )
+
+
+def test_absurd_duration_is_refused_before_allocating(capsys):
+    status, _, err = run(capsys, "simulate", "--duration", "1e9")
+    assert_user_error(status, err, "duration", "output samples")

@@ -94,7 +94,7 @@ def test_busy_port_takes_the_next_free_one_and_says_so(caplog):
         blocker.bind((LOOPBACK, 0))
         blocker.listen(1)
         busy = blocker.getsockname()[1]
-        with caplog.at_level(logging.WARNING, logger="twolink_pin.meshcat_server"):
+        with caplog.at_level(logging.INFO, logger="twolink_pin.meshcat_server"):
             with MeshcatServer(port=busy) as server:
                 assert server.port > busy
                 assert f"port {busy} is busy" in server.port_note

@@ -12,71 +12,81 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from twolink_pin.paper import TABLE1, TABLE2, reproduce_table1, reproduce_table2
+from twolink_pin.paper import reproduce_table1, reproduce_table2
 
-# max tau1 is the torque at t = 0, 2 pi k1 + 20 N m (Table 1: 26.28 = 2 pi + 20).
-# Three rows agree to 0.01; w0 = 4 prints 120.49 against the exact 120.53.
-TAU1_MAX_ATOL = 0.05
-# min tau1 is reached during the motion; the paper's values are up to 0.8 %
-# smaller in magnitude (R = 1/200: -49.19 against -49.59), likely its integration.
-TAU1_MIN_RTOL = 0.01
-# tau2: the paper's extremes deviate by up to 3.7 % (R = 1/150: max 21.48
-# against 22.27, which DOP853, RK4 at 1 kHz and our integrator all give to 0.01).
-TAU2_RTOL = 0.04
-# Settling times: within 0.015 s (w0 = 3.5 is printed "1.4" for 1.3855 s).
-SETTLING_ATOL = 0.015
-# Overshoot [rad] = D / 100. MPC rows print "0.5" for 0.0048 (rounding: 0.0005);
+# Per-entry tolerances: (joint 1, joint 2) for each quantity of each row, the
+# smallest of 0.005 / 0.01 / 0.02 / 0.05 / 0.1 / 0.2 / 0.3 / 0.5 / 1 that the
+# entry meets. The paper prints 2 decimals, so 0.005 is its rounding. Larger ones:
+#  - torques (N m): the paper's own integration (not stated). Our simulator,
+#    scipy's DOP853 at 1e-11 on the closed-form model and RK4 at 1 kHz agree to
+#    0.01 (test_simulator.py), so these are the paper's residues: LQ R = 1/150
+#    max tau2 22.27 against 21.48 (3.7 %), R = 1/200 max tau2 25.72 against 25.03
+#    (2.8 %), R = 1/100 max tau2 18.19 against 17.80 (2.2 %), R = 1 max tau2 1.82
+#    against 1.76 (3.3 %), MPC w0 = 2 max tau2 5.74 against 5.64 (1.7 %); minima
+#    up to 0.8 % (R = 1/200 min tau1 -49.59 against -49.19).
+#  - max tau1 of w0 = 4 (0.05): the torque at t = 0 is exactly 2 pi k1 + 20 =
+#    120.53, the paper prints 120.49.
+#  - settling (s): w0 = 3.5 is printed "1.4" (one decimal) for 1.3855; w0 = 1 is
+#    4.849 against 4.86.
+TOLERANCES = {
+    "MPC w0=1": {
+        "tau_min": (0.005, 0.01),
+        "tau_max": (0.005, 0.005),
+        "settling_time": (0.02, 0.02),
+    },
+    "MPC w0=2": {"tau_min": (0.02, 0.05), "tau_max": (0.01, 0.1), "settling_time": (0.005, 0.005)},
+    "MPC w0=3.5": {"tau_min": (0.2, 0.1), "tau_max": (0.005, 0.05), "settling_time": (0.02, 0.02)},
+    "MPC w0=4": {"tau_min": (0.1, 0.05), "tau_max": (0.05, 0.05), "settling_time": (0.01, 0.01)},
+    "LQ R=1": {"tau_min": (0.005, 0.02), "tau_max": (0.005, 0.1), "settling_time": (0.005, 0.005)},
+    "LQ R=1/100": {
+        "tau_min": (0.3, 0.05),
+        "tau_max": (0.005, 0.5),
+        "settling_time": (0.005, 0.005),
+    },
+    "LQ R=1/150": {"tau_min": (0.2, 0.3), "tau_max": (0.005, 1.0), "settling_time": (0.01, 0.01)},
+    "LQ R=1/200": {"tau_min": (0.5, 0.3), "tau_max": (0.01, 1.0), "settling_time": (0.01, 0.01)},
+}
+# Overshoot [rad] = D / 100. MPC rows print "0.5" for 0.00479 (rounding: 0.0005);
 # LQ rows print 13.56 for pi e^-pi = 0.13576 (the paper is 1.6e-4 low).
-OVERSHOOT_ATOL = 3e-4
+OVERSHOOT_ATOL = {"MPC": 5e-4, "LQ": 2e-4}
+IDS = list(TOLERANCES)
 
 
 @pytest.fixture(scope="module")
 def rows():
-    return reproduce_table1() + reproduce_table2()
+    rows = reproduce_table1() + reproduce_table2()
+    assert [r.trajectory.label for r in rows] == IDS  # the tolerance table's order
+    return rows
 
 
-def _ids():
-    return [f"MPC w0={r.w0:g}" for r in TABLE1] + [f"LQ R={r.R_label}" for r in TABLE2]
+@pytest.mark.parametrize("quantity", ["tau_min", "tau_max", "settling_time"])
+@pytest.mark.parametrize("i", range(8), ids=IDS)
+def test_entry_against_the_paper(rows, i, quantity):
+    ours = getattr(rows[i].metrics, quantity)
+    paper = getattr(rows[i].paper, quantity)
+    for joint, tol in enumerate(TOLERANCES[IDS[i]][quantity]):
+        np.testing.assert_allclose(ours[joint], paper[joint], rtol=0, atol=tol,
+                                   err_msg=f"{IDS[i]} {quantity} joint {joint + 1}")  # fmt: skip
 
 
-@pytest.mark.parametrize("i", range(8), ids=_ids())
-def test_torque_maxima(rows, i):
-    ours, paper = rows[i].metrics, rows[i].paper
-    np.testing.assert_allclose(ours.tau_max[0], paper.tau_max[0], atol=TAU1_MAX_ATOL)
-    np.testing.assert_allclose(ours.tau_max[1], paper.tau_max[1], rtol=TAU2_RTOL)
-
-
-@pytest.mark.parametrize("i", range(8), ids=_ids())
-def test_torque_minima(rows, i):
-    ours, paper = rows[i].metrics, rows[i].paper
-    np.testing.assert_allclose(ours.tau_min[0], paper.tau_min[0], rtol=TAU1_MIN_RTOL)
-    np.testing.assert_allclose(ours.tau_min[1], paper.tau_min[1], rtol=TAU2_RTOL)
-
-
-@pytest.mark.parametrize("i", range(8), ids=_ids())
-def test_settling_times(rows, i):
-    np.testing.assert_allclose(
-        rows[i].metrics.settling_time, rows[i].paper.settling_time, atol=SETTLING_ATOL
-    )
-
-
-@pytest.mark.parametrize("i", range(8), ids=_ids())
+@pytest.mark.parametrize("i", range(8), ids=IDS)
 def test_overshoots(rows, i):
+    atol = OVERSHOOT_ATOL[IDS[i].split()[0]]
     np.testing.assert_allclose(
-        rows[i].metrics.overshoot, rows[i].paper.overshoot, atol=OVERSHOOT_ATOL
+        rows[i].metrics.overshoot, rows[i].paper.overshoot, rtol=0, atol=atol
     )
 
 
 # ------------------------------------------------------ against closed forms
 # Our integration tolerance (rtol = atol = 1e-6) bounds these differences.
-@pytest.mark.parametrize("i", range(8), ids=_ids())
+@pytest.mark.parametrize("i", range(8), ids=IDS)
 def test_peak_torque_is_the_closed_form_torque_at_t0(rows, i):
     """At t = 0: tau1 = M11 v1 + M12 v2 + G1 = 3 k1 pi - k1 pi + 20 = 2 pi k1 + 20."""
     k1 = rows[i].parameters["k1"]
     np.testing.assert_allclose(rows[i].metrics.tau_max[0], 2 * np.pi * k1 + 20.0, atol=1e-9)
 
 
-@pytest.mark.parametrize("i", range(8), ids=_ids())
+@pytest.mark.parametrize("i", range(8), ids=IDS)
 def test_overshoot_and_settling_follow_the_second_order_error(rows, i):
     """e'' + k2 e' + k1 e = 0, e(0) = pi: overshoot pi exp(-pi zeta/sqrt(1-zeta^2)), and the
     last crossing of |e| = 0.05 found by root finding."""

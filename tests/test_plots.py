@@ -53,10 +53,10 @@ def _assert_line(ax, label, x, y):
 @pytest.mark.parametrize(
     ("plot", "column", "unit"),
     [
-        (plot_joint_angles, "q", "rad"),
-        (plot_torques, "tau", "N m"),
-        (plot_synthetic_controls, "v_cmd", "rad/s"),
-        (plot_errors, "error", "rad"),
+        (plot_joint_angles, "q", "[rad]"),
+        (plot_torques, "tau", "[N m]"),
+        (plot_synthetic_controls, "v_cmd", "[rad/s$^2$]"),
+        (plot_errors, "error", "[rad]"),
     ],
 )
 def test_time_series_draw_each_joint_of_both_runs(runs, plot, column, unit):
@@ -70,7 +70,7 @@ def test_time_series_draw_each_joint_of_both_runs(runs, plot, column, unit):
         assert full.get_linestyle() == "-"
         assert dotted.get_linestyle() == ":"
         assert full.get_color() != dotted.get_color()
-        assert unit in ax.get_ylabel()
+        assert ax.get_ylabel().endswith(unit), ax.get_ylabel()
         assert ax.get_legend() is not None
     assert "[s]" in axes[-1].get_xlabel()
 

@@ -343,3 +343,22 @@ def test_target_of_each_distinct_reference(robot):
     with MeshcatServer(port=0) as server:
         scene = build_replay_scene(server.visualizer(), runs, robot)
     np.testing.assert_allclose(scene.targets, [[1, 0, 1], [-1, 0, 1]], atol=1e-12)
+
+
+def test_replay_of_a_robot_with_meshes():
+    """UR5: each of its mesh visuals is embedded in the page (no file is referenced)."""
+    from controllers import PD, ComputedTorque
+    from twolink_pin import SimulationOptions, load_robot, simulate
+    from twolink_pin.replay import replay_page
+
+    ur5 = load_robot("ur5")
+    n_meshes = sum(1 for g in ur5.visual_model().geometryObjects if g.meshPath)
+    assert n_meshes >= 6
+    q0 = ur5.neutral()
+    traj = simulate(ur5, ComputedTorque(ur5, PD(25.0, 10.0)), q0 + 0.3, q0,
+                    options=SimulationOptions(duration=0.3, output_dt=0.01))  # fmt: skip
+    objects = _objects(_commands(replay_page([traj], robot=ur5)))
+    meshes = [o["object"] for o in objects.values() if o["object"]["type"] == "_meshfile_object"]
+    assert len(meshes) >= n_meshes
+    # The mesh data itself is in the page (Collada text), not a path to a file.
+    assert all(m["format"] == "dae" and len(m["data"]) > 1000 for m in meshes)

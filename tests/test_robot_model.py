@@ -141,3 +141,14 @@ def test_unknown_ee_frame():
 def test_bad_gravity(g):
     with pytest.raises(ParameterError, match="gravity"):
         load_two_link(gravity=g)
+
+
+def test_one_joint_model_batch_shapes():
+    """A locked joint leaves a 1-DOF model: batch results keep the (N, 1) shape."""
+    arm = RobotModel.from_urdf(TWO_LINK_URDF, locked_joints=["joint1"], validate=False)
+    assert arm.nq == arm.nv == 1 and arm.joint_names == ("joint2",)
+    q = np.linspace(-1, 1, 7).reshape(-1, 1)
+    batch = arm.inverse_dynamics_batch(q, np.ones_like(q), np.zeros_like(q))
+    assert batch.shape == (7, 1)
+    single = [arm.inverse_dynamics(qi, np.ones(1), np.zeros(1)) for qi in q]
+    np.testing.assert_allclose(batch, single, atol=1e-12)

@@ -6,7 +6,15 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from controllers import PD, AnalyticMPC, ComputedTorque, Controller, ControlOutput, LQRegulator
+from controllers import (
+    PD,
+    AnalyticMPC,
+    ComputedTorque,
+    ConstantReference,
+    Controller,
+    ControlOutput,
+    LQRegulator,
+)
 from twolink_pin import (
     IntegratorSettings,
     ParameterError,
@@ -260,3 +268,33 @@ def test_output_grid_and_shapes(paper_arm):
     np.testing.assert_allclose(np.diff(traj.t), 1e-3, rtol=1e-9)
     assert traj.q.shape == traj.v.shape == traj.tau.shape == traj.q_ref.shape == (501, 2)
     assert traj.ee.shape == (501, 3)
+
+
+def test_paper_run_matches_a_fixed_step_rk4_at_1khz(paper_arm):
+    """Third integrator: classical RK4, 1 ms steps, control law inside every stage."""
+    outer = LQRegulator(1 / 150)
+    ct = ComputedTorque(paper_arm, outer)
+    q0, q_ref = np.array([-np.pi / 2, np.pi / 2]), np.array([np.pi / 2, -np.pi / 2])
+    ref = ConstantReference(q_ref).sample(0.0)
+    ours = simulate(paper_arm, ct, q_ref, q0, options=SimulationOptions(duration=3.0))
+
+    def f(y):
+        q, v = y[:2], y[2:]
+        return np.concatenate([v, paper_arm.forward_dynamics(q, v, ct.torque(0.0, q, v, ref))])
+
+    dt, y = 1e-3, np.concatenate([q0, np.zeros(2)])
+    states = [y]
+    for _ in range(3000):
+        k1 = f(y)
+        k2 = f(y + dt / 2 * k1)
+        k3 = f(y + dt / 2 * k2)
+        k4 = f(y + dt * k3)
+        y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        states.append(y)
+    states = np.array(states)
+    np.testing.assert_allclose(ours.q, states[:, :2], atol=1e-5)
+    tau = np.array([ct.torque(0.0, s[:2], s[2:], ref) for s in states])
+    # Torque extremes (the quantities where the paper deviates by up to 3.7 %) agree to 0.01.
+    np.testing.assert_allclose(ours.tau.max(axis=0), tau.max(axis=0), atol=0.01)
+    np.testing.assert_allclose(ours.tau.min(axis=0), tau.min(axis=0), atol=0.01)
+    np.testing.assert_allclose(ours.tau.max(axis=0), [96.95, 22.27], atol=0.01)

@@ -303,7 +303,7 @@ class MeshcatServer:
         self.web_url: str = bridge.web_url
         self.zmq_url: str = bridge.zmq_url
         if self.port_note:
-            log.warning("Meshcat server: %s", self.port_note)
+            log.info("Meshcat server: %s", self.port_note)  # callers print it once
 
     # ------------------------------------------------------------- the thread
     def _serve(self, port: int) -> None:

@@ -29,6 +29,9 @@ from .trajectory import Trajectory
 
 Vector = NDArray[np.float64]
 
+# numpy >= 2 names the trapezoidal rule ``trapezoid``; numpy 1.x ``trapz``.
+_trapezoid = getattr(np, "trapezoid", None) or np.trapz  # noqa: NPY201
+
 #: Default settling band [rad]: Tables 1-2's "+-5 %" of one radian.
 DEFAULT_BAND: float = 0.05
 
@@ -123,10 +126,10 @@ def step_metrics(
         overshoot_pct_of_step=[
             100.0 * o / s if s > 0.0 else None for o, s in zip(over, step.tolist())
         ],
-        iae=np.trapezoid(np.abs(e), t, axis=0).tolist(),
-        ise=np.trapezoid(e**2, t, axis=0).tolist(),
-        effort=np.trapezoid(tau**2, t, axis=0).tolist(),
-        work=np.trapezoid(np.abs(tau * v), t, axis=0).tolist(),
+        iae=_trapezoid(np.abs(e), t, axis=0).tolist(),
+        ise=_trapezoid(e**2, t, axis=0).tolist(),
+        effort=_trapezoid(tau**2, t, axis=0).tolist(),
+        work=_trapezoid(np.abs(tau * v), t, axis=0).tolist(),
         peak_torque_fraction=[
             float(p / lim) if np.isfinite(lim) and lim > 0 else None
             for p, lim in zip(peak.tolist(), limits.tolist())

@@ -42,6 +42,7 @@ __all__ = [
     "ReplayScene",
     "build_replay_scene",
     "replay_html",
+    "replay_page",
     "serve_live",
 ]
 
@@ -109,6 +110,17 @@ def replay_html(
         raise OutputPathError(path, "it is a folder")
     if not folder.is_dir():
         raise OutputPathError(path, f"folder {folder} does not exist")
+    data = replay_page(trajectories, robot, speed=speed, fps=fps).encode("utf-8")
+    return atomic_write(path, lambda f: f.write(data))
+
+
+def replay_page(
+    trajectories: Trajectory | Sequence[Trajectory],
+    robot: RobotModel | None = None,
+    speed: float = 1.0,
+    fps: float = 30.0,
+) -> str:
+    """The self-contained HTML page of :func:`replay_html`, as a string (nothing is written)."""
     items = _as_list(trajectories)
     speed, fps = _check_rates(speed, fps)
     robot = _default_robot(robot)
@@ -122,9 +134,7 @@ def replay_html(
         _legend(scene) + "<script>viewer.gui.open(); viewer.gui.__folders.Scene.close();</script>"
     )
     cut = page.rfind("</body>")
-    page = page[:cut] + extra + page[cut:] if cut >= 0 else page + extra
-    data = page.encode("utf-8")
-    return atomic_write(path, lambda f: f.write(data))
+    return page[:cut] + extra + page[cut:] if cut >= 0 else page + extra
 
 
 # ------------------------------------------------------------------ live view

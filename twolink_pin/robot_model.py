@@ -364,7 +364,9 @@ class RobotModel:
         q, v, a = (np.ascontiguousarray(np.asarray(x, dtype=float).T) for x in (q, v, a))
         if q.shape[1] == 0:
             return np.zeros((0, self.nv))
-        return np.asarray(pin.rneaInParallel(2, self._model_pool(), q, v, a)).T.copy()
+        tau = np.asarray(pin.rneaInParallel(2, self._model_pool(), q, v, a))
+        # A one-joint model comes back as a vector: shape it (nv, N) before transposing.
+        return tau.reshape(self.nv, q.shape[1]).T.copy()
 
     def difference_batch(self, q0: Matrix, q1: Matrix) -> Matrix:
         """Row-wise :meth:`difference`."""

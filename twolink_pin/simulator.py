@@ -42,6 +42,10 @@ from .trajectory import Trajectory
 Vector = NDArray[np.float64]
 
 
+#: Largest number of recorded samples (10 million: 3 GB for a 7-DOF arm).
+MAX_SAMPLES: int = 10_000_000
+
+
 @dataclass(frozen=True)
 class SimulationOptions:
     """How to simulate.
@@ -71,6 +75,13 @@ class SimulationOptions:
         if self.output_dt > self.duration:
             raise ParameterError(
                 "output_dt", self.output_dt, f"at most the duration ({self.duration} s)"
+            )
+        if self.duration / self.output_dt > MAX_SAMPLES:
+            raise ParameterError(
+                "duration",
+                self.duration,
+                f"at most {MAX_SAMPLES:.0e} output samples: duration / output_dt "
+                f"= {self.duration / self.output_dt:.3g} (output_dt = {self.output_dt} s)",
             )
         if self.control_rate is not None:
             _positive("control_rate", self.control_rate, "Hz")

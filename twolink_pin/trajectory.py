@@ -135,30 +135,46 @@ class Trajectory:
             + ["ee_x", "ee_y", "ee_z"]
         )
 
-    def to_csv(self, path: str | Path) -> Path:
-        """Write the CSV form atomically and return the path."""
+    def csv_bytes(self) -> bytes:
+        """The CSV form (header and one row per sample, full precision)."""
         table = np.column_stack([self.t, self.q, self.v, self.tau, self.q_ref, self.ee])
         buffer = io.StringIO()
         buffer.write(",".join(self.csv_header()) + "\n")
         np.savetxt(buffer, table, delimiter=",", fmt="%.17g")
-        data = buffer.getvalue().encode()
+        return buffer.getvalue().encode()
+
+    def npz_bytes(self) -> bytes:
+        """The NPZ form: every field, the joint names and the label."""
+        fields = self._fields()
+        fields["joint_names"] = np.array(self.joint_names)
+        fields["label"] = np.array(self.label)
+        buffer = io.BytesIO()
+        np.savez(buffer, **fields)
+        return buffer.getvalue()
+
+    def file_bytes(self, path: str | Path) -> bytes:
+        """The CSV or NPZ form, chosen by the suffix of ``path``."""
+        suffix = Path(path).suffix.lower()
+        if suffix == ".csv":
+            return self.csv_bytes()
+        if suffix == ".npz":
+            return self.npz_bytes()
+        raise OutputPathError(path, f"unknown suffix '{suffix}': expected .csv or .npz")
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write the CSV form atomically and return the path."""
+        data = self.csv_bytes()
         return atomic_write(path, lambda f: f.write(data))
 
     def to_npz(self, path: str | Path) -> Path:
         """Write every field (NumPy ``.npz``) atomically and return the path."""
-        fields = self._fields()
-        fields["joint_names"] = np.array(self.joint_names)
-        fields["label"] = np.array(self.label)
-        return atomic_write(path, lambda f: np.savez(f, **fields))
+        data = self.npz_bytes()
+        return atomic_write(path, lambda f: f.write(data))
 
     def save(self, path: str | Path) -> Path:
         """Write CSV or NPZ according to the suffix."""
-        suffix = Path(path).suffix.lower()
-        if suffix == ".csv":
-            return self.to_csv(path)
-        if suffix == ".npz":
-            return self.to_npz(path)
-        raise OutputPathError(path, f"unknown suffix '{suffix}': expected .csv or .npz")
+        data = self.file_bytes(path)
+        return atomic_write(path, lambda f: f.write(data))
 
     @classmethod
     def from_csv(cls, path: str | Path, label: str | None = None) -> Trajectory:
@@ -291,6 +307,27 @@ def atomic_write(path: str | Path, write: Callable[[io.BufferedWriter], object])
     except BaseException:
         _remove(tmp)
         raise
+    return path
+
+
+def check_writable(path: str | Path) -> Path:
+    """Fail early, with :class:`OutputPathError`, when ``path`` cannot be written.
+
+    Creates and removes a temporary file in the target folder, so that a
+    read-only or special folder is caught before any work is done.
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise OutputPathError(path, "it is a folder")
+    if not folder.is_dir():
+        raise OutputPathError(path, f"folder {folder} does not exist")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as error:
+        raise OutputPathError(path, f"the folder is not writable ({error.strerror})") from error
+    os.close(fd)
+    _remove(tmp)
     return path
 
 

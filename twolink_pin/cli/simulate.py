@@ -16,11 +16,13 @@ from ..metrics import DEFAULT_BAND, StepMetrics, step_metrics
 from ..paper import Q0, Q_REF, SECTION5_R, SECTION5_W0, ZETA
 from ..robot_model import RobotModel
 from ..simulator import SimulationOptions, simulate
-from ..trajectory import Trajectory
+from ..trajectory import Trajectory, atomic_write, check_writable
 from ._args import UsageError, number, one_or_list
 
 #: Default duration of ``simulate`` [s].
 DEFAULT_DURATION = 10.0
+#: Period of the recorded samples [s].
+DEFAULT_OUTPUT_DT = 1e-3
 
 
 def add_simulate(sub) -> None:
@@ -119,6 +121,8 @@ def run_simulate(args) -> int:
         )
     options = SimulationOptions(
         duration=args.duration,
+        # One sample per millisecond, or two samples for runs shorter than that.
+        output_dt=min(DEFAULT_OUTPUT_DT, args.duration) if args.duration > 0 else 1.0,
         control_rate=args.control_rate,
         torque_limits=saturation_limits(args, robot),
     )
@@ -126,6 +130,23 @@ def run_simulate(args) -> int:
     traj = simulate(robot, controller, q_ref, q0, options=options, label=args.controller)
     metrics = step_metrics(traj, band=args.settling_band, torque_limits=robot.torque_limits)
     report = controller_report(args.controller, outer, robot.nv)
+    # Every output is made in memory first, then written (temporary file and
+    # rename), and only then is anything printed: an error leaves nothing behind.
+    outputs: list[tuple[Path, bytes]] = []
+    if args.save is not None:
+        outputs.append((args.save, traj.file_bytes(args.save)))
+    if args.html is not None:
+        from ..replay import replay_page
+
+        outputs.append((args.html, replay_page([traj], robot=robot).encode("utf-8")))
+    written = []
+    try:
+        for path, data in outputs:
+            written.append(atomic_write(path, lambda f, data=data: f.write(data)))
+    except BaseException:
+        for path in written:
+            path.unlink(missing_ok=True)
+        raise
     if args.format == "json":
         doc = {
             "robot": robot_dict(robot, traj),
@@ -135,12 +156,6 @@ def run_simulate(args) -> int:
         print(json.dumps(doc, indent=2))
     else:
         print(format_run(robot, report, metrics, traj, options))
-    if args.save is not None:
-        traj.save(args.save)
-    if args.html is not None:
-        from ..replay import replay_html
-
-        replay_html([traj], args.html, robot=robot)
     return 0
 
 
@@ -229,7 +244,11 @@ def default_qref(robot: RobotModel, q0: np.ndarray) -> np.ndarray:
 
 
 def _is_paper_arm(robot: RobotModel) -> bool:
-    return robot.urdf_path is not None and robot.urdf_path.resolve() == TWO_LINK_URDF.resolve()
+    return (
+        robot.urdf_path is not None
+        and robot.urdf_path.resolve() == TWO_LINK_URDF.resolve()
+        and not robot.locked_joints  # the paper's q0 has one value per joint of the full arm
+    )
 
 
 def build_outer_loop(args) -> LinearOuterLoop:
@@ -314,11 +333,7 @@ def check_output_file(path: Path, suffixes: tuple[str, ...]) -> None:
         raise OutputPathError(
             path, f"unknown suffix '{path.suffix}': expected {' or '.join(suffixes)}"
         )
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise OutputPathError(path, f"folder {folder} does not exist")
-    if path.is_dir():
-        raise OutputPathError(path, "it is a folder")
+    check_writable(path)
 
 
 # ----------------------------------------------------------------- printing
