@@ -18,10 +18,7 @@ URDF with other masses) gives a model mismatch.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -31,12 +28,20 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import ParameterError, UrdfError, UrdfNotFoundError
+from .model_loading import (
+    ExtraFrame,
+    add_frame,
+    body_name,
+    captured_stderr,
+    choose_ee_frame,
+    first_line,
+    frame_names,
+    has_massive_descendant,
+    lock_joints,
+)
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
-
-#: Frame names tried, in order, when no end-effector frame is given.
-DEFAULT_EE_FRAMES: tuple[str, ...] = ("ee", "tool0", "ee_link", "end_effector", "tcp")
 
 
 @dataclass(frozen=True)
@@ -56,27 +61,6 @@ class JointInfo:
     nv: int
     idx_q: int
     idx_v: int
-
-
-@dataclass(frozen=True)
-class ExtraFrame:
-    """A frame to add to a model when it is loaded (e.g. a tool tip the URDF lacks).
-
-    Attributes:
-        name: the new frame's name (must not exist yet).
-        parent: the frame it is attached to (a link or joint frame of the URDF).
-        translation: its position in the parent frame [m], 3 values.
-    """
-
-    name: str
-    parent: str
-    translation: tuple[float, float, float]
-
-    def __post_init__(self) -> None:
-        t = np.asarray(self.translation, dtype=float).reshape(-1)
-        if t.size != 3 or not np.all(np.isfinite(t)):
-            raise ParameterError("translation", self.translation, "3 finite numbers [m]")
-        object.__setattr__(self, "translation", tuple(float(x) for x in t))
 
 
 class RobotModel:
@@ -117,7 +101,7 @@ class RobotModel:
         self.locked_joints = tuple(locked_joints)
         self._full_model = full_model if full_model is not None else model
         self._lock_configuration = lock_configuration
-        self.ee_frame = _choose_ee_frame(model, ee_frame, urdf_path)
+        self.ee_frame = choose_ee_frame(model, ee_frame, urdf_path)
         self.ee_frame_id = model.getFrameId(self.ee_frame)
         # Continuous joints have nq = 2, nv = 1: the configuration is not a vector space.
         self.is_euclidean = model.nq == model.nv
@@ -174,20 +158,20 @@ class RobotModel:
             from .urdf_check import validate_urdf
 
             validate_urdf(path, locked_joints=locked)
-        with _captured_stderr() as captured:
+        with captured_stderr() as captured:
             try:
                 full = pin.buildModelFromUrdf(str(path))
                 error = None
             except (RuntimeError, ValueError) as caught:
                 error = caught
         if error is not None:
-            detail = _first_line(captured()) or _first_line(str(error)) or "parse error"
+            detail = first_line(captured()) or first_line(str(error)) or "parse error"
             raise UrdfError(path, f"Pinocchio cannot parse it ({detail})") from error
         if full.nv == 0:
             raise UrdfError(path, "it has no movable joint")
         for frame in extra_frames:
-            _add_frame(full, frame, path)
-        model, q_lock = _lock(full, locked, path, lock_values or {})
+            add_frame(full, frame, path)
+        model, q_lock = lock_joints(full, locked, path, lock_values or {})
         robot = cls(
             model,
             urdf_path=path,
@@ -210,8 +194,8 @@ class RobotModel:
         if eig.min() > 1e-12 * max(1.0, eig.max()):
             return
         for j in range(1, self.model.njoints):
-            if self.model.inertias[j].mass <= 0.0 and not _has_massive_descendant(self.model, j):
-                link = _body_name(self.model, j)
+            if self.model.inertias[j].mass <= 0.0 and not has_massive_descendant(self.model, j):
+                link = body_name(self.model, j)
                 raise UrdfError(
                     self.urdf_path,
                     f"the mass matrix is singular: link '{link}' (moved by joint "
@@ -424,113 +408,6 @@ class RobotModel:
         )
 
 
-# ---------------------------------------------------------------------- helpers
-def frame_names(model: pin.Model) -> list[str]:
-    """Names of the frames of a model, universe excluded."""
-    return [f.name for f in model.frames][1:]
-
-
 def _check_gravity(gravity: float) -> None:
     if not (isinstance(gravity, (int, float)) and math.isfinite(gravity) and gravity >= 0.0):
         raise ParameterError("gravity", gravity, "a finite number >= 0 [m/s^2]")
-
-
-def _lock(
-    full: pin.Model, names: list[str], path: Path, values: Mapping[str, float]
-) -> tuple[pin.Model, Vector | None]:
-    movable = [full.names[j] for j in range(1, full.njoints) if full.joints[j].nv > 0]
-    for name in values:
-        if name not in names:
-            raise ParameterError("lock_values", name, f"one of the locked joints {names}")
-    if not names:
-        return full, None
-    ids = []
-    dq = np.zeros(full.nv)
-    for name in names:
-        if not full.existJointName(name):
-            raise UrdfError(path, f"no joint named '{name}' to lock; joints: {movable}")
-        jid = full.getJointId(name)
-        ids.append(jid)
-        if name in values:
-            if full.joints[jid].nv != 1:
-                raise ParameterError("lock_values", name, "a joint with one degree of freedom")
-            dq[full.joints[jid].idx_v] = float(values[name])
-    q_lock = pin.integrate(full, pin.neutral(full), dq)
-    if len(ids) == len(movable):
-        raise UrdfError(path, f"locking {names} leaves no movable joint")
-    return pin.buildReducedModel(full, ids, q_lock), q_lock
-
-
-def _add_frame(model: pin.Model, frame: ExtraFrame, path: Path) -> None:
-    """Append an operational frame (the caller then creates a new data buffer)."""
-    if model.existFrame(frame.name):
-        raise UrdfError(path, f"cannot add frame '{frame.name}': a frame of that name exists")
-    if not model.existFrame(frame.parent):
-        raise ParameterError(
-            "parent", frame.parent, f"a frame of {path}: one of {frame_names(model)}"
-        )
-    parent_id = model.getFrameId(frame.parent)
-    parent = model.frames[parent_id]
-    placement = parent.placement * pin.SE3(np.eye(3), np.array(frame.translation))
-    model.addFrame(
-        pin.Frame(frame.name, parent.parentJoint, parent_id, placement, pin.FrameType.OP_FRAME)
-    )
-
-
-@contextmanager
-def _captured_stderr() -> Iterator[Callable[[], str]]:
-    """Redirect the process's stderr (file descriptor 2) into a buffer for the block.
-
-    Pinocchio's URDF parser (urdfdom) prints its diagnostics on the C stderr;
-    they are captured here so that the CLI can report one line.
-    """
-    text: list[str] = []
-    try:
-        saved = os.dup(2)
-    except OSError:  # pragma: no cover - no stderr at all
-        yield lambda: ""
-        return
-    with tempfile.TemporaryFile() as buffer:
-        os.dup2(buffer.fileno(), 2)
-        try:
-            yield lambda: "".join(text)
-        finally:
-            os.dup2(saved, 2)
-            os.close(saved)
-            buffer.seek(0)
-            text.append(buffer.read().decode("utf-8", "replace"))
-
-
-def _first_line(text: str) -> str:
-    """The first non-empty line, without urdfdom's ``Error:`` prefix."""
-    for line in text.splitlines():
-        line = line.strip()
-        if line.startswith("Error:"):
-            line = line[len("Error:") :].strip()
-        if line and not line.startswith("at line"):
-            return line
-    return ""
-
-
-def _choose_ee_frame(model: pin.Model, requested: str | None, path: Path | None) -> str:
-    names = frame_names(model)
-    if requested is not None:
-        if not model.existFrame(requested):
-            raise ParameterError("ee_frame", requested, f"a frame of {path}: one of {names}")
-        return requested
-    for candidate in DEFAULT_EE_FRAMES:
-        if model.existFrame(candidate):
-            return candidate
-    # The last frame attached to the deepest movable joint: the tip of the chain.
-    last_joint = max(range(1, model.njoints), key=lambda j: (len(model.supports[j]), j))
-    on_last = [f.name for f in model.frames if f.parentJoint == last_joint]
-    return on_last[-1] if on_last else names[-1]
-
-
-def _has_massive_descendant(model: pin.Model, joint: int) -> bool:
-    return any(model.inertias[k].mass > 0.0 for k in model.subtrees[joint] if k != joint)
-
-
-def _body_name(model: pin.Model, joint: int) -> str:
-    bodies = [f.name for f in model.frames if f.parentJoint == joint and f.type == pin.BODY]
-    return bodies[0] if bodies else model.names[joint]

@@ -1,0 +1,156 @@
+"""Building the Pinocchio model of a URDF: the steps behind ``RobotModel.from_urdf``.
+
+- the parser's diagnostics, printed by urdfdom on the C-level stderr, are
+  captured so that a failure becomes one line (:func:`captured_stderr`);
+- frames the URDF lacks (a tool tip) are added (:class:`ExtraFrame`);
+- joints the user does not control are locked at given values with
+  ``pin.buildReducedModel`` (:func:`lock_joints`);
+- the end-effector frame is chosen (:func:`choose_ee_frame`).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from .exceptions import ParameterError, UrdfError
+
+Vector = NDArray[np.float64]
+
+#: Frame names tried, in order, when no end-effector frame is given.
+DEFAULT_EE_FRAMES: tuple[str, ...] = ("ee", "tool0", "ee_link", "end_effector", "tcp")
+
+
+@dataclass(frozen=True)
+class ExtraFrame:
+    """A frame to add to a model when it is loaded (e.g. a tool tip the URDF lacks).
+
+    Attributes:
+        name: the new frame's name (must not exist yet).
+        parent: the frame it is attached to (a link or joint frame of the URDF).
+        translation: its position in the parent frame [m], 3 values.
+    """
+
+    name: str
+    parent: str
+    translation: tuple[float, float, float]
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.translation, dtype=float).reshape(-1)
+        if t.size != 3 or not np.all(np.isfinite(t)):
+            raise ParameterError("translation", self.translation, "3 finite numbers [m]")
+        object.__setattr__(self, "translation", tuple(float(x) for x in t))
+
+
+def frame_names(model: pin.Model) -> list[str]:
+    """Names of the frames of a model, universe excluded."""
+    return [f.name for f in model.frames][1:]
+
+
+def lock_joints(
+    full: pin.Model, names: list[str], path: Path, values: Mapping[str, float]
+) -> tuple[pin.Model, Vector | None]:
+    movable = [full.names[j] for j in range(1, full.njoints) if full.joints[j].nv > 0]
+    for name in values:
+        if name not in names:
+            raise ParameterError("lock_values", name, f"one of the locked joints {names}")
+    if not names:
+        return full, None
+    ids = []
+    dq = np.zeros(full.nv)
+    for name in names:
+        if not full.existJointName(name):
+            raise UrdfError(path, f"no joint named '{name}' to lock; joints: {movable}")
+        jid = full.getJointId(name)
+        ids.append(jid)
+        if name in values:
+            if full.joints[jid].nv != 1:
+                raise ParameterError("lock_values", name, "a joint with one degree of freedom")
+            dq[full.joints[jid].idx_v] = float(values[name])
+    q_lock = pin.integrate(full, pin.neutral(full), dq)
+    if len(ids) == len(movable):
+        raise UrdfError(path, f"locking {names} leaves no movable joint")
+    return pin.buildReducedModel(full, ids, q_lock), q_lock
+
+
+def add_frame(model: pin.Model, frame: ExtraFrame, path: Path) -> None:
+    """Append an operational frame (the caller then creates a new data buffer)."""
+    if model.existFrame(frame.name):
+        raise UrdfError(path, f"cannot add frame '{frame.name}': a frame of that name exists")
+    if not model.existFrame(frame.parent):
+        raise ParameterError(
+            "parent", frame.parent, f"a frame of {path}: one of {frame_names(model)}"
+        )
+    parent_id = model.getFrameId(frame.parent)
+    parent = model.frames[parent_id]
+    placement = parent.placement * pin.SE3(np.eye(3), np.array(frame.translation))
+    model.addFrame(
+        pin.Frame(frame.name, parent.parentJoint, parent_id, placement, pin.FrameType.OP_FRAME)
+    )
+
+
+@contextmanager
+def captured_stderr() -> Iterator[Callable[[], str]]:
+    """Redirect the process's stderr (file descriptor 2) into a buffer for the block.
+
+    Pinocchio's URDF parser (urdfdom) prints its diagnostics on the C stderr;
+    they are captured here so that the CLI can report one line.
+    """
+    text: list[str] = []
+    try:
+        saved = os.dup(2)
+    except OSError:  # pragma: no cover - no stderr at all
+        yield lambda: ""
+        return
+    with tempfile.TemporaryFile() as buffer:
+        os.dup2(buffer.fileno(), 2)
+        try:
+            yield lambda: "".join(text)
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            buffer.seek(0)
+            text.append(buffer.read().decode("utf-8", "replace"))
+
+
+def first_line(text: str) -> str:
+    """The first non-empty line, without urdfdom's ``Error:`` prefix."""
+    for line in text.splitlines():
+        line = line.strip()
+        if line.startswith("Error:"):
+            line = line[len("Error:") :].strip()
+        if line and not line.startswith("at line"):
+            return line
+    return ""
+
+
+def choose_ee_frame(model: pin.Model, requested: str | None, path: Path | None) -> str:
+    names = frame_names(model)
+    if requested is not None:
+        if not model.existFrame(requested):
+            raise ParameterError("ee_frame", requested, f"a frame of {path}: one of {names}")
+        return requested
+    for candidate in DEFAULT_EE_FRAMES:
+        if model.existFrame(candidate):
+            return candidate
+    # The last frame attached to the deepest movable joint: the tip of the chain.
+    last_joint = max(range(1, model.njoints), key=lambda j: (len(model.supports[j]), j))
+    on_last = [f.name for f in model.frames if f.parentJoint == last_joint]
+    return on_last[-1] if on_last else names[-1]
+
+
+def has_massive_descendant(model: pin.Model, joint: int) -> bool:
+    return any(model.inertias[k].mass > 0.0 for k in model.subtrees[joint] if k != joint)
+
+
+def body_name(model: pin.Model, joint: int) -> str:
+    bodies = [f.name for f in model.frames if f.parentJoint == joint and f.type == pin.BODY]
+    return bodies[0] if bodies else model.names[joint]
