@@ -29,7 +29,7 @@ import pinocchio as pin
 
 from controllers import AnalyticMPC, ComputedTorque, ControllerError
 from twolink_pin import SimulationOptions, TwoLinkPinError, simulate, step_metrics
-from twolink_pin.cli.simulate import format_metrics_table
+from twolink_pin.metrics import metrics_table
 from twolink_pin.robots import load_robot
 
 #: Initial and reference joint angles [rad].
@@ -68,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         metrics = step_metrics(traj, torque_limits=robot.torque_limits)
         print(f"{name}: nq = {robot.nq}, nv = {robot.nv}, end effector {robot.ee_frame}")
-        print("\n".join(format_metrics_table(robot.joint_names, metrics)))
+        print(metrics_table(metrics, robot.joint_names))
         # The integral of the joint velocity: how far each joint really went.
         travelled = np.sum(0.5 * (traj.v[1:] + traj.v[:-1]) * np.diff(traj.t)[:, None], axis=0)
         final = pin.difference(robot.model, traj.q[-1], q_ref)

@@ -20,60 +20,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-import numpy as np
-
-from controllers import AnalyticMPC, ComputedTorque, ControllerError, LQRegulator
-from twolink_pin import SimulationOptions, TwoLinkPinError, simulate, step_metrics
-from twolink_pin.cli.simulate import format_metrics_table
-from twolink_pin.robots import default_q0, default_qref, load_robot, robot_spec
-
-ROBOT = "ur5"
-
-
-def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=4.0, help="simulated time [s]")
-    parser.add_argument("--controller", choices=("mpc", "lq"), default="mpc")
-    parser.add_argument("--w0", type=float, default=3.5, help="MPC natural frequency [rad/s]")
-    parser.add_argument("--zeta", type=float, default=0.9, help="MPC damping [-]")
-    parser.add_argument("--R", type=float, default=1 / 150, help="LQ control weight")
-    parser.add_argument("--saturate", action="store_true", help="clip torques to URDF limits")
-    parser.add_argument("--html", metavar="OUT.html", help="write a Meshcat replay")
-    parser.add_argument("--headless", action="store_true", help="accepted; no browser is opened")
-    return parser.parse_args(argv)
+from arm_step import add_arguments, run  # examples/arm_step.py, beside this script
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parse_args(argv)
-    try:
-        robot = load_robot(ROBOT)
-        spec = robot_spec(ROBOT)
-        q0 = default_q0(spec, robot)
-        q_ref = default_qref(spec, robot, q0)
-        if args.controller == "mpc":
-            outer = AnalyticMPC.from_damping(zeta=args.zeta, w0=args.w0)
-        else:
-            outer = LQRegulator(args.R)
-        options = SimulationOptions(
-            duration=args.duration, torque_limits=robot.torque_limits if args.saturate else None
-        )
-        traj = simulate(
-            robot, ComputedTorque(robot, outer), q_ref, q0, options=options, label=args.controller
-        )
-        metrics = step_metrics(traj, torque_limits=robot.torque_limits)
-        print(f"{ROBOT}: {robot.nv} joints, end effector {robot.ee_frame}, {args.controller}")
-        print("\n".join(format_metrics_table(robot.joint_names, metrics)))
-        move = traj.ee[-1] - traj.ee[0]
-        print(f"end effector moved by {np.round(move, 4).tolist()} m")
-        print(f"max |final error| = {np.max(np.abs(traj.error[-1])):.2e} rad")
-        if args.html:
-            from twolink_pin.replay import replay_html
-
-            print(f"wrote {replay_html([traj], args.html, robot=robot)}")
-    except (TwoLinkPinError, ControllerError) as error:
-        print(f"{ROBOT}_step: error: {error}", file=sys.stderr)
-        return 2
-    return 0
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    return run("ur5", parser.parse_args(argv))
 
 
 if __name__ == "__main__":

@@ -8,26 +8,10 @@ import sys
 
 import numpy as np
 import pytest
+from _cli import assert_user_error, run
 
 from twolink_pin import Trajectory
-from twolink_pin.cli import main
 from twolink_pin.paper import TABLE1, TABLE2
-
-
-def run(capsys, *argv):
-    status = main(list(argv))
-    out, err = capsys.readouterr()
-    return status, out, err
-
-
-def assert_user_error(status, err, *fragments):
-    assert status == 2
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert lines[0].startswith("twolink-pin"), err
-    assert "Traceback" not in err
-    for fragment in fragments:
-        assert fragment in lines[0], (fragment, lines[0])
 
 
 def test_reproduce_json(capsys):

@@ -8,9 +8,9 @@ import sys
 
 import numpy as np
 import pytest
+from _cli import assert_user_error, run
 
 from twolink_pin import RobotModel, Trajectory
-from twolink_pin.cli import main
 from twolink_pin.robots import load_robot, robot_files, robot_names
 
 #: Recorded end-effector positions against forward kinematics of the recorded q [m].
@@ -24,22 +24,6 @@ UR5_JOINTS = (
     "shoulder_pan_joint, shoulder_lift_joint, elbow_joint, wrist_1_joint, wrist_2_joint, "
     "wrist_3_joint"
 )
-
-
-def run(capsys, *argv):
-    status = main(list(argv))
-    out, err = capsys.readouterr()
-    return status, out, err
-
-
-def assert_user_error(status, err, *fragments):
-    assert status == 2
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert lines[0].startswith("twolink-pin"), err
-    assert "Traceback" not in err
-    for fragment in fragments:
-        assert fragment in lines[0], (fragment, lines[0])
 
 
 # ------------------------------------------------------------------ success

@@ -20,6 +20,7 @@ CASES = [
     ("panda_step.py", ["panda_joint6"], ["--lock", "panda_joint7"]),
     ("double_pendulum.py", ["joint1", "joint2"], []),
     ("double_pendulum.py", ["joint1", "joint2"], ["--revolute"]),
+    ("arm_step.py", ["shoulder_pan_joint"], ["--robot", "ur10"]),
 ]
 
 
@@ -49,7 +50,9 @@ def test_every_example_has_a_docstring_main_and_argparse():
     for path in scripts:
         text = path.read_text()
         assert text.startswith('"""'), path
-        assert "def main(" in text and "argparse" in text and "--headless" in text, path
+        assert "def main(" in text and "argparse" in text, path
+        usage = run_example(path.name, "--help")
+        assert usage.returncode == 0 and "--headless" in usage.stdout, path
 
 
 def test_continuous_pendulum_example_goes_the_short_way():

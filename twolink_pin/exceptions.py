@@ -10,25 +10,24 @@ from __future__ import annotations
 
 from typing import Any
 
+from controllers.exceptions import InvalidParameterError
+
 
 class TwoLinkPinError(Exception):
     """Root of every error raised by twolink_pin."""
 
 
-class ParameterError(TwoLinkPinError, ValueError):
+class ParameterError(TwoLinkPinError, InvalidParameterError):
     """A parameter has a value outside what is accepted.
+
+    The same error as :class:`controllers.InvalidParameterError` (so either
+    ``except`` clause catches it), raised by this package.
 
     Attributes:
         name: the parameter, as the user spelled it (``"--w0"``, ``"q0"``).
         value: the offending value.
         expected: what would have been accepted, in words.
     """
-
-    def __init__(self, name: str, value: Any, expected: str) -> None:
-        self.name = name
-        self.value = value
-        self.expected = expected
-        super().__init__(f"{name} = {value!r} is invalid: expected {expected}")
 
 
 class UrdfError(TwoLinkPinError, ValueError):

@@ -19,6 +19,7 @@ Conventions follow the paper's tables (see shared NOTES):
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -136,3 +137,27 @@ def step_metrics(
         ],
         band=float(band),
     )
+
+
+def metrics_table(m: StepMetrics, joint_names: Sequence[str]) -> str:
+    """The per-joint metrics as a text table (header, units, one line per joint).
+
+    ``peak/lim`` is ``max |tau| / effort limit`` (``-`` where the URDF gives none).
+    """
+    width = max(12, max((len(n) for n in joint_names), default=0) + 2)
+    lines = [
+        f"{'joint':<{width}}{'tau_min':>10}{'tau_max':>10}{'t_settle':>10}{'overshoot':>11}"
+        f"{'IAE':>9}{'ISE':>9}{'effort':>10}{'work':>9}{'peak/lim':>10}",
+        f"{'':<{width}}{'[N m]':>10}{'[N m]':>10}{'[s]':>10}{'[rad]':>11}"
+        f"{'[rad s]':>9}{'[rad2 s]':>9}{'[N2m2s]':>10}{'[J]':>9}{'[-]':>10}",
+    ]
+    for j, name in enumerate(joint_names):
+        ts = m.settling_time[j]
+        frac = m.peak_torque_fraction[j]
+        lines.append(
+            f"{name:<{width}}{m.tau_min[j]:>10.3f}{m.tau_max[j]:>10.3f}"
+            f"{('never' if ts is None else f'{ts:.3f}'):>10}{m.overshoot[j]:>11.4f}"
+            f"{m.iae[j]:>9.3f}{m.ise[j]:>9.3f}{m.effort[j]:>10.1f}{m.work[j]:>9.2f}"
+            f"{('-' if frac is None else f'{frac:.3f}'):>10}"
+        )
+    return "\n".join(lines)

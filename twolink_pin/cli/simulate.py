@@ -12,7 +12,7 @@ from controllers import PD, AnalyticMPC, ComputedTorque, LinearOuterLoop, LQRegu
 from .. import robots
 from ..assets import TWO_LINK_URDF
 from ..exceptions import OutputPathError
-from ..metrics import DEFAULT_BAND, StepMetrics, step_metrics
+from ..metrics import DEFAULT_BAND, StepMetrics, metrics_table, step_metrics
 from ..paper import Q0, Q_REF, SECTION5_R, SECTION5_W0, ZETA
 from ..robot_model import RobotModel
 from ..simulator import SimulationOptions, simulate
@@ -352,34 +352,10 @@ def format_run(
         f"q_ref = {_fmt_list(robot.joint_values(traj.q_ref[0]).tolist())}",
         "",
     ]
-    lines += format_metrics_table(traj.joint_names, m)
+    lines += metrics_table(m, traj.joint_names).splitlines()
     if options.torque_limits is not None:
         lines.append("applied torques clipped to the URDF effort limits (--saturate)")
     return "\n".join(lines)
-
-
-def format_metrics_table(joint_names, m: StepMetrics) -> list[str]:
-    """The per-joint metrics table (header, units, one line per joint).
-
-    ``peak/lim`` is ``max |tau| / effort limit`` (``-`` where the URDF gives none).
-    """
-    width = max(12, max((len(n) for n in joint_names), default=0) + 2)
-    lines = [
-        f"{'joint':<{width}}{'tau_min':>10}{'tau_max':>10}{'t_settle':>10}{'overshoot':>11}"
-        f"{'IAE':>9}{'ISE':>9}{'effort':>10}{'work':>9}{'peak/lim':>10}",
-        f"{'':<{width}}{'[N m]':>10}{'[N m]':>10}{'[s]':>10}{'[rad]':>11}"
-        f"{'[rad s]':>9}{'[rad2 s]':>9}{'[N2m2s]':>10}{'[J]':>9}{'[-]':>10}",
-    ]
-    for j, name in enumerate(joint_names):
-        ts = m.settling_time[j]
-        frac = m.peak_torque_fraction[j]
-        lines.append(
-            f"{name:<{width}}{m.tau_min[j]:>10.3f}{m.tau_max[j]:>10.3f}"
-            f"{('never' if ts is None else f'{ts:.3f}'):>10}{m.overshoot[j]:>11.4f}"
-            f"{m.iae[j]:>9.3f}{m.ise[j]:>9.3f}{m.effort[j]:>10.1f}{m.work[j]:>9.2f}"
-            f"{('-' if frac is None else f'{frac:.3f}'):>10}"
-        )
-    return lines
 
 
 def _fmt_list(values) -> str:
