@@ -225,17 +225,10 @@ def test_output_path_errors_leave_nothing(tmp_path, runs):
     assert os.listdir(tmp_path) == []
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root can write into a read-only folder")
-def test_read_only_folder_is_an_output_path_error(tmp_path, runs):
-    folder = tmp_path / "ro"
-    folder.mkdir()
-    folder.chmod(0o500)
-    try:
-        with pytest.raises(OutputPathError):
-            replay_html(runs, folder / "replay.html")
-        assert os.listdir(folder) == []
-    finally:
-        folder.chmod(0o700)
+def test_unwritable_folder_is_an_output_path_error(runs):
+    """/proc takes no new files, even from root (CI runs as root: chmod would not do)."""
+    with pytest.raises(OutputPathError, match="/proc/replay.html"):
+        replay_html(runs, "/proc/replay.html")
 
 
 def test_failure_while_writing_keeps_the_old_file(tmp_path, runs, monkeypatch):
