@@ -264,6 +264,29 @@ def plot_end_effector(
 
 
 # ---------------------------------------------------------------------- files
+def render_paper_figures(
+    mpc: Trajectory,
+    lq: Trajectory,
+    *,
+    robot: RobotModel | None = None,
+    dpi: int = DPI,
+) -> dict[str, bytes]:
+    """Figures 3-7 rendered in memory: ``{file name: PNG bytes}`` (:data:`FIGURE_FILES`)."""
+    figures = (
+        lambda: plot_end_effector(mpc, lq, robot=robot),
+        lambda: plot_joint_angles(mpc, lq),
+        lambda: plot_torques(mpc, lq),
+        lambda: plot_synthetic_controls(mpc, lq),
+        lambda: plot_errors(mpc, lq),
+    )
+    out = {}
+    for name, make in zip(FIGURE_FILES, figures, strict=True):
+        buffer = io.BytesIO()
+        make().savefig(buffer, format="png", dpi=dpi)
+        out[name] = buffer.getvalue()
+    return out
+
+
 def save_paper_figures(
     mpc: Trajectory,
     lq: Trajectory,
@@ -274,9 +297,9 @@ def save_paper_figures(
 ) -> list[Path]:
     """Write Figures 3-7 as PNG files (:data:`FIGURE_FILES`) into ``out_dir``.
 
-    The folder is created if needed. Each file is rendered in memory and then
-    written atomically (temporary file + rename): a failure leaves no partial
-    file.
+    The folder is created if needed. All five are rendered in memory first,
+    then each is written atomically (temporary file + rename): a failure leaves
+    no partial file.
 
     Returns:
         The paths written, in the order of :data:`FIGURE_FILES`.
@@ -291,17 +314,5 @@ def save_paper_figures(
         raise OutputPathError(out, error.strerror or str(error)) from error
     if not out.is_dir():
         raise OutputPathError(out, "it is not a folder")
-    figures = (
-        lambda: plot_end_effector(mpc, lq, robot=robot),
-        lambda: plot_joint_angles(mpc, lq),
-        lambda: plot_torques(mpc, lq),
-        lambda: plot_synthetic_controls(mpc, lq),
-        lambda: plot_errors(mpc, lq),
-    )
-    written = []
-    for name, make in zip(FIGURE_FILES, figures, strict=True):
-        buffer = io.BytesIO()
-        make().savefig(buffer, format="png", dpi=dpi)
-        png = buffer.getvalue()
-        written.append(atomic_write(out / name, lambda f, png=png: f.write(png)))
-    return written
+    pngs = render_paper_figures(mpc, lq, robot=robot, dpi=dpi)
+    return [atomic_write(out / name, lambda f, png=png: f.write(png)) for name, png in pngs.items()]

@@ -46,25 +46,19 @@ def write_paper_outputs(
 ) -> list[Path]:
     """Write the figures, trajectories, metrics and replay; return the paths.
 
-    ``speed`` is checked first, so that a bad value leaves no file behind (not
-    the figures and CSVs of a set whose replay then cannot be written).
+    Every file is made in memory first and only then written (each through a
+    temporary file and a rename), so that a failure while making them leaves
+    nothing in ``out``.
     """
-    from ..plots import save_paper_figures
-    from ..replay import replay_html
+    from ..plots import render_paper_figures
+    from ..replay import replay_page
 
-    if (
-        isinstance(speed, bool)
-        or not isinstance(speed, (int, float))
-        or not (math.isfinite(speed) and speed > 0.0)
-    ):
-        raise ParameterError("--speed", speed, "a finite number > 0 (1 = real time)")
+    if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
+        raise ParameterError("--speed", speed, "a finite number > 0")
     mpc_row, lq_row = section5_rows(table1, table2)
     mpc = mpc_row.trajectory.with_label("MPC")
     lq = lq_row.trajectory.with_label("LQ")
     robot = paper_robot()
-    written = list(save_paper_figures(mpc, lq, out, robot=robot))
-    written.append(mpc.to_csv(out / "mpc.csv"))
-    written.append(lq.to_csv(out / "lq.csv"))
     doc = {
         "scenario": {
             "gravity": robot.gravity,
@@ -80,7 +74,11 @@ def write_paper_outputs(
         "table1": [r.as_dict() for r in table1],
         "table2": [r.as_dict() for r in table2],
     }
-    text = (json.dumps(doc, indent=2) + "\n").encode()
-    written.append(atomic_write(out / "metrics.json", lambda f: f.write(text)))
-    written.append(replay_html([mpc, lq], out / "replay.html", robot=robot, speed=speed))
-    return written
+    files = dict(render_paper_figures(mpc, lq, robot=robot))
+    files["mpc.csv"] = mpc.csv_bytes()
+    files["lq.csv"] = lq.csv_bytes()
+    files["metrics.json"] = (json.dumps(doc, indent=2) + "\n").encode()
+    files["replay.html"] = replay_page([mpc, lq], robot=robot, speed=speed).encode("utf-8")
+    return [
+        atomic_write(out / name, lambda f, data=data: f.write(data)) for name, data in files.items()
+    ]
