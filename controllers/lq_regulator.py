@@ -44,7 +44,7 @@ def riccati_solution(R: float, Q: ArrayLike = PAPER_Q) -> Matrix:
             semi-definite 2x2 matrix, or ``Q[0, 0] = 0`` (the position error is
             then not penalized and no stabilizing solution exists).
     """
-    R = float(positive_array("R", R, "(rad/s^2)^-2"))
+    R = float(positive_array("R", R, "s^4"))
     Q = check_state_weight(Q)
     try:
         P = scipy.linalg.solve_continuous_are(A, B, Q, np.array([[R]]))
@@ -57,7 +57,7 @@ def riccati_solution(R: float, Q: ArrayLike = PAPER_Q) -> Matrix:
 
 def closed_form_solution(R: float) -> Matrix:
     """Eq. (36): ``P`` for ``Q = diag(1, 0)``."""
-    R = float(positive_array("R", R, "(rad/s^2)^-2"))
+    R = float(positive_array("R", R, "s^4"))
     return np.array(
         [
             [np.sqrt(2.0) * R**0.25, np.sqrt(R)],
@@ -89,7 +89,8 @@ class LQRegulator(LinearOuterLoop):
     """LQ optimal outer loop ``v = k1 e + k2 de`` with ``[k1, k2] = R^-1 B^T P`` (Eq. 37).
 
     Args:
-        R: control weight, a scalar or one value per joint (> 0).
+        R: control weight [s^4] (the cost ``z^T Q z + R v*^2`` adds rad^2 to
+            ``R`` (rad/s^2)^2), a scalar or one value per joint (> 0).
         Q: state weight, a 2x2 positive semi-definite matrix with ``Q[0,0] > 0``
             shared by all joints (default: the paper's ``diag(1, 0)``).
 
@@ -98,7 +99,7 @@ class LQRegulator(LinearOuterLoop):
     """
 
     def __init__(self, R: ArrayLike, Q: ArrayLike = PAPER_Q) -> None:
-        self.R = positive_array("R", R, "(rad/s^2)^-2")
+        self.R = positive_array("R", R, "s^4")
         self.Q = check_state_weight(Q)
         self.P = np.array([riccati_solution(r, self.Q) for r in np.atleast_1d(self.R)])
         K = np.array([(B.T @ P)[0] / r for P, r in zip(self.P, np.atleast_1d(self.R))])
@@ -110,7 +111,7 @@ class LQRegulator(LinearOuterLoop):
     @staticmethod
     def closed_form_gains(R: ArrayLike) -> tuple[Vector, Vector]:
         """``(k1, k2) = (R^-1/2, sqrt(2) R^-1/4)``: Eq. (37) with Eq. (36)."""
-        R = positive_array("R", R, "(rad/s^2)^-2")
+        R = positive_array("R", R, "s^4")
         return R**-0.5, np.sqrt(2.0) * R**-0.25
 
     def describe(self) -> dict:

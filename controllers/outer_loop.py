@@ -5,7 +5,9 @@ After computed torque (Guechi et al., Eq. 8) each joint is a double integrator
 from the tangent-space error ``e = q_d (-) q`` [rad], the velocity error
 ``de = qd_d - qd`` [rad/s] and the reference acceleration ``a_d`` [rad/s^2].
 
-Every outer loop of the paper is, in the end, the PD law of Eq. (11)
+Every outer loop of the paper is, in the end, the PD law of Eq. (11); with
+the reference acceleration as a feed-forward term (the generalization of
+Eqs. 11 and 17 to moving references) it reads
 
 .. math::
 

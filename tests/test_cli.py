@@ -58,18 +58,39 @@ def test_simulate_json_and_save(capsys, tmp_path):
 
 
 @pytest.mark.parametrize(
-    "argv",
+    "argv,gains",
     [
-        ["--controller", "mpc", "--h", "0.1961", "--rho", "0.0312"],
-        ["--controller", "pd", "--kp", "12.25", "--kd", "7"],
-        ["--controller", "mpc", "--w0", "3.5", "2", "--zeta", "0.9"],
-        ["--q0", "0", "0", "--qref", "0.5", "-0.3", "--control-rate", "500", "--duration", "3"],
+        # --h/--rho: Eq. (16) gives k1 = 2/(h^2 + 4 rho), k2 = (2h^2 + 4rho)/(h^3 + 4 rho h).
+        (["--controller", "mpc", "--h", "0.1961", "--rho", "0.0312"], ([12.25] * 2, [6.30] * 2)),
+        (["--controller", "pd", "--kp", "12.25", "--kd", "7"], ([12.25] * 2, [7.0] * 2)),
+        (["--controller", "pd", "--w0", "2", "--zeta", "0.5"], ([4.0] * 2, [2.0] * 2)),
+        (["--controller", "mpc", "--w0", "3.5", "2", "--zeta", "0.9"], ([12.25, 4.0], [6.3, 3.6])),
+        (["--controller", "lq", "--R", "1", "1/100"], ([1.0, 10.0], [2**0.5, 2**0.5 * 10**0.5])),
     ],
 )
-def test_simulate_variants(capsys, argv):
-    status, out, _ = run(capsys, "simulate", *argv, "--duration", "3")
+def test_simulate_tunings_reach_the_controller(capsys, argv, gains):
+    status, out, _ = run(capsys, "simulate", *argv, "--duration", "8", "--format", "json")
     assert status == 0
-    assert "joint1" in out and "joint2" in out
+    doc = json.loads(out)
+    np.testing.assert_allclose(doc["controller"]["k1"], gains[0], rtol=2e-3)
+    np.testing.assert_allclose(doc["controller"]["k2"], gains[1], rtol=2e-3)
+    # Faster gains settle sooner: the run used them, not only the report.
+    ts = doc["metrics"]["settling_time"]
+    if gains[0][0] != gains[0][1]:
+        assert (ts[0] < ts[1]) == (gains[0][0] > gains[0][1])
+
+
+def test_simulate_control_rate_and_initial_state(capsys):
+    argv = ["--q0", "0", "0", "--qref", "0.5", "-0.3", "--duration", "3"]
+    status, out, _ = run(capsys, "simulate", *argv, "--control-rate", "50")
+    assert status == 0
+    assert "control 50 Hz (ZOH)" in out and "q0 = [0, 0]" in out and "q_ref = [0.5, -0.3]" in out
+    sampled = json.loads(
+        run(capsys, "simulate", *argv, "--control-rate", "50", "--format", "json")[1]
+    )
+    continuous = json.loads(run(capsys, "simulate", *argv, "--format", "json")[1])
+    # A 50 Hz hold changes the run (the peak torque at t = 0 is the same in both).
+    assert sampled["metrics"]["effort"] != pytest.approx(continuous["metrics"]["effort"], rel=1e-3)
 
 
 def test_simulate_npz(capsys, tmp_path):
@@ -203,3 +224,19 @@ def test_runs_shorter_than_one_sample_period(capsys):
 def test_absurd_duration_is_refused_before_allocating(capsys):
     status, _, err = run(capsys, "simulate", "--duration", "1e9")
     assert_user_error(status, err, "duration", "output samples")
+
+
+def test_replay_of_an_npz(capsys, tmp_path):
+    npz = tmp_path / "run.npz"
+    assert run(capsys, "simulate", "--duration", "1", "--save", str(npz))[0] == 0
+    status, _, _ = run(capsys, "replay", str(npz), "--html", str(tmp_path / "r.html"))
+    assert status == 0 and (tmp_path / "r.html").stat().st_size > 0
+
+
+@pytest.mark.parametrize("value", ["-1e-1", "-2.5E+0", "-.5"])
+def test_negative_numbers_in_any_notation(capsys, value):
+    status, out, _ = run(
+        capsys, "simulate", "--qref", value, "0", "--duration", "1", "--format", "json"
+    )
+    assert status == 0, value
+    assert json.loads(out)["robot"]["q_ref"][0] == pytest.approx(float(value))

@@ -65,3 +65,24 @@ def test_batch_equals_single_evaluations():
         out = ct.compute(0.0, q[i], v[i], ReferenceSample(qr[i], np.zeros(2), np.zeros(2)))
         np.testing.assert_allclose(tau[i], out.tau, rtol=1e-12)
         np.testing.assert_allclose(v_cmd[i], out.v_cmd, rtol=1e-12)
+
+
+def test_reference_velocity_and_acceleration_enter_the_law():
+    """v = a_d + k1 (q_d - q) + k2 (qd_d - qd): every term counts."""
+    arm = ClosedFormArm()
+    outer = PD(kp=[4.0, 9.0], kd=[3.0, 5.0])
+    ct = ComputedTorque(arm, outer)
+    q, v = np.array([0.2, -0.3]), np.array([0.5, 1.0])
+    ref = ReferenceSample(q=np.array([0.4, 0.1]), v=np.array([1.5, -2.0]), a=np.array([0.7, 3.0]))
+    out = ct.compute(0.0, q, v, ref)
+    expected = ref.a + outer.k1 * (ref.q - q) + outer.k2 * (ref.v - v)
+    np.testing.assert_allclose(out.v_cmd, expected, rtol=1e-14)
+    np.testing.assert_allclose(ct.torque(0.0, q, v, ref), out.tau, rtol=1e-14)
+    zeros = np.zeros((1, 2))
+    tau, v_cmd = ct.compute_batch(
+        np.zeros(1), q[None], v[None], ref.q[None], ref.v[None], ref.a[None]
+    )
+    np.testing.assert_allclose(v_cmd[0], expected, rtol=1e-14)
+    assert not np.allclose(
+        ct.compute_batch(np.zeros(1), q[None], v[None], ref.q[None], zeros, zeros)[1], v_cmd
+    )

@@ -72,6 +72,9 @@ def test_step_metrics_integrals_and_direction():
     np.testing.assert_allclose(m.iae, [1 - np.exp(-2), 2 * (1 - np.exp(-2))], rtol=1e-6)
     np.testing.assert_allclose(m.ise, [(1 - np.exp(-4)) / 2, 2 * (1 - np.exp(-4))], rtol=1e-6)
     np.testing.assert_allclose(m.effort, [2.0, 18.0], rtol=1e-9)
+    np.testing.assert_allclose(m.max_error, [1.0, 2.0], rtol=1e-12)  # e(0)
+    rms = np.sqrt((1 - np.exp(-4)) / 4)  # sqrt(mean(e^-2t)) over [0, 2]
+    np.testing.assert_allclose(m.rms_error, [rms, 2 * rms], rtol=2e-3)
     np.testing.assert_allclose(m.work, [1 - np.exp(-2), 6 * (1 - np.exp(-2))], rtol=1e-6)
     assert m.overshoot == [0.0, 0.0]
     np.testing.assert_allclose(m.overshoot_pct_of_step, [0.0, 0.0])

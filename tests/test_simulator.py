@@ -14,6 +14,7 @@ from controllers import (
     Controller,
     ControlOutput,
     LQRegulator,
+    QuinticReference,
 )
 from twolink_pin import (
     IntegratorSettings,
@@ -66,18 +67,17 @@ def test_exact_model_gives_the_analytic_second_order_response(paper_arm, outer):
         q_ref,
         q0,
         v0,
-        SimulationOptions(duration=4.0, output_dt=0.01, integrator=TIGHT),
+        SimulationOptions(duration=4.0, output_dt=1e-3, integrator=TIGHT),
     )
     assert np.abs(traj.v[:, 1] + traj.v[:, 0]).max() > 1.0  # off the line qd2 = -qd1
     k1, k2 = outer.gains(2)
     for j in range(2):
         expected = second_order_error(traj.t, q_ref[j] - q0[j], -v0[j], k1[j], k2[j])
         np.testing.assert_allclose(traj.error[:, j], expected, atol=ANALYTIC_ATOL)
-    # The synthetic control is what the double integrator received: ABA(q, v, tau) = v_cmd.
-    qdd = np.array(
-        [paper_arm.forward_dynamics(q, v, tau) for q, v, tau in zip(traj.q, traj.v, traj.tau)]
-    )
-    np.testing.assert_allclose(qdd, traj.v_cmd, atol=1e-8)
+    # The recorded synthetic control is the acceleration the plant really had:
+    # central differences of the recorded velocity (O(dt^2) = 1e-4 here).
+    qdd = (traj.v[2:] - traj.v[:-2]) / (traj.t[2:, None] - traj.t[:-2, None])
+    np.testing.assert_allclose(qdd, traj.v_cmd[1:-1], atol=2e-3)
 
 
 def test_paper_run_matches_scipy_dop853(paper_arm):
@@ -298,3 +298,74 @@ def test_paper_run_matches_a_fixed_step_rk4_at_1khz(paper_arm):
     np.testing.assert_allclose(ours.tau.max(axis=0), tau.max(axis=0), atol=0.01)
     np.testing.assert_allclose(ours.tau.min(axis=0), tau.min(axis=0), atol=0.01)
     np.testing.assert_allclose(ours.tau.max(axis=0), [96.95, 22.27], atol=0.01)
+
+
+def test_moving_reference_is_tracked_exactly_with_feedforward(paper_arm):
+    """A quintic blend: with v = a_d + k1 e + k2 de and an exact model, e stays 0."""
+    q0, q1 = np.array([-0.5, 1.0]), np.array([1.2, -0.4])
+    ref = QuinticReference(q0, q1, duration=2.0)
+    ct = ComputedTorque(paper_arm, PD(kp=12.25, kd=6.3))
+    traj = simulate(
+        paper_arm, ct, ref, q0, options=SimulationOptions(duration=3.0, integrator=TIGHT)
+    )
+    assert np.abs(traj.q[-1] - traj.q[0]).min() > 1.0  # it moved
+    np.testing.assert_allclose(traj.error, 0.0, atol=1e-8)
+    # Without the reference velocity and acceleration the same loop lags behind.
+    lagging = ComputedTorque(paper_arm, PD(kp=12.25, kd=6.3))
+    stepped = simulate(paper_arm, lagging, ConstantReference(q1), q0,
+                       options=SimulationOptions(duration=3.0))  # fmt: skip
+    assert np.abs(stepped.error).max() > 0.5
+
+
+class ClippingInside(Controller):
+    """The saturation done by the controller itself: the reference for the simulator's."""
+
+    def __init__(self, inner, limit):
+        self.inner, self.limit = inner, limit
+
+    def compute(self, t, q, v, ref):
+        out = self.inner.compute(t, q, v, ref)
+        return ControlOutput(np.clip(out.tau, -self.limit, self.limit), out.v_cmd)
+
+
+def test_saturation_acts_on_the_torque_the_plant_receives(paper_arm):
+    ct = ComputedTorque(paper_arm, LQRegulator(1 / 200))
+    q0, q_ref = np.array([-np.pi / 2, np.pi / 2]), np.array([np.pi / 2, -np.pi / 2])
+    options = SimulationOptions(duration=3.0, integrator=TIGHT)
+    by_simulator = simulate(paper_arm, ct, q_ref, q0, options=SimulationOptions(
+        duration=3.0, integrator=TIGHT, torque_limits=100.0))  # fmt: skip
+    by_controller = simulate(paper_arm, ClippingInside(ct, 100.0), q_ref, q0, options=options)
+    np.testing.assert_allclose(by_simulator.q, by_controller.q, atol=1e-9)
+    np.testing.assert_allclose(by_simulator.tau, by_controller.tau, atol=1e-9)
+    # The recorded torque drives the recorded motion: ABA of it is the velocity's slope.
+    qdd = np.array(
+        [
+            paper_arm.forward_dynamics(*x)
+            for x in zip(by_simulator.q, by_simulator.v, by_simulator.tau)
+        ]
+    )
+    slope = (by_simulator.v[2:] - by_simulator.v[:-2]) / 2e-3
+    clipped = np.abs(by_simulator.tau[:, 0]) >= 100.0 - 1e-9
+    # Samples inside a saturated stretch (the central difference must not straddle its ends).
+    saturated = clipped[:-2] & clipped[1:-1] & clipped[2:]
+    assert saturated.sum() > 10
+    np.testing.assert_allclose(slope[saturated], qdd[1:-1][saturated], atol=5e-3)
+
+
+def test_controller_model_of_another_robot_is_refused(paper_arm):
+    from twolink_pin import load_robot
+
+    ur5 = load_robot("ur5")
+    with pytest.raises(ParameterError, match="controller model"):
+        simulate(paper_arm, ComputedTorque(ur5, PD(1.0, 1.0)), [0.0, 0.0], [0.0, 0.0])
+
+
+def test_reference_of_the_wrong_size_is_refused(paper_arm):
+    ref = QuinticReference([0.0, 0.0, 0.0], [1.0, 1.0, 1.0], 1.0)
+    with pytest.raises(ParameterError, match="q_ref"):
+        simulate(paper_arm, ZeroTorque(), ref, [0.0, 0.0])
+
+
+def test_too_many_control_periods_are_refused():
+    with pytest.raises(ParameterError, match="control periods"):
+        SimulationOptions(duration=10.0, control_rate=1e6)

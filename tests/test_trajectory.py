@@ -70,7 +70,11 @@ def test_bad_output_paths(traj, tmp_path, name, reason):
         ("a,b,c\n1,2,3\n", "unexpected columns"),
         ("t,q1,v1,tau1,qref1,ee_x,ee_y,ee_z\n", "no data rows"),
         ("t,q1,v1,tau1,qref1,ee_x,ee_y,ee_z\n0,1,2,3,x,5,6,7\n", "numeric"),
-        ("t,q1,v1,tau1,qref1,ee_x,ee_y,ee_z\n0,nan,2,3,4,5,6,7\n", "NaN"),
+        ("t,q1,v1,tau1,qref1,ee_x,ee_y,ee_z\n0,nan,2,3,4,5,6,7\n", "row 1, column q1 holds nan"),
+        (
+            "t,q1,v1,tau1,qref1,ee_x,ee_y,ee_z\n0,1,2,3,4,5,6,7\n1,1,2,3\n",
+            "data row 2 has 4 values, expected 8",
+        ),
         ("t,q1,v1,tau1,qref1,ee_x,ee_y,ee_z\n0,1,2,3,4,5,6,7\n0,1,2,3,4,5,6,7\n", "increasing"),
     ],
 )
@@ -85,3 +89,30 @@ def test_bad_csv_files(tmp_path, text, reason):
 def test_missing_file(tmp_path):
     with pytest.raises(TrajectoryFileError, match="no such file"):
         Trajectory.load(tmp_path / "nope.csv")
+
+
+def test_npz_errors_name_the_file(traj, tmp_path):
+    good = traj.to_npz(tmp_path / "good.npz")
+    truncated = tmp_path / "truncated.npz"
+    truncated.write_bytes(good.read_bytes()[:1000])
+    with pytest.raises(TrajectoryFileError, match="truncated.npz: not a valid .npz"):
+        Trajectory.load(truncated)
+    fields = {k: getattr(traj, k) for k in ("t", "q", "v", "tau", "v_cmd", "q_ref", "ee", "error")}
+    cases = {
+        "narrow_ref.npz": ({"q_ref": traj.q_ref[:, :1]}, "q_ref has 1 columns, expected 2"),
+        "reversed.npz": ({"t": traj.t[::-1]}, "not strictly increasing"),
+        "ee2.npz": ({"ee": traj.ee[:, :2]}, "ee has 2 columns, expected 3"),
+        "t2d.npz": ({"t": np.column_stack([traj.t, traj.t])}, "t must be a non-empty vector"),
+        "nan.npz": ({"q": np.where(np.arange(50)[:, None] == 7, np.nan, traj.q)}, "row 7"),
+    }
+    for name, (change, reason) in cases.items():
+        path = tmp_path / name
+        np.savez(path, **{**fields, **change})
+        with pytest.raises(TrajectoryFileError, match=reason) as info:
+            Trajectory.load(path)
+        assert name in str(info.value)
+
+
+def test_folder_is_not_a_trajectory(tmp_path):
+    with pytest.raises(TrajectoryFileError, match="it is a folder"):
+        Trajectory.load(tmp_path)

@@ -11,6 +11,8 @@ Conventions follow the paper's tables (see shared NOTES):
   direction of the step (``max(0, max_t(-sign(e(0)) e(t)))``); the tables'
   "D (%)" is ``100 * overshoot`` (per cent of one radian).
   ``overshoot_pct_of_step`` is the same as a percentage of ``|e(0)|``.
+- ``max_error = max |e|`` and ``rms_error`` [rad]: the tracking errors, the
+  measures that matter when the reference moves (a step's are set by ``e(0)``).
 - ``iae = int |e| dt`` [rad s], ``ise = int e^2 dt`` [rad^2 s],
   ``effort = int tau^2 dt`` [N^2 m^2 s], ``work = int |tau qd| dt`` [J]
   (trapezoidal rule on the samples).
@@ -46,6 +48,7 @@ class StepMetrics:
         settling_time: see module docstring [s]; ``None`` if not settled.
         overshoot: past the reference in the step's direction [rad].
         overshoot_pct_of_step: overshoot as % of the step; ``None`` for a zero step.
+        max_error, rms_error: tracking errors [rad].
         iae, ise, effort, work: integrals, see module docstring.
         peak_torque_fraction: ``max |tau| / limit`` per joint, ``None`` where no
             limit is known (or no limits were given).
@@ -57,6 +60,8 @@ class StepMetrics:
     settling_time: list[float | None]
     overshoot: list[float]
     overshoot_pct_of_step: list[float | None]
+    max_error: list[float]
+    rms_error: list[float]
     iae: list[float]
     ise: list[float]
     effort: list[float]
@@ -127,6 +132,8 @@ def step_metrics(
         overshoot_pct_of_step=[
             100.0 * o / s if s > 0.0 else None for o, s in zip(over, step.tolist())
         ],
+        max_error=np.max(np.abs(e), axis=0).tolist(),
+        rms_error=np.sqrt(np.mean(e**2, axis=0)).tolist(),
         iae=_trapezoid(np.abs(e), t, axis=0).tolist(),
         ise=_trapezoid(e**2, t, axis=0).tolist(),
         effort=_trapezoid(tau**2, t, axis=0).tolist(),

@@ -50,6 +50,12 @@ class ExtraFrame:
         object.__setattr__(self, "translation", tuple(float(x) for x in t))
 
 
+def link_frame_names(model: pin.Model) -> list[str]:
+    """Names of the frames an end effector can be: links (BODY) and added tool frames."""
+    kinds = (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
+    return [f.name for f in model.frames if f.type in kinds and f.name != "universe"]
+
+
 def frame_names(model: pin.Model) -> list[str]:
     """Names of the frames of a model, universe excluded."""
     return [f.name for f in model.frames][1:]
@@ -133,10 +139,12 @@ def first_line(text: str) -> str:
 
 
 def choose_ee_frame(model: pin.Model, requested: str | None, path: Path | None) -> str:
-    names = frame_names(model)
+    names = link_frame_names(model)
     if requested is not None:
         if not model.existFrame(requested):
-            raise ParameterError("ee_frame", requested, f"a frame of {path}: one of {names}")
+            raise ParameterError(
+                "ee_frame", requested, f"a link or tool frame of {path}: one of {names}"
+            )
         return requested
     for candidate in DEFAULT_EE_FRAMES:
         if model.existFrame(candidate):

@@ -150,6 +150,8 @@ class RobotModel:
             ParameterError: ``gravity`` is not a finite non-negative number.
         """
         path = Path(path)
+        if path.is_dir():
+            raise UrdfError(path, "it is a folder, expected a .urdf file")
         if not path.is_file():
             raise UrdfNotFoundError(path)
         _check_gravity(gravity)
@@ -311,7 +313,12 @@ class RobotModel:
         return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
 
     def coriolis(self, q: Vector, v: Vector) -> Vector:
-        """``C(q, v)`` [N m]: Coriolis and centrifugal torques (the vector of Eq. 6)."""
+        """``C(q, v)`` [N m]: Coriolis and centrifugal torques.
+
+        The correct vector, the one derived from the kinetic energy (Eq. 2); the
+        vector printed in Eq. (6) differs from it unless ``qd2 = -qd1`` (see
+        :mod:`twolink_pin.closed_form`).
+        """
         return self.nonlinear_effects(q, v) - self.gravity_torque(q)
 
     def inverse_dynamics(self, q: Vector, v: Vector, a: Vector) -> Vector:

@@ -44,6 +44,8 @@ Vector = NDArray[np.float64]
 
 #: Largest number of recorded samples (10 million: 3 GB for a 7-DOF arm).
 MAX_SAMPLES: int = 10_000_000
+#: Largest number of zero-order-hold periods in one run (about 20 s of work).
+MAX_CONTROL_PERIODS: int = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -85,6 +87,14 @@ class SimulationOptions:
             )
         if self.control_rate is not None:
             _positive("control_rate", self.control_rate, "Hz")
+            periods = self.duration * self.control_rate
+            if periods > MAX_CONTROL_PERIODS:
+                raise ParameterError(
+                    "control_rate",
+                    self.control_rate,
+                    f"at most {MAX_CONTROL_PERIODS:.0e} control periods in the run: "
+                    f"duration x control_rate = {periods:.3g} (each period costs ~20 us of Python)",
+                )
         if self.torque_limits is not None:
             lim = np.asarray(self.torque_limits, dtype=float)
             if lim.ndim > 1 or np.any(np.isnan(lim)) or np.any(lim <= 0):
@@ -129,7 +139,11 @@ def simulate(
     v0 = np.zeros(nv) if v0 is None else _vector("v0", v0, nv, plant)
     if not isinstance(reference, Reference):
         reference = ConstantReference(_vector("q_ref", reference, nq, plant), nv=nv)
-    _vector("q_ref", reference.sample(0.0).q, nq, plant)
+    first = reference.sample(0.0)
+    _vector("q_ref", first.q, nq, plant)
+    _vector("reference velocity", first.v, nv, plant)
+    _vector("reference acceleration", first.a, nv, plant)
+    _check_controller_model(controller, plant)
     if options.control_rate is None and not controller.stateless:
         raise ParameterError(
             "control_rate",
@@ -245,6 +259,21 @@ def _simulate_sampled(
         k_out = j
     index = np.minimum((t_out / period + 1e-9).astype(int), n_periods - 1)
     return Q, V, held_tau[index], held_v[index]
+
+
+def _check_controller_model(controller: Controller, plant: RobotModel) -> None:
+    """A controller's own model (``controller.model``, if any) must be the plant's size."""
+    model = getattr(controller, "model", None)
+    if model is None:
+        return
+    sizes = (getattr(model, "nq", None), getattr(model, "nv", None))
+    if sizes != (plant.nq, plant.nv):
+        raise ParameterError(
+            "controller model",
+            f"nq = {sizes[0]}, nv = {sizes[1]}",
+            f"the plant's sizes nq = {plant.nq}, nv = {plant.nv} "
+            f"(joints: {', '.join(plant.joint_names)})",
+        )
 
 
 def _positive(name: str, value: float | None, unit: str) -> None:

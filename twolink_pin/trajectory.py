@@ -14,8 +14,10 @@ from __future__ import annotations
 import csv
 import io
 import os
+import re
 import tempfile
 import warnings
+import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -61,28 +63,51 @@ class Trajectory:
     label: str = ""
 
     def __post_init__(self) -> None:
+        source = self.label or "<trajectory>"
         t = np.asarray(self.t, dtype=float)
-        n = t.shape[0]
-        for name in ("q", "v", "tau", "v_cmd", "q_ref", "ee"):
-            arr = np.atleast_2d(np.asarray(getattr(self, name), dtype=float))
-            if arr.shape[0] != n:
-                raise TrajectoryFileError(
-                    self.label or "<trajectory>", f"{name} has {arr.shape[0]} rows, t has {n}"
-                )
-            object.__setattr__(self, name, arr)
+        if t.ndim != 1 or t.size == 0:
+            raise TrajectoryFileError(source, f"t must be a non-empty vector, got shape {t.shape}")
+        if not np.all(np.isfinite(t)):
+            raise TrajectoryFileError(source, f"t holds NaN or inf (first at row {_first_bad(t)})")
+        if t.size > 1 and np.any(np.diff(t) <= 0):
+            row = int(np.argmax(np.diff(t) <= 0)) + 1
+            raise TrajectoryFileError(source, f"t is not strictly increasing (row {row})")
+        n = t.size
         object.__setattr__(self, "t", t)
-        if self.error is None:
-            if self.q.shape[1] != self.v.shape[1]:
+        for name in ("q", "v", "tau", "v_cmd", "q_ref", "ee"):
+            object.__setattr__(self, name, _rows(source, name, getattr(self, name), n))
+        nq, nv = self.q.shape[1], self.v.shape[1]
+        expected = {"q_ref": nq, "tau": nv, "v_cmd": nv, "ee": 3}
+        for name, cols in expected.items():
+            got = getattr(self, name).shape[1]
+            if got != cols:
+                raise TrajectoryFileError(source, f"{name} has {got} columns, expected {cols}")
+        for name in ("q", "v", "q_ref"):
+            arr = getattr(self, name)
+            if not np.all(np.isfinite(arr)):
                 raise TrajectoryFileError(
-                    self.label or "<trajectory>",
-                    "error must be given for continuous joints (nq != nv)",
+                    source, f"{name} holds NaN or inf (first at row {_first_bad(arr)})"
+                )
+        if self.error is None:
+            if nq != nv:
+                raise TrajectoryFileError(
+                    source, "error must be given for continuous joints (nq != nv)"
                 )
             object.__setattr__(self, "error", self.q_ref - self.q)
         else:
-            object.__setattr__(self, "error", np.asarray(self.error, dtype=float))
+            error = _rows(source, "error", self.error, n)
+            if error.shape[1] != nv:
+                raise TrajectoryFileError(
+                    source, f"error has {error.shape[1]} columns, expected {nv}"
+                )
+            object.__setattr__(self, "error", error)
         if not self.joint_names:
-            names = tuple(f"joint{i + 1}" for i in range(self.v.shape[1]))
+            names = tuple(f"joint{i + 1}" for i in range(nv))
             object.__setattr__(self, "joint_names", names)
+        elif len(self.joint_names) != nv:
+            raise TrajectoryFileError(
+                source, f"{len(self.joint_names)} joint names for {nv} joints"
+            )
 
     # ---------------------------------------------------------------- shape
     @property
@@ -215,15 +240,19 @@ class Trajectory:
             reason = f"cannot read it ({error.strerror or error})"
             raise TrajectoryFileError(path, reason) from error
         except (ValueError, UnicodeDecodeError) as error:
-            raise TrajectoryFileError(path, f"not a numeric CSV table ({error})") from error
+            raise TrajectoryFileError(path, _csv_reason(error, len(expected))) from None
         if table.shape[0] == 0:
             raise TrajectoryFileError(path, "it has no data rows")
         if table.shape[1] != len(expected):
             raise TrajectoryFileError(
                 path, f"rows have {table.shape[1]} values, expected {len(expected)}"
             )
-        if not np.all(np.isfinite(table[:, : 1 + 2 * nq + 2 * nv + nq])):
-            raise TrajectoryFileError(path, "it holds NaN or infinite values")
+        numeric = table[:, : 1 + 2 * nq + 2 * nv + nq]  # t, q, v, tau, qref
+        if not np.all(np.isfinite(numeric)):
+            row, col = np.argwhere(~np.isfinite(numeric))[0]
+            raise TrajectoryFileError(
+                path, f"data row {row + 1}, column {expected[col]} holds {numeric[row, col]}"
+            )
         if np.any(np.diff(table[:, 0]) <= 0):
             raise TrajectoryFileError(path, "column t is not strictly increasing")
         c = np.cumsum([1, nq, nv, nv, nq])
@@ -234,17 +263,20 @@ class Trajectory:
             table[:, c[3] : c[4]],
         )
         error = q_ref - q if nq == nv else np.full((len(table), nv), np.nan)
-        return cls(
-            t=table[:, 0],
-            q=q,
-            v=v,
-            tau=tau,
-            v_cmd=np.full_like(v, np.nan),
-            q_ref=q_ref,
-            ee=table[:, c[4] :],
-            error=error,
-            label=path.stem if label is None else label,
-        )
+        try:
+            return cls(
+                t=table[:, 0],
+                q=q,
+                v=v,
+                tau=tau,
+                v_cmd=np.full_like(v, np.nan),
+                q_ref=q_ref,
+                ee=table[:, c[4] :],
+                error=error,
+                label=path.stem if label is None else label,
+            )
+        except TrajectoryFileError as error:
+            raise TrajectoryFileError(path, error.reason) from None
 
     @classmethod
     def from_npz(cls, path: str | Path) -> Trajectory:
@@ -258,21 +290,57 @@ class Trajectory:
                 kw = {k: z[k] for k in ("t", "q", "v", "tau", "v_cmd", "q_ref", "ee", "error")}
                 names = tuple(str(n) for n in z["joint_names"]) if "joint_names" in z.files else ()
                 label = str(z["label"]) if "label" in z.files else path.stem
+        except TrajectoryFileError:
+            raise
         except OSError as error:
             raise TrajectoryFileError(path, f"cannot read it ({error})") from error
-        except ValueError as error:
+        except (ValueError, EOFError, KeyError, zipfile.BadZipFile) as error:
             raise TrajectoryFileError(path, f"not a valid .npz file ({error})") from error
-        return cls(**kw, joint_names=names, label=label)
+        try:
+            return cls(**kw, joint_names=names, label=label)
+        except TrajectoryFileError as error:
+            raise TrajectoryFileError(path, error.reason) from None
 
     @classmethod
     def load(cls, path: str | Path) -> Trajectory:
         """Read a CSV or NPZ trajectory according to its suffix."""
         path = Path(path)
+        if path.is_dir():
+            raise TrajectoryFileError(path, "it is a folder, expected a .csv or .npz file")
         if not path.is_file():
             raise TrajectoryFileError(path, "no such file")
         if path.suffix.lower() == ".npz":
             return cls.from_npz(path)
         return cls.from_csv(path)
+
+
+def _csv_reason(error: Exception, n_columns: int) -> str:
+    """numpy's loadtxt message in the project's words (without its advice)."""
+    text = str(error)
+    changed = re.search(r"columns changed from (\d+) to (\d+) at row (\d+)", text)
+    if changed:
+        row = int(changed.group(3))  # numpy counts data rows from 1 (after skiprows)
+        return f"data row {row} has {changed.group(2)} values, expected {n_columns}"
+    return f"not a numeric CSV table ({text.split(';')[0]})"
+
+
+def _rows(source: str, name: str, value, n: int) -> Array:
+    """``value`` as an ``(n, k)`` float array (a vector of length ``n`` is one column)."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise TrajectoryFileError(source, f"{name} is not numeric ({error})") from None
+    if arr.ndim == 1 and arr.size == n:
+        arr = arr.reshape(n, 1)
+    if arr.ndim != 2 or arr.shape[0] != n:
+        raise TrajectoryFileError(source, f"{name} has shape {arr.shape}, expected ({n}, ...)")
+    return arr
+
+
+def _first_bad(arr: Array) -> int:
+    """Index of the first row holding NaN or inf."""
+    bad = ~np.isfinite(arr.reshape(len(arr), -1)).all(axis=1)
+    return int(np.argmax(bad))
 
 
 def _count(header: list[str], prefix: str) -> int:
@@ -295,7 +363,8 @@ def atomic_write(path: str | Path, write: Callable[[io.BufferedWriter], object])
     try:
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
     except OSError as error:
-        raise OutputPathError(path, error.strerror or str(error)) from error
+        reason = f"the folder is not writable ({error.strerror or error})"
+        raise OutputPathError(path, reason) from error
     try:
         with os.fdopen(fd, "wb") as f:
             write(f)

@@ -13,7 +13,7 @@ about +y, so that the tip is at
 
 and gravity acts along -z. Each point mass is an inertial frame at the tip with
 a tiny rotational inertia (``tip_inertia``, 1e-9 kg m^2 by default), so that M(q)
-equals the closed form of the paper's Eq. (3) to about 1e-9. The URDF is
+equals the closed form of the paper's Eq. (6) to about 1e-9. The URDF is
 assembled with yourdfpy's object model (``yourdfpy.Robot``, ``Link``,
 ``Joint``...), validated, and written atomically by :func:`write_two_link`.
 

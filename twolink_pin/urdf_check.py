@@ -65,6 +65,8 @@ def validate_urdf(path: str | Path, locked_joints: Iterable[str] = ()) -> yourdf
             its line in the file.
     """
     path = Path(path)
+    if path.is_dir():
+        raise UrdfError(path, "it is a folder, expected a .urdf file")
     if not path.is_file():
         raise UrdfNotFoundError(path)
     try:

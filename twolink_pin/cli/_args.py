@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 from fractions import Fraction
 
 
@@ -11,8 +12,20 @@ class UsageError(Exception):
     """A command-line mistake; reported as one line with exit status 2."""
 
 
+#: What argparse must take for a negative number, not an option: -1, -.5, -1e-3, -2.5E+1.
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
+
+
 class ArgumentParser(argparse.ArgumentParser):
-    """An ``argparse`` parser whose errors are one line (no usage dump)."""
+    """An ``argparse`` parser whose errors are one line (no usage dump).
+
+    It also reads ``-1e-3`` as a negative number (plain argparse takes it for an
+    option and then complains that ``--q0`` got no value).
+    """
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
 
     def error(self, message: str) -> None:  # type: ignore[override]
         raise UsageError(f"{self.prog}: error: {message} (see {self.prog} --help)")

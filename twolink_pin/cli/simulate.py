@@ -323,6 +323,8 @@ def metrics_dict(m: StepMetrics) -> dict:
     keys = ("tau_min", "tau_max", "settling_time", "overshoot", "iae", "ise", "effort", "work")
     out = {k: getattr(m, k) for k in keys}
     out["overshoot_pct_of_step"] = m.overshoot_pct_of_step
+    out["max_error"] = m.max_error
+    out["rms_error"] = m.rms_error
     out["peak_torque_fraction"] = m.peak_torque_fraction
     return out
 
