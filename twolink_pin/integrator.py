@@ -48,6 +48,14 @@ for _i, _row in enumerate(_A):
 _B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
 # Difference between the 5th- and 4th-order weights (7 stages, FSAL).
 _E = np.array([71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
+# Per-step coefficient matrix M = h _STEP + _START over [K (7 stages); x0]:
+# rows 0-4 give the stage values x_2..x_6, row 5 the 5th-order solution x1.
+_STEP = np.zeros((6, 8))
+_STEP[:5, :7] = _A_FULL
+_STEP[5, :6] = _B
+_START = np.zeros((6, 8))
+_START[:, 7] = 1.0
+_E8 = np.append(_E, 0.0)  # the error estimate ignores the x0 row
 # Continuous extension: x(t + s h) = x + h K^T P [s, s^2, s^3, s^4].
 _P = np.array(
     [
@@ -142,45 +150,51 @@ def integrate_interval(
     configs: list[Vector] = []
     states: list[Vector] = []
     stages: list[Matrix] = []
-    K = np.zeros((7, 2 * nv))
+    # K holds the 7 stage derivatives (v, a) and, in row 7, the step's start x0,
+    # so that every stage value is one product: x_i = [h a_i1 .. h a_ii, 1] @ K.
+    K = np.zeros((8, 2 * nv))
     # Ordinary joints: x = (q, v). Manifold: x = (dq, v) around the step's start q.
     x0 = np.concatenate([q if euclidean else np.zeros(nv), v])
     K[0, :nv], K[0, nv:] = v, accel(t, q, v)
+    K[7] = x0
     counters.evaluations += 1
     eps = 1e-12 * max(1.0, abs(t1))
     h_min = eps
     C = _C.tolist()
-    mag = np.ones(2 * nv)  # error scale; positions on a manifold are scaled by 1 rad
     n2 = 2 * nv
+    # Error scale per component: positions on a manifold are scaled by 1 rad.
+    scaled = [euclidean or k >= nv for k in range(n2)]
     while t1 - t > eps:
         if t + h > t1 - eps:
             h = t1 - t
-        hA = h * _A_FULL
+        M = h * _STEP + _START  # (6, 8): stages 2..6 and the 5th-order solution
         for i in range(5):
-            xi = x0 + hA[i] @ K  # the zero-padded row ignores stages > i
+            xi = M[i] @ K
             K[i + 1, :nv] = vi = xi[nv:]
             qi = xi[:nv] if euclidean else integrate(q, xi[:nv])
             K[i + 1, nv:] = accel(t + C[i + 1] * h, qi, vi)
-        x1 = x0 + h * (_B @ K[:6])
+        x1 = M[5] @ K
         K[6, :nv] = v1 = x1[nv:]
         q1 = x1[:nv] if euclidean else integrate(q, x1[:nv])
         K[6, nv:] = accel(t + h, q1, v1)
         counters.evaluations += 6
-        if euclidean:
-            mag = np.maximum(np.abs(x0), np.abs(x1))
-        else:
-            mag[nv:] = np.maximum(np.abs(x0[nv:]), np.abs(v1))
-        w = (_E @ K) * (h / (atol + rtol * mag))
-        err = math.sqrt(float(w @ w) / n2)
+        # Scaled RMS of the error estimate, in plain floats (n2 is small).
+        est, a0, a1 = (_E8 @ K).tolist(), x0.tolist(), x1.tolist()
+        total = 0.0
+        for k in range(n2):
+            mag = max(abs(a0[k]), abs(a1[k])) if scaled[k] else 1.0
+            r = est[k] * h / (atol + rtol * mag)
+            total += r * r
+        err = math.sqrt(total / n2) if math.isfinite(total) else math.inf
         if err <= 1.0:
-            # One test catches NaN (max is NaN, the comparison False) and the bound.
-            if not np.abs(x1).max() <= bound:
+            # NaN fails every comparison, so this also catches a non-finite state.
+            if not all(abs(x) <= bound for x in a1):
                 raise SimulationDiverged(t + h, _divergence_reason(x1, nv, bound, euclidean))
             starts.append(t)
             sizes.append(h)
             configs.append(q)
             states.append(x0)
-            stages.append(K.copy())
+            stages.append(K[:7].copy())
             t, q = t + h, q1
             if euclidean:
                 x0 = x1
@@ -188,6 +202,7 @@ def integrate_interval(
                 x0 = np.zeros(n2)
                 x0[nv:] = v1
             K[0] = K[6]
+            K[7] = x0
             counters.steps += 1
             h = min(h * (5.0 if err == 0.0 else min(5.0, 0.9 * err**-0.2)), settings.max_step)
         else:

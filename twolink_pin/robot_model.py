@@ -18,6 +18,7 @@ URDF with other masses) gives a model mismatch.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -42,6 +43,11 @@ from .model_loading import (
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
+
+#: Threads of the batched RNEA: half the cores. OpenMP threads that wait for a
+#: busy core spin; on a loaded 2-core machine two threads took 4.1 ms for 5001
+#: states where one took 2.3 ms.
+BATCH_THREADS: int = max(1, (os.cpu_count() or 1) // 2)
 
 
 @dataclass(frozen=True)
@@ -344,7 +350,7 @@ class RobotModel:
     # ------------------------------------------------------------ batch forms
     def _model_pool(self) -> pin.ModelPool:
         if self._pool is None:
-            self._pool = pin.ModelPool(self.model, 2)
+            self._pool = pin.ModelPool(self.model, BATCH_THREADS)
         return self._pool
 
     def inverse_dynamics_batch(self, q: Matrix, v: Matrix, a: Matrix) -> Matrix:
@@ -355,7 +361,7 @@ class RobotModel:
         q, v, a = (np.ascontiguousarray(np.asarray(x, dtype=float).T) for x in (q, v, a))
         if q.shape[1] == 0:
             return np.zeros((0, self.nv))
-        tau = np.asarray(pin.rneaInParallel(2, self._model_pool(), q, v, a))
+        tau = np.asarray(pin.rneaInParallel(BATCH_THREADS, self._model_pool(), q, v, a))
         # A one-joint model comes back as a vector: shape it (nv, N) before transposing.
         return tau.reshape(self.nv, q.shape[1]).T.copy()
 
