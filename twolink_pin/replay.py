@@ -17,20 +17,16 @@ from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING, TextIO
 
-from .exceptions import OutputPathError
 from .meshcat_server import DEFAULT_WEB_PORT, MeshcatServer
 from .replay_scene import (
     CAMERA_FOV_DEG,
     PALETTE,
     TARGET_COLOR,
     ReplayScene,
-    _as_list,
-    _check_against_robot,
-    _check_rates,
-    _default_robot,
     build_replay_scene,
+    check_replay_inputs,
 )
-from .trajectory import Trajectory, atomic_write
+from .trajectory import Trajectory, atomic_write, check_writable
 
 if TYPE_CHECKING:
     from .robot_model import RobotModel
@@ -104,12 +100,7 @@ def replay_html(
         TrajectoryFileError: a trajectory does not fit the robot.
         ParameterError: a bad ``speed``/``fps`` or no trajectory.
     """
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if path.is_dir():
-        raise OutputPathError(path, "it is a folder")
-    if not folder.is_dir():
-        raise OutputPathError(path, f"folder {folder} does not exist")
+    path = check_writable(path)
     data = replay_page(trajectories, robot, speed=speed, fps=fps).encode("utf-8")
     return atomic_write(path, lambda f: f.write(data))
 
@@ -121,11 +112,7 @@ def replay_page(
     fps: float = 30.0,
 ) -> str:
     """The self-contained HTML page of :func:`replay_html`, as a string (nothing is written)."""
-    items = _as_list(trajectories)
-    speed, fps = _check_rates(speed, fps)
-    robot = _default_robot(robot)
-    for i, traj in enumerate(items):
-        _check_against_robot(traj, i, robot)
+    items, robot, speed, fps = check_replay_inputs(trajectories, robot, speed, fps)
     with MeshcatServer(port=0) as server:
         vis = server.visualizer()
         scene = build_replay_scene(vis, items, robot, speed=speed, fps=fps)
@@ -168,11 +155,7 @@ class LiveReplay:
         fps: float = 30.0,
         port: int = DEFAULT_WEB_PORT,
     ) -> None:
-        items = _as_list(trajectories)
-        speed, fps = _check_rates(speed, fps)
-        robot = _default_robot(robot)
-        for i, traj in enumerate(items):
-            _check_against_robot(traj, i, robot)
+        items, robot, speed, fps = check_replay_inputs(trajectories, robot, speed, fps)
         self.server = MeshcatServer(port=port)
         try:
             self._vis = self.server.visualizer()

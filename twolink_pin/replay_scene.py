@@ -59,7 +59,7 @@ if TYPE_CHECKING:
 
     from .robot_model import RobotModel
 
-__all__ = ["PALETTE", "ReplayScene", "build_replay_scene"]
+__all__ = ["PALETTE", "ReplayScene", "build_replay_scene", "check_replay_inputs"]
 
 Array = NDArray[np.float64]
 
@@ -286,6 +286,29 @@ def _camera(points: Array) -> tuple[Array, Array]:
     return center, center + distance * direction
 
 
+def check_replay_inputs(
+    trajectories: Trajectory | Sequence[Trajectory],
+    robot: RobotModel | None,
+    speed: float,
+    fps: float,
+) -> tuple[list[Trajectory], RobotModel, float, float]:
+    """Validate a replay's inputs before any server starts.
+
+    Returns the trajectories as a list, the robot (default: the bundled arm),
+    and the checked ``speed`` and ``fps``.
+
+    Raises:
+        ParameterError: no trajectory, or a bad ``speed``/``fps``.
+        TrajectoryFileError: a trajectory does not fit the robot.
+    """
+    items = _as_list(trajectories)
+    speed, fps = _check_rates(speed, fps)
+    robot = _default_robot(robot)
+    for i, traj in enumerate(items):
+        _check_against_robot(traj, i, robot)
+    return items, robot, speed, fps
+
+
 # ---------------------------------------------------------------------- scene
 def build_replay_scene(
     vis: meshcat.Visualizer,
@@ -319,11 +342,7 @@ def build_replay_scene(
     from meshcat.animation import Animation
     from pinocchio.visualize import MeshcatVisualizer
 
-    items = _as_list(trajectories)
-    speed, fps = _check_rates(speed, fps)
-    robot = _default_robot(robot)
-    for i, traj in enumerate(items):
-        _check_against_robot(traj, i, robot)
+    items, robot, speed, fps = check_replay_inputs(trajectories, robot, speed, fps)
 
     model = robot.model
     data = model.createData()

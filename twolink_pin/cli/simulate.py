@@ -13,7 +13,7 @@ from .. import robots
 from ..assets import TWO_LINK_URDF
 from ..exceptions import OutputPathError
 from ..metrics import DEFAULT_BAND, StepMetrics, metrics_table, step_metrics
-from ..paper import Q0, Q_REF, SECTION5_R, SECTION5_W0, ZETA
+from ..paper import SECTION5_R, SECTION5_W0, ZETA
 from ..robot_model import RobotModel
 from ..simulator import SimulationOptions, simulate
 from ..trajectory import Trajectory, atomic_write, check_writable
@@ -198,9 +198,18 @@ def load_robot(args) -> RobotModel:
 
 
 def robot_spec_of(args) -> robots.RobotSpec | None:
-    """The registry entry of ``--robot``, if one was given."""
+    """The registry entry whose defaults apply: ``--robot``'s, the paper arm's, or none.
+
+    The bundled arm (no ``--urdf``, or ``--urdf`` naming the bundled file) takes
+    the paper's q0 and q_ref from the registry's ``two_link`` entry, which also
+    knows what remains of them when joints are locked.
+    """
     name = getattr(args, "robot", None)
-    return robots.robot_spec(name) if name is not None else None
+    if name is not None:
+        return robots.robot_spec(name)
+    if args.urdf is None or args.urdf.resolve() == TWO_LINK_URDF.resolve():
+        return robots.robot_spec("two_link")
+    return None
 
 
 def saturation_limits(args, robot: RobotModel) -> np.ndarray | None:
@@ -232,23 +241,13 @@ def check_tuning(args, robot: RobotModel) -> None:
 
 
 def default_q0(robot: RobotModel) -> np.ndarray:
-    """The paper's q0 for the bundled arm, else the neutral configuration."""
-    return Q0 if _is_paper_arm(robot) else robot.neutral()
+    """For a URDF outside the registry: the neutral configuration."""
+    return robot.neutral()
 
 
 def default_qref(robot: RobotModel, q0: np.ndarray) -> np.ndarray:
-    """The paper's q_ref for the bundled arm, else q0 moved by 0.5 rad on every joint."""
-    if _is_paper_arm(robot):
-        return Q_REF
+    """For a URDF outside the registry: q0 moved by 0.5 rad on every joint."""
     return robot.integrate(q0, np.full(robot.nv, 0.5))
-
-
-def _is_paper_arm(robot: RobotModel) -> bool:
-    return (
-        robot.urdf_path is not None
-        and robot.urdf_path.resolve() == TWO_LINK_URDF.resolve()
-        and not robot.locked_joints  # the paper's q0 has one value per joint of the full arm
-    )
 
 
 def build_outer_loop(args) -> LinearOuterLoop:
