@@ -152,3 +152,40 @@ def test_one_joint_model_batch_shapes():
     assert batch.shape == (7, 1)
     single = [arm.inverse_dynamics(qi, np.ones(1), np.zeros(1)) for qi in q]
     np.testing.assert_allclose(batch, single, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["double_pendulum_continuous", "panda", "two_link"])
+def test_batch_difference_and_integrate_equal_pinocchio(name):
+    """The vectorized forms (atan2 / rotation for continuous joints) against pin's own."""
+    import pinocchio as pin
+
+    from twolink_pin import load_robot
+
+    robot = load_robot(name)
+    rng = np.random.default_rng(7)
+    dq0, dq1 = rng.uniform(-4, 4, size=(2, 30, robot.nv))
+    q0 = np.array([pin.integrate(robot.model, robot.neutral(), d) for d in dq0])
+    q1 = np.array([pin.integrate(robot.model, robot.neutral(), d) for d in dq1])
+    expected = np.array([pin.difference(robot.model, a, b) for a, b in zip(q0, q1)])
+    np.testing.assert_allclose(robot.difference_batch(q0, q1), expected, atol=1e-12)
+    moved = np.array([pin.integrate(robot.model, a, d) for a, d in zip(q0, dq1)])
+    np.testing.assert_allclose(robot.integrate_batch(q0, dq1), moved, atol=1e-12)
+
+
+def test_batch_forms_fall_back_for_multi_dof_joints():
+    """A spherical joint is not in the vectorized layout: one Pinocchio call per row."""
+    import pinocchio as pin
+
+    model = pin.Model()
+    model.appendBodyToJoint(
+        model.addJoint(0, pin.JointModelSpherical(), pin.SE3.Identity(), "ball"),
+        pin.Inertia.FromSphere(1.0, 0.1),
+        pin.SE3.Identity(),
+    )
+    model.addFrame(pin.Frame("ee", 1, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+    robot = RobotModel(model, ee_frame="ee")
+    assert robot._unbounded_joints is None
+    q0 = np.array([pin.randomConfiguration(model) for _ in range(5)])
+    q1 = np.array([pin.randomConfiguration(model) for _ in range(5)])
+    expected = np.array([pin.difference(model, a, b) for a, b in zip(q0, q1)])
+    np.testing.assert_allclose(robot.difference_batch(q0, q1), expected, atol=1e-12)

@@ -115,6 +115,7 @@ def integrate_interval(
     counters: IntegrationCounters | None = None,
     h: float | None = None,
     euclidean: bool = False,
+    integrate_many: Callable[[Matrix, Matrix], Matrix] | None = None,
 ) -> tuple[Vector, Vector, Matrix, Matrix, float]:
     """Integrate from ``t0`` to ``t1`` and sample the solution at ``t_out``.
 
@@ -129,6 +130,8 @@ def integrate_interval(
         h: first trial step (default ``settings.first_step``).
         euclidean: True when ``integrate(q, dq)`` is ``q + dq`` (samples are
             then converted in one vector operation).
+        integrate_many: row-wise ``integrate`` for many samples at once; by
+            default ``integrate`` is called once per output sample.
 
     Returns:
         ``(q1, v1, Q, V, h_next)``: the state at ``t1``, the samples at
@@ -212,7 +215,7 @@ def integrate_interval(
                 raise SimulationDiverged(t, f"the step size fell below {h_min:.1e} s")
     Q, V = _dense_output(
         np.asarray(t_out, dtype=float), starts, sizes, configs, states, stages,
-        q, x0, integrate, euclidean,
+        q, x0, integrate, euclidean, integrate_many,
     )  # fmt: skip
     return np.array(q, dtype=float), x0[nv:].copy(), Q, V, h
 
@@ -228,6 +231,7 @@ def _dense_output(
     x_end: Vector,
     integrate: Integrate,
     euclidean: bool,
+    integrate_many: Callable[[Matrix, Matrix], Matrix] | None = None,
 ) -> tuple[Matrix, Matrix]:
     """Evaluate the continuous extension of the accepted steps at ``t_out`` (vectorized)."""
     nv = x_end.shape[0] // 2
@@ -246,7 +250,10 @@ def _dense_output(
         Q = xs[:, :nv].copy()
     else:
         Qs = np.asarray(configs)[idx]
-        Q = np.array([integrate(qs, dq) for qs, dq in zip(Qs, xs[:, :nv])])
+        if integrate_many is not None:
+            Q = integrate_many(Qs, xs[:, :nv])
+        else:
+            Q = np.array([integrate(qs, dq) for qs, dq in zip(Qs, xs[:, :nv])])
     return Q, xs[:, nv:].copy()
 
 

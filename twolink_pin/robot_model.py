@@ -365,11 +365,58 @@ class RobotModel:
         # A one-joint model comes back as a vector: shape it (nv, N) before transposing.
         return tau.reshape(self.nv, q.shape[1]).T.copy()
 
+    @cached_property
+    def _unbounded_joints(self) -> tuple[np.ndarray, ...] | None:
+        """Layout of a model of 1-DOF joints: ``(angle_q, angle_v, plain_q, plain_v)``.
+
+        Continuous (unbounded revolute) joints store ``(cos, sin)`` at
+        ``q[angle_q]``, ``q[angle_q + 1]`` and move ``v[angle_v]``; the other
+        joints (revolute, prismatic) are plain coordinates ``q[i] <-> v[i]``.
+        ``None`` when some joint has more than one degree of freedom (then the
+        batch forms fall back to one Pinocchio call per row).
+        """
+        angle_q, angle_v, plain_q, plain_v = [], [], [], []
+        for j in self.joints:
+            if j.nv != 1 or j.nq not in (1, 2):
+                return None
+            if j.nq == 2:
+                angle_q.append(j.idx_q)
+                angle_v.append(j.idx_v)
+            else:
+                plain_q.append(j.idx_q)
+                plain_v.append(j.idx_v)
+        return tuple(np.array(ix, dtype=int) for ix in (angle_q, angle_v, plain_q, plain_v))
+
     def difference_batch(self, q0: Matrix, q1: Matrix) -> Matrix:
-        """Row-wise :meth:`difference`."""
+        """Row-wise :meth:`difference` (vectorized for joints of one degree of freedom)."""
+        q0, q1 = np.asarray(q0, dtype=float), np.asarray(q1, dtype=float)
         if self.is_euclidean:
-            return np.asarray(q1, dtype=float) - np.asarray(q0, dtype=float)
-        return np.array([pin.difference(self.model, a, b) for a, b in zip(q0, q1)])
+            return q1 - q0
+        layout = self._unbounded_joints
+        if layout is None:
+            return np.array([pin.difference(self.model, a, b) for a, b in zip(q0, q1)])
+        angle_q, angle_v, plain_q, plain_v = layout
+        out = np.empty((len(q0), self.nv))
+        c0, s0, c1, s1 = q0[:, angle_q], q0[:, angle_q + 1], q1[:, angle_q], q1[:, angle_q + 1]
+        out[:, angle_v] = np.arctan2(c0 * s1 - s0 * c1, c0 * c1 + s0 * s1)
+        out[:, plain_v] = q1[:, plain_q] - q0[:, plain_q]
+        return out
+
+    def integrate_batch(self, q: Matrix, dq: Matrix) -> Matrix:
+        """Row-wise :meth:`integrate` (vectorized for joints of one degree of freedom)."""
+        q, dq = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
+        if self.is_euclidean:
+            return q + dq
+        layout = self._unbounded_joints
+        if layout is None:
+            return np.array([pin.integrate(self.model, a, b) for a, b in zip(q, dq)])
+        angle_q, angle_v, plain_q, plain_v = layout
+        out = np.empty_like(q)
+        c, s = q[:, angle_q], q[:, angle_q + 1]
+        cd, sd = np.cos(dq[:, angle_v]), np.sin(dq[:, angle_v])
+        out[:, angle_q], out[:, angle_q + 1] = c * cd - s * sd, s * cd + c * sd
+        out[:, plain_q] = q[:, plain_q] + dq[:, plain_v]
+        return out
 
     # ------------------------------------------------------------- kinematics
     def frame_position(self, q: Vector, frame: str | None = None) -> Vector:

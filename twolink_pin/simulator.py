@@ -173,6 +173,7 @@ def simulate(
         _, _, Q, V, _ = integrate_interval(
             accel, integrate, 0.0, q0, v0, options.duration, t_out,
             options.integrator, counters, euclidean=plant.is_euclidean,
+            integrate_many=plant.integrate_batch,
         )  # fmt: skip
         q_ref, v_ref, a_ref = reference.sample_batch(t_out)
         tau, v_cmd = controller.compute_batch(t_out, Q, V, q_ref, v_ref, a_ref)
@@ -253,7 +254,7 @@ def _simulate_sampled(
 
         q, v, Qk, Vk, h = integrate_interval(
             accel, plant.integrate, t0, q, v, t1, t_out[k_out:j], settings, counters, h,
-            euclidean=plant.is_euclidean,
+            euclidean=plant.is_euclidean, integrate_many=plant.integrate_batch,
         )  # fmt: skip
         Q[k_out:j], V[k_out:j] = Qk, Vk
         k_out = j
