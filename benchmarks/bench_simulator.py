@@ -35,7 +35,7 @@ from scipy.integrate import solve_ivp
 
 from controllers import AnalyticMPC, ComputedTorque
 from twolink_pin import PAPER_GRAVITY, SimulationOptions, Trajectory, load_two_link, simulate
-from twolink_pin.metrics import step_metrics
+from twolink_pin.simulation.metrics import step_metrics
 
 DURATION = 5.0
 OUTPUT_DT = 1e-3

@@ -3,7 +3,7 @@
 Computed torque ``tau = M(q) v + C(q, qd) + G(q)`` (Guechi et al., Eq. 8) with
 the analytic-MPC outer loop (``w0 = 3.5 rad/s``, ``zeta = 0.9``, Eqs. 15-26) or
 the LQ one (``R = 1/150``, Eqs. 29-37) moves the robot from its default
-configuration through the registry's default step (``twolink_pin.robots``).
+configuration through the registry's default step (``twolink_pin.models.robots``).
 With an exact model every joint follows ``e'' + k2 e' + k1 e = 0``: the same
 settling time on every joint, whatever the arm.
 
@@ -25,8 +25,8 @@ import numpy as np
 
 from controllers import AnalyticMPC, ComputedTorque, ControllerError, LQRegulator
 from twolink_pin import SimulationOptions, TwoLinkPinError, simulate, step_metrics
-from twolink_pin.metrics import metrics_table
-from twolink_pin.robots import default_q0, default_qref, load_robot, robot_spec
+from twolink_pin.models.robots import default_q0, default_qref, load_robot, robot_spec
+from twolink_pin.simulation.metrics import metrics_table
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -64,7 +64,7 @@ def run(name: str, args: argparse.Namespace) -> int:
         print(f"end effector moved by {np.round(move, 4).tolist()} m")
         print(f"max |final error| = {np.max(np.abs(traj.error[-1])):.2e} rad")
         if args.html:
-            from twolink_pin.replay import replay_html
+            from twolink_pin.visualization.replay import replay_html
 
             print(f"wrote {replay_html([traj], args.html, robot=robot)}")
     except (TwoLinkPinError, ControllerError) as error:

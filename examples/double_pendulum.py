@@ -29,8 +29,8 @@ import pinocchio as pin
 
 from controllers import AnalyticMPC, ComputedTorque, ControllerError
 from twolink_pin import SimulationOptions, TwoLinkPinError, simulate, step_metrics
-from twolink_pin.metrics import metrics_table
-from twolink_pin.robots import load_robot
+from twolink_pin.models.robots import load_robot
+from twolink_pin.simulation.metrics import metrics_table
 
 #: Initial and reference joint angles [rad].
 Q0_ANGLES = (2.8, 0.5)
@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"travelled {np.round(travelled, 4).tolist()} rad")
         print(f"final error (pin.difference) {final.tolist()} rad")
         if args.html:
-            from twolink_pin.replay import replay_html
+            from twolink_pin.visualization.replay import replay_html
 
             print(f"wrote {replay_html([traj], args.html, robot=robot)}")
     except (TwoLinkPinError, ControllerError) as error:

@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from twolink_pin.robot_model import RobotModel
-from twolink_pin.trajectory import Trajectory
+from twolink_pin.models.robot_model import RobotModel
+from twolink_pin.simulation.trajectory import Trajectory
 
 #: Flags of a headless Chromium without network side traffic (see shared NOTES).
 CHROMIUM_ARGS: tuple[str, ...] = (
@@ -159,7 +159,7 @@ def synthetic_run(
     ``v = w0^2 e - 2 zeta w0 qd`` gives exactly. The torque column holds a
     made-up but distinct signal (``2 v``) so tests can tell the columns apart.
     """
-    from twolink_pin.assets import load_two_link
+    from twolink_pin.models.assets import load_two_link
 
     robot = load_two_link(10.0) if robot is None else robot
     t = np.linspace(0.0, duration, n)

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from _browser import launch_chromium, listening_sockets, synthetic_run
 
-from twolink_pin.assets import load_two_link
-from twolink_pin.replay import LiveReplay, replay_html
+from twolink_pin.models.assets import load_two_link
+from twolink_pin.visualization.replay import LiveReplay, replay_html
 
 pytestmark = pytest.mark.browser
 
@@ -144,8 +144,8 @@ def _check_replay_page(page, scene, duration: float) -> None:
 
 
 def test_static_html_from_disk(tmp_path, page, runs, robot):
-    from twolink_pin.meshcat_server import MeshcatServer
-    from twolink_pin.replay import build_replay_scene
+    from twolink_pin.visualization.meshcat_server import MeshcatServer
+    from twolink_pin.visualization.replay import build_replay_scene
 
     path = replay_html(runs, tmp_path / "replay.html", robot, fps=FPS)
     with MeshcatServer(port=0) as server:  # the same scene description, for the paths

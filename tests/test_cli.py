@@ -11,7 +11,7 @@ import pytest
 from _cli import assert_user_error, run
 
 from twolink_pin import Trajectory
-from twolink_pin.paper import TABLE1, TABLE2
+from twolink_pin.studies.paper import TABLE1, TABLE2
 
 
 def test_reproduce_json(capsys):

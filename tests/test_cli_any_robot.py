@@ -11,7 +11,7 @@ import pytest
 from _cli import assert_user_error, run
 
 from twolink_pin import RobotModel, Trajectory
-from twolink_pin.robots import load_robot, robot_files, robot_names
+from twolink_pin.models.robots import load_robot, robot_files, robot_names
 
 #: Recorded end-effector positions against forward kinematics of the recorded q [m].
 EE_TOL = 1e-12

@@ -33,7 +33,7 @@ from _browser import launch_chromium, listening_sockets, require_chromium
 from twolink_pin.cli import main
 from twolink_pin.cli.paper_outputs import write_paper_outputs
 from twolink_pin.exceptions import ParameterError
-from twolink_pin.trajectory import Trajectory
+from twolink_pin.simulation.trajectory import Trajectory
 
 CLI = (sys.executable, "-m", "twolink_pin.cli")
 LOOPBACK = "127.0.0.1"

@@ -70,7 +70,8 @@ def test_bad_input_is_one_line_and_exit_2():
 
 
 @pytest.mark.skipif(
-    importlib.util.find_spec("twolink_pin.replay") is None, reason="twolink_pin.replay not present"
+    importlib.util.find_spec("twolink_pin.visualization.replay") is None,
+    reason="twolink_pin.visualization.replay not present",
 )
 def test_html_replay(tmp_path):
     out = tmp_path / "pendulum.html"

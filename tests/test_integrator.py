@@ -7,7 +7,11 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from twolink_pin import SimulationDiverged
-from twolink_pin.integrator import IntegrationCounters, IntegratorSettings, integrate_interval
+from twolink_pin.simulation.integrator import (
+    IntegrationCounters,
+    IntegratorSettings,
+    integrate_interval,
+)
 
 TIGHT = IntegratorSettings(rtol=1e-11, atol=1e-12)
 # Error of a tightly integrated harmonic oscillator over 10 s (100 samples).

@@ -8,7 +8,7 @@ from scipy.integrate import solve_ivp
 
 from controllers import InvalidParameterError, LQRegulator, closed_form_solution, riccati_solution
 from controllers.lq_regulator import A, B
-from twolink_pin.paper import SECTION5_LQ_GAINS, TABLE2
+from twolink_pin.studies.paper import SECTION5_LQ_GAINS, TABLE2
 
 RICCATI_RTOL = 1e-9
 # The issue quotes k1 = 12.247, k2 = 4.949 (3 decimals).

@@ -13,13 +13,13 @@ import pytest
 from _browser import listening_sockets, open_tcp_sockets
 
 from twolink_pin.exceptions import ParameterError
-from twolink_pin.meshcat_server import LOOPBACK, MeshcatServer, MeshcatServerError
+from twolink_pin.visualization.meshcat_server import LOOPBACK, MeshcatServer, MeshcatServerError
 
 HTTP_TIMEOUT_S = 5.0
 
 
 def _geometry():
-    """meshcat.geometry, imported after twolink_pin.meshcat_server (which silences
+    """meshcat.geometry, imported after twolink_pin.visualization.meshcat_server (which silences
     meshcat's DeprecationWarning about zmq.eventloop.ioloop)."""
     import meshcat.geometry
 
@@ -94,7 +94,7 @@ def test_busy_port_takes_the_next_free_one_and_says_so(caplog):
         blocker.bind((LOOPBACK, 0))
         blocker.listen(1)
         busy = blocker.getsockname()[1]
-        with caplog.at_level(logging.INFO, logger="twolink_pin.meshcat_server"):
+        with caplog.at_level(logging.INFO, logger="twolink_pin.visualization.meshcat_server"):
             with MeshcatServer(port=busy) as server:
                 assert server.port > busy
                 assert f"port {busy} is busy" in server.port_note
@@ -155,7 +155,7 @@ def test_bad_port_is_a_parameter_error(port):
 
 
 def test_no_free_port_in_range_is_a_clear_error(monkeypatch):
-    monkeypatch.setattr("twolink_pin.meshcat_server.PORT_ATTEMPTS", 1)
+    monkeypatch.setattr("twolink_pin.visualization.meshcat_server.PORT_ATTEMPTS", 1)
     blocker = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
     try:
         blocker.bind((LOOPBACK, 0))

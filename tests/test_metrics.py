@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from twolink_pin import ParameterError, Trajectory, settling_time, step_metrics
-from twolink_pin.metrics import overshoot
+from twolink_pin.simulation.metrics import overshoot
 
 # Linear interpolation of a smooth error sampled every 1 ms: crossing time to ~1e-7 s.
 CROSSING_ATOL = 1e-6

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from twolink_pin.paper import reproduce_table1, reproduce_table2
+from twolink_pin.studies.paper import reproduce_table1, reproduce_table2
 
 # Per-entry tolerances: (joint 1, joint 2) for each quantity of each row, the
 # smallest of 0.005 / 0.01 / 0.02 / 0.05 / 0.1 / 0.2 / 0.3 / 0.5 / 1 that the

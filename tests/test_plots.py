@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from _browser import Q0, QD, synthetic_run
 
-from twolink_pin.assets import load_two_link
 from twolink_pin.exceptions import OutputPathError, ParameterError
-from twolink_pin.plots import (
+from twolink_pin.models.assets import load_two_link
+from twolink_pin.visualization.plots import (
     FIGURE_FILES,
     plot_end_effector,
     plot_errors,

@@ -35,7 +35,7 @@ def test_readme_python_example_runs():
 
 
 def test_readme_results_table_is_what_reproduce_computes():
-    from twolink_pin.paper import reproduce_table1, reproduce_table2
+    from twolink_pin.studies.paper import reproduce_table1, reproduce_table2
 
     text = (ROOT / "README.md").read_text()
     rows = [ln for ln in text.splitlines() if ln.startswith(("| MPC w0", "| LQ R"))]

@@ -21,17 +21,17 @@ import pytest
 import umsgpack
 from _browser import QD, listening_sockets, synthetic_run
 
-from twolink_pin.assets import load_two_link
 from twolink_pin.exceptions import OutputPathError, ParameterError, TrajectoryFileError
-from twolink_pin.meshcat_server import MeshcatServer
-from twolink_pin.replay import (
+from twolink_pin.models.assets import load_two_link
+from twolink_pin.simulation.trajectory import Trajectory
+from twolink_pin.visualization.meshcat_server import MeshcatServer
+from twolink_pin.visualization.replay import (
     CAMERA_FOV_DEG,
     LiveReplay,
     build_replay_scene,
     replay_html,
     serve_live,
 )
-from twolink_pin.trajectory import Trajectory
 
 FLOAT32_ATOL = 1e-6  # [m] positions travel as float32 in geometry buffers
 POSE_ATOL = 1e-9  # [m] animation key values travel as float64
@@ -342,7 +342,7 @@ def test_replay_of_a_robot_with_meshes():
     """UR5: each of its mesh visuals is embedded in the page (no file is referenced)."""
     from controllers import PD, ComputedTorque
     from twolink_pin import SimulationOptions, load_robot, simulate
-    from twolink_pin.replay import replay_page
+    from twolink_pin.visualization.replay import replay_page
 
     ur5 = load_robot("ur5")
     n_meshes = sum(1 for g in ur5.visual_model().geometryObjects if g.meshPath)

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from twolink_pin import TWO_LINK_URDF, RobotModel, UrdfError, UrdfNotFoundError, load_two_link
-from twolink_pin import closed_form as cf
 from twolink_pin.exceptions import ParameterError
+from twolink_pin.models import closed_form as cf
 
 # The point masses carry a rotational inertia of 1e-9 kg m^2 (see the URDF),
 # so M differs from the closed form by a few 1e-9.

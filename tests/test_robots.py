@@ -1,4 +1,4 @@
-"""twolink_pin.robots: the registry, and the paper's controllers on robots other than the arm."""
+"""twolink_pin.models.robots: the registry, and the paper's controllers on other robots."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from example_robot_data.robots_loader import ROBOTS as LOADERS
 
 from controllers import AnalyticMPC, ComputedTorque, LQRegulator
 from twolink_pin import IntegratorSettings, ParameterError, SimulationOptions, UrdfError, simulate
-from twolink_pin.robots import (
+from twolink_pin.models.robots import (
     EXAMPLE_ROBOT_DATA,
     ROBOTS,
     default_q0,
@@ -23,7 +23,7 @@ from twolink_pin.robots import (
     robot_names,
     robot_spec,
 )
-from twolink_pin.urdf_builder import validate_urdf
+from twolink_pin.models.urdf_builder import validate_urdf
 
 #: Closed loop against the closed-form error response (issue 4: 1e-6).
 RESPONSE_TOL = 1e-6

@@ -25,7 +25,7 @@ from twolink_pin import (
     simulate,
     step_metrics,
 )
-from twolink_pin import closed_form as cf
+from twolink_pin.models import closed_form as cf
 
 TIGHT = IntegratorSettings(rtol=1e-11, atol=1e-11)
 # Computed torque with an exact model must give e'' + k2 e' + k1 e = 0 (issue: 1e-6).

@@ -1,4 +1,4 @@
-"""twolink_pin.urdf_builder: generated two-link URDFs and the URDF checker."""
+"""twolink_pin.models.urdf_builder: generated two-link URDFs and the URDF checker."""
 
 from __future__ import annotations
 
@@ -16,9 +16,9 @@ from twolink_pin import (
     UrdfError,
     UrdfNotFoundError,
 )
-from twolink_pin.assets import TWO_LINK_URDF
-from twolink_pin.robots import load_robot, robot_files
-from twolink_pin.urdf_builder import (
+from twolink_pin.models.assets import TWO_LINK_URDF
+from twolink_pin.models.robots import load_robot, robot_files
+from twolink_pin.models.urdf_builder import (
     TwoLinkParameters,
     build_two_link,
     check_urdf_text,

@@ -5,7 +5,6 @@ Control of a Two-Link Robot Arm: A Comparative Study", and runs the same
 controllers (:mod:`controllers`) on any URDF.
 """
 
-from .assets import PAPER_GRAVITY, TWO_LINK_URDF, load_two_link
 from .exceptions import (
     OutputPathError,
     ParameterError,
@@ -15,14 +14,15 @@ from .exceptions import (
     UrdfError,
     UrdfNotFoundError,
 )
-from .integrator import IntegrationCounters, IntegratorSettings
-from .metrics import DEFAULT_BAND, StepMetrics, settling_time, step_metrics
-from .robot_model import ExtraFrame, RobotModel
-from .robots import ROBOTS, RobotSpec, load_robot
-from .simulator import SimulationOptions, simulate
-from .trajectory import Trajectory
-from .urdf_builder import TwoLinkParameters, write_two_link
-from .urdf_check import validate_urdf
+from .models.assets import PAPER_GRAVITY, TWO_LINK_URDF, load_two_link
+from .models.robot_model import ExtraFrame, RobotModel
+from .models.robots import ROBOTS, RobotSpec, load_robot
+from .models.urdf_builder import TwoLinkParameters, write_two_link
+from .models.urdf_check import validate_urdf
+from .simulation.integrator import IntegrationCounters, IntegratorSettings
+from .simulation.metrics import DEFAULT_BAND, StepMetrics, settling_time, step_metrics
+from .simulation.simulator import SimulationOptions, simulate
+from .simulation.trajectory import Trajectory
 
 __all__ = [
     "DEFAULT_BAND",

@@ -14,8 +14,8 @@ import math
 from pathlib import Path
 
 from ..exceptions import OutputPathError, ParameterError
-from ..paper import SECTION5_R, SECTION5_W0, RowResult, paper_robot
-from ..trajectory import atomic_write
+from ..simulation.trajectory import atomic_write
+from ..studies.paper import SECTION5_R, SECTION5_W0, RowResult, paper_robot
 
 
 def check_out_dir(out: Path) -> None:
@@ -50,8 +50,8 @@ def write_paper_outputs(
     temporary file and a rename), so that a failure while making them leaves
     nothing in ``out``.
     """
-    from ..plots import render_paper_figures
-    from ..replay import replay_page
+    from ..visualization.plots import render_paper_figures
+    from ..visualization.replay import replay_page
 
     if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
         raise ParameterError("--speed", speed, "a finite number > 0")

@@ -6,8 +6,8 @@ import sys
 from pathlib import Path
 
 from ..exceptions import TrajectoryFileError
-from ..robot_model import RobotModel
-from ..trajectory import Trajectory
+from ..models.robot_model import RobotModel
+from ..simulation.trajectory import Trajectory
 from ._args import UsageError, positive
 
 
@@ -52,7 +52,7 @@ def load_replay_robot(args) -> RobotModel:
 
 
 def run_replay(args) -> int:
-    from ..replay import replay_html, serve_live
+    from ..visualization.replay import replay_html, serve_live
 
     trajectories = [Trajectory.load(p) for p in args.trajectories]
     robot = load_replay_robot(args)

@@ -7,7 +7,7 @@ import math
 import sys
 from pathlib import Path
 
-from ..paper import ZETA, RowResult, reproduce_table1, reproduce_table2
+from ..studies.paper import ZETA, RowResult, reproduce_table1, reproduce_table2
 from ._args import positive
 
 _QUANTITIES = (

@@ -9,14 +9,14 @@ import numpy as np
 
 from controllers import PD, AnalyticMPC, ComputedTorque, LinearOuterLoop, LQRegulator
 
-from .. import robots
-from ..assets import TWO_LINK_URDF
 from ..exceptions import OutputPathError
-from ..metrics import DEFAULT_BAND, StepMetrics, metrics_table, step_metrics
-from ..paper import SECTION5_R, SECTION5_W0, ZETA
-from ..robot_model import RobotModel
-from ..simulator import SimulationOptions, simulate
-from ..trajectory import Trajectory, atomic_write, check_writable
+from ..models import robots
+from ..models.assets import TWO_LINK_URDF
+from ..models.robot_model import RobotModel
+from ..simulation.metrics import DEFAULT_BAND, StepMetrics, metrics_table, step_metrics
+from ..simulation.simulator import SimulationOptions, simulate
+from ..simulation.trajectory import Trajectory, atomic_write, check_writable
+from ..studies.paper import SECTION5_R, SECTION5_W0, ZETA
 from ._args import UsageError, number, one_or_list
 
 #: Default duration of ``simulate`` [s].
@@ -37,9 +37,9 @@ def add_simulate(sub) -> None:
             f"w0 = {SECTION5_W0:g}, zeta = {ZETA:g}; lq with R = 1/150; "
             f"pd with w0 = {SECTION5_W0:g}, zeta = 1. "
             "With --robot NAME, q0 and q_ref default to that robot's documented step "
-            "(see twolink_pin.robots); with --urdf FILE, to the neutral configuration and a step "
-            "of +0.5 rad on every joint. --q0/--qref take one value per joint (an angle for a "
-            "continuous joint) or, for continuous joints, the whole configuration vector."
+            "(see twolink_pin.models.robots); with --urdf FILE, to the neutral configuration and "
+            "a step of +0.5 rad on every joint. --q0/--qref take one value per joint (an angle "
+            "for a continuous joint) or, for continuous joints, the whole configuration vector."
         ),
     )
     parser.add_argument("--controller", choices=("mpc", "lq", "pd"), default="mpc")
@@ -136,7 +136,7 @@ def run_simulate(args) -> int:
     if args.save is not None:
         outputs.append((args.save, traj.file_bytes(args.save)))
     if args.html is not None:
-        from ..replay import replay_page
+        from ..visualization.replay import replay_page
 
         outputs.append((args.html, replay_page([traj], robot=robot).encode("utf-8")))
     written = []

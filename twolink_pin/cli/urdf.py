@@ -1,7 +1,7 @@
 """``twolink-pin urdf``: write a two-link URDF with other masses and lengths.
 
 The file is built with yourdfpy's object model and checked by
-:func:`twolink_pin.urdf_builder.validate_urdf`'s rules before it is written
+:func:`twolink_pin.models.urdf_builder.validate_urdf`'s rules before it is written
 (atomically, to ``--out``; to stdout without it). Robustness studies use it to
 make a plant that differs from the controller's model::
 
@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 from ..exceptions import OutputPathError, ParameterError
-from ..urdf_builder import TwoLinkParameters, check_urdf_text, two_link_xml, write_two_link
+from ..models.urdf_builder import TwoLinkParameters, check_urdf_text, two_link_xml, write_two_link
 from ._args import number
 
 _FLAGS = {

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .exceptions import SimulationDiverged
+from ..exceptions import SimulationDiverged
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .exceptions import OutputPathError, TrajectoryFileError
+from ..exceptions import OutputPathError, TrajectoryFileError
 
 Array = NDArray[np.float64]
 

@@ -32,14 +32,14 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .exceptions import OutputPathError, ParameterError
-from .trajectory import Trajectory, atomic_write
+from ..exceptions import OutputPathError, ParameterError
+from ..simulation.trajectory import Trajectory, atomic_write
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from .robot_model import RobotModel
+    from ..models.robot_model import RobotModel
 
 __all__ = [
     "COLORS",
@@ -55,7 +55,7 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
-#: Colours of the 1st, 2nd, ... run (the same as :data:`twolink_pin.replay.PALETTE`).
+#: Colours of the 1st, 2nd, ... run (the same as :data:`twolink_pin.visualization.replay.PALETTE`).
 COLORS: tuple[str, ...] = ("#1f77b4", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf")
 #: Line styles of the 1st, 2nd, ... run: MPC full, LQ dotted (as in the paper).
 LINESTYLES: tuple[str, ...] = ("-", ":", "--", "-.")
@@ -219,7 +219,7 @@ def plot_end_effector(
 
     runs = _runs(mpc, lq)
     if robot is None:
-        from .assets import load_two_link
+        from ..models.assets import load_two_link
 
         robot = load_two_link()
     paths = [

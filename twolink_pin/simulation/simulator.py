@@ -2,8 +2,8 @@
 
 The plant is integrated with its forward dynamics (ABA),
 ``qdd = M(q)^-1 (tau - C(q, qd) - G(q))``, by the adaptive Dormand-Prince
-integrator of :mod:`twolink_pin.integrator`. The plant is a
-:class:`~twolink_pin.robot_model.RobotModel` of its own: the controller's
+integrator of :mod:`twolink_pin.simulation.integrator`. The plant is a
+:class:`~twolink_pin.models.robot_model.RobotModel` of its own: the controller's
 model may be another instance (other masses, other gravity), which is how a
 model mismatch is simulated.
 
@@ -34,9 +34,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from controllers import ConstantReference, Controller, Reference
 
-from .exceptions import ParameterError, SimulationDiverged
+from ..exceptions import ParameterError, SimulationDiverged
+from ..models.robot_model import RobotModel
 from .integrator import IntegrationCounters, IntegratorSettings, integrate_interval
-from .robot_model import RobotModel
 from .trajectory import Trajectory
 
 Vector = NDArray[np.float64]

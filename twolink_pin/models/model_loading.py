@@ -21,7 +21,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .exceptions import ParameterError, UrdfError
+from ..exceptions import ParameterError, UrdfError
 
 Vector = NDArray[np.float64]
 

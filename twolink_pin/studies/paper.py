@@ -19,11 +19,11 @@ import numpy as np
 
 from controllers import AnalyticMPC, ComputedTorque, LinearOuterLoop, LQRegulator
 
-from .assets import PAPER_GRAVITY, load_two_link
-from .metrics import DEFAULT_BAND, StepMetrics, step_metrics
-from .robot_model import RobotModel
-from .simulator import SimulationOptions, simulate
-from .trajectory import Trajectory
+from ..models.assets import PAPER_GRAVITY, load_two_link
+from ..models.robot_model import RobotModel
+from ..simulation.metrics import DEFAULT_BAND, StepMetrics, step_metrics
+from ..simulation.simulator import SimulationOptions, simulate
+from ..simulation.trajectory import Trajectory
 
 #: Initial configuration [rad] (Section 5).
 Q0: np.ndarray = np.array([-np.pi / 2, np.pi / 2])

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .exceptions import UrdfError, UrdfNotFoundError
+from ..exceptions import UrdfError, UrdfNotFoundError
 
 if TYPE_CHECKING:  # pragma: no cover
     import yourdfpy

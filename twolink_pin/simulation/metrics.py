@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import ParameterError
+from ..exceptions import ParameterError
 from .trajectory import Trajectory
 
 Vector = NDArray[np.float64]

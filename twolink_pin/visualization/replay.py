@@ -1,7 +1,7 @@
 """Meshcat replays of trajectories: one self-contained HTML file, or a live viewer.
 
 The scene itself (robots overlaid, end-effector traces, targets, camera, the
-animation) is built by :func:`twolink_pin.replay_scene.build_replay_scene`;
+animation) is built by :func:`twolink_pin.visualization.replay_scene.build_replay_scene`;
 this module writes it as a self-contained page (:func:`replay_html`) or serves
 it on a loopback-only Meshcat server (:class:`LiveReplay`, :func:`serve_live`).
 """
@@ -17,6 +17,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING, TextIO
 
+from ..simulation.trajectory import Trajectory, atomic_write, check_writable
 from .meshcat_server import DEFAULT_WEB_PORT, MeshcatServer
 from .replay_scene import (
     CAMERA_FOV_DEG,
@@ -26,10 +27,9 @@ from .replay_scene import (
     build_replay_scene,
     check_replay_inputs,
 )
-from .trajectory import Trajectory, atomic_write, check_writable
 
 if TYPE_CHECKING:
-    from .robot_model import RobotModel
+    from ..models.robot_model import RobotModel
 
 __all__ = [
     "CAMERA_FOV_DEG",

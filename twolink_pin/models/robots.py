@@ -4,7 +4,7 @@ Each entry of :data:`ROBOTS` is a :class:`RobotSpec`: where its URDF lies, the
 default end-effector frame, the joints locked by default, and the default step
 of ``twolink-pin simulate --robot NAME`` (initial configuration ``q0`` and
 reference ``q_ref = q0 (+) step``). :func:`load_robot` turns a name into a
-:class:`~twolink_pin.robot_model.RobotModel`.
+:class:`~twolink_pin.models.robot_model.RobotModel`.
 
 The files of example-robot-data are found on disk through its loaders package
 (``example-robot-data-loaders``, ``import example_robot_data``) with
@@ -43,8 +43,8 @@ from types import MappingProxyType
 import numpy as np
 from numpy.typing import NDArray
 
+from ..exceptions import ParameterError, UrdfNotFoundError
 from .assets import TWO_LINK_URDF
-from .exceptions import ParameterError, UrdfNotFoundError
 from .robot_model import ExtraFrame, RobotModel
 
 Vector = NDArray[np.float64]
@@ -261,7 +261,7 @@ def load_robot(
         locked_joints: joints to lock; ``None``: the robot's defaults
             (``spec.locked_joints``), ``()``: none. Locked joints are held at the
             value they have in the default ``q0`` (else 0).
-        validate: also run :func:`~twolink_pin.urdf_builder.validate_urdf` on
+        validate: also run :func:`~twolink_pin.models.urdf_builder.validate_urdf` on
             the file (the registry's files are known to pass; the check loads yourdfpy).
 
     Raises:

@@ -51,13 +51,13 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .exceptions import ParameterError, TrajectoryFileError
-from .trajectory import Trajectory
+from ..exceptions import ParameterError, TrajectoryFileError
+from ..simulation.trajectory import Trajectory
 
 if TYPE_CHECKING:
     import meshcat
 
-    from .robot_model import RobotModel
+    from ..models.robot_model import RobotModel
 
 __all__ = ["PALETTE", "ReplayScene", "build_replay_scene", "check_replay_inputs"]
 
@@ -141,7 +141,7 @@ def _as_list(trajectories: Trajectory | Sequence[Trajectory]) -> list[Trajectory
 def _default_robot(robot: RobotModel | None) -> RobotModel:
     if robot is not None:
         return robot
-    from .assets import load_two_link
+    from ..models.assets import load_two_link
 
     return load_two_link()
 

@@ -28,7 +28,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import ParameterError, UrdfError, UrdfNotFoundError
+from ..exceptions import ParameterError, UrdfError, UrdfNotFoundError
 from .model_loading import (
     ExtraFrame,
     add_frame,
@@ -130,7 +130,7 @@ class RobotModel:
         """Load a URDF file.
 
         The file is first checked by
-        :func:`twolink_pin.urdf_builder.validate_urdf` (lxml and yourdfpy), so
+        :func:`twolink_pin.models.urdf_builder.validate_urdf` (lxml and yourdfpy), so
         that a broken file is reported in one line naming the link or joint at
         fault; then Pinocchio builds the model (its parser's own messages on the
         C stderr are captured into the error).
@@ -145,7 +145,7 @@ class RobotModel:
             lock_values: the value [rad or m] at which each locked joint is held
                 (an angle for a continuous joint); default: its neutral value (0).
             extra_frames: frames to add before locking (e.g. a tool tip).
-            validate: check the file with :func:`~twolink_pin.urdf_builder.validate_urdf`
+            validate: check the file with :func:`~twolink_pin.models.urdf_builder.validate_urdf`
                 first (``False`` for files known to be good, which saves loading yourdfpy).
 
         Raises:
@@ -323,7 +323,7 @@ class RobotModel:
 
         The correct vector, the one derived from the kinetic energy (Eq. 2); the
         vector printed in Eq. (6) differs from it unless ``qd2 = -qd1`` (see
-        :mod:`twolink_pin.closed_form`).
+        :mod:`twolink_pin.models.closed_form`).
         """
         return self.nonlinear_effects(q, v) - self.gravity_torque(q)
 

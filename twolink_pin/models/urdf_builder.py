@@ -17,7 +17,7 @@ equals the closed form of the paper's Eq. (6) to about 1e-9. The URDF is
 assembled with yourdfpy's object model (``yourdfpy.Robot``, ``Link``,
 ``Joint``...), validated, and written atomically by :func:`write_two_link`.
 
-The checker of any URDF file is :func:`twolink_pin.urdf_check.validate_urdf`.
+The checker of any URDF file is :func:`twolink_pin.models.urdf_check.validate_urdf`.
 """
 
 from __future__ import annotations
@@ -29,8 +29,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .exceptions import ParameterError, UrdfError
-from .trajectory import atomic_write
+from ..exceptions import ParameterError, UrdfError
+from ..simulation.trajectory import atomic_write
 from .urdf_check import _yourdfpy, check_urdf_text, validate_urdf
 
 if TYPE_CHECKING:  # pragma: no cover

@@ -9,9 +9,9 @@ from .robot_model import RobotModel
 
 def _urdf_dir() -> Path:
     """``twolink_pin/urdf`` in an installed wheel, else the repository's ``urdf/``."""
-    here = Path(__file__).resolve().parent
-    installed = here / "urdf"
-    return installed if (installed / "two_link.urdf").is_file() else here.parent / "urdf"
+    package = Path(__file__).resolve().parent.parent
+    installed = package / "urdf"
+    return installed if (installed / "two_link.urdf").is_file() else package.parent / "urdf"
 
 
 #: Folder of the bundled URDF files.

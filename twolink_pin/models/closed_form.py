@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import ParameterError
+from ..exceptions import ParameterError
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]

@@ -55,7 +55,7 @@ with warnings.catch_warnings():
     )
     from meshcat.visualizer import ViewerWindow, Visualizer
 
-from .exceptions import ParameterError, TwoLinkPinError
+from ..exceptions import ParameterError, TwoLinkPinError
 
 __all__ = [
     "DEFAULT_WEB_PORT",

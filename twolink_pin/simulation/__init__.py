@@ -1,0 +1,2 @@
+"""Simulation: the adaptive integrator, the closed-loop simulator, sampled trajectories
+and step-response metrics."""

@@ -1,0 +1,1 @@
+"""Studies: the paper's scenario and tables, scenario files, comparisons and sweeps."""

@@ -1,0 +1,1 @@
+"""Visualization: Matplotlib figures and Meshcat replays (HTML files and a live server)."""
