@@ -81,3 +81,23 @@ class OutputPathError(TwoLinkPinError, OSError):
         self.path = path
         self.reason = reason
         super().__init__(f"cannot write {path}: {reason}")
+
+
+class ScenarioError(TwoLinkPinError, ValueError):
+    """A scenario file (or a value set on a scenario) is not valid.
+
+    The message names the file, the dotted key and what was expected:
+    ``paper.toml: controllers[1].R: expected a number > 0, got -1``.
+
+    Attributes:
+        source: the scenario file (or ``"<scenario>"`` for one built in Python).
+        key: the dotted key at fault (``"plant.friction.viscous"``), or ``""``.
+        reason: what was expected and what was found.
+    """
+
+    def __init__(self, source: Any, key: str, reason: str) -> None:
+        self.source = source
+        self.key = key
+        self.reason = reason
+        where = f"{source}: {key}: " if key else f"{source}: "
+        super().__init__(f"{where}{reason}")

@@ -1,0 +1,268 @@
+"""Typed readers for the values of a scenario table, with errors that name the key.
+
+A scenario file is TOML, so its values arrive as ``int``, ``float``, ``str``,
+``bool``, lists and tables. Each reader here takes one table (a ``dict``), the
+key, and the :class:`Where` it sits at (the file and the dotted path so far),
+checks the value and returns it typed, or raises
+:class:`~twolink_pin.exceptions.ScenarioError` naming the file, the dotted key
+and what was expected: ``paper.toml: controllers[1].R: expected a number > 0,
+got -1``. Unknown keys are refused with a "did you mean" when one is close.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..exceptions import ScenarioError
+from ..numbers import NumberSyntaxError, parse_number
+
+#: A tuning: one value for every joint, or one per joint.
+Tuning = float | tuple[float, ...]
+
+_MISSING = object()
+
+
+@dataclass(frozen=True)
+class Where:
+    """Where a value sits: the file (or ``"<scenario>"``) and the dotted key so far."""
+
+    source: str
+    key: str = ""
+
+    def child(self, name: str | int) -> Where:
+        if isinstance(name, int):
+            return Where(self.source, f"{self.key}[{name}]")
+        return Where(self.source, f"{self.key}.{name}" if self.key else name)
+
+    def error(self, reason: str) -> ScenarioError:
+        return ScenarioError(self.source, self.key, reason)
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, str):
+        return repr(value)
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, dict):
+        return "a table"
+    return str(value)
+
+
+def check_keys(table: dict, allowed: Iterable[str], where: Where) -> None:
+    """Refuse keys outside ``allowed``, suggesting the closest one."""
+    allowed = tuple(allowed)
+    for key in table:
+        if key not in allowed:
+            close = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.6)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise where.child(key).error(
+                f"unknown key{hint}; expected one of: {', '.join(sorted(allowed))}"
+            )
+
+
+def table(parent: dict, key: str, where: Where, *, required: bool = False) -> dict | None:
+    """A sub-table (``[plant]``, ``friction = { ... }``), or ``None`` when absent."""
+    value = parent.get(key, _MISSING)
+    if value is _MISSING:
+        if required:
+            raise where.child(key).error("missing (a table is required)")
+        return None
+    if not isinstance(value, dict):
+        raise where.child(key).error(f"expected a table, got {_show(value)}")
+    return value
+
+
+def to_number(value: Any, where: Where) -> float:
+    """A finite number from an int, a float or a string such as ``"1/150"``."""
+    if isinstance(value, bool):
+        raise where.error(f"expected a number, got {_show(value)}")
+    if isinstance(value, (int, float)):
+        number = float(value)
+        if not math.isfinite(number):
+            raise where.error(f"expected a finite number, got {_show(value)}")
+        return number
+    if isinstance(value, str):
+        try:
+            return parse_number(value)
+        except NumberSyntaxError as error:
+            raise where.error(str(error)) from None
+    raise where.error(f"expected a number, got {_show(value)}")
+
+
+def _check_range(
+    number: float,
+    where: Where,
+    *,
+    minimum: float | None,
+    above: float | None,
+    maximum: float | None,
+) -> float:
+    if above is not None and not number > above:
+        raise where.error(f"expected a number > {above:g}, got {number:g}")
+    if minimum is not None and number < minimum:
+        raise where.error(f"expected a number >= {minimum:g}, got {number:g}")
+    if maximum is not None and number > maximum:
+        raise where.error(f"expected a number <= {maximum:g}, got {number:g}")
+    return number
+
+
+def number(
+    parent: dict,
+    key: str,
+    where: Where,
+    default: Any = _MISSING,
+    *,
+    minimum: float | None = None,
+    above: float | None = None,
+    maximum: float | None = None,
+) -> Any:
+    """A finite number in range (``above``: strict lower bound), or ``default`` when absent."""
+    value = parent.get(key, _MISSING)
+    if value is _MISSING:
+        if default is _MISSING:
+            raise where.child(key).error("missing (a number is required)")
+        return default
+    return _check_range(
+        to_number(value, where.child(key)),
+        where.child(key),
+        minimum=minimum,
+        above=above,
+        maximum=maximum,
+    )
+
+
+def integer(parent: dict, key: str, where: Where, default: int, *, minimum: int = 0) -> int:
+    """A whole number ``>= minimum`` (floats with an integral value are accepted)."""
+    value = parent.get(key, _MISSING)
+    if value is _MISSING:
+        return default
+    w = where.child(key)
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise w.error(f"expected a whole number, got {_show(value)}")
+    if value < minimum:
+        raise w.error(f"expected a whole number >= {minimum}, got {value}")
+    return value
+
+
+def tuning(
+    parent: dict,
+    key: str,
+    where: Where,
+    default: Any = None,
+    *,
+    minimum: float | None = None,
+    above: float | None = None,
+    maximum: float | None = None,
+) -> Tuning | None:
+    """One number (every joint) or a list of numbers (one per joint)."""
+    value = parent.get(key, _MISSING)
+    if value is _MISSING:
+        return default
+    w = where.child(key)
+    if isinstance(value, list):
+        if not value:
+            raise w.error("expected a number or a non-empty list of numbers, got []")
+        return tuple(
+            _check_range(to_number(x, w.child(i)), w.child(i), minimum=minimum, above=above,
+                         maximum=maximum)
+            for i, x in enumerate(value)
+        )  # fmt: skip
+    return _check_range(to_number(value, w), w, minimum=minimum, above=above, maximum=maximum)
+
+
+def vector(parent: dict, key: str, where: Where) -> tuple[float, ...] | None:
+    """A list of numbers (joint values), or ``None`` when absent."""
+    value = parent.get(key, _MISSING)
+    if value is _MISSING:
+        return None
+    w = where.child(key)
+    if not isinstance(value, list) or not value:
+        raise w.error(f"expected a non-empty list of numbers, got {_show(value)}")
+    return tuple(to_number(x, w.child(i)) for i, x in enumerate(value))
+
+
+def text(
+    parent: dict,
+    key: str,
+    where: Where,
+    default: Any = None,
+    *,
+    choices: tuple[str, ...] | None = None,
+) -> Any:
+    """A non-empty string (one of ``choices`` if given), or ``default`` when absent."""
+    value = parent.get(key, _MISSING)
+    if value is _MISSING:
+        return default
+    w = where.child(key)
+    if not isinstance(value, str) or not value.strip():
+        raise w.error(f"expected a non-empty string, got {_show(value)}")
+    if choices is not None and value not in choices:
+        close = difflib.get_close_matches(value, choices, n=1, cutoff=0.5)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        raise w.error(f"expected one of {', '.join(choices)}, got {_show(value)}{hint}")
+    return value
+
+
+def flag(parent: dict, key: str, where: Where, default: bool) -> bool:
+    """``true`` or ``false``."""
+    value = parent.get(key, _MISSING)
+    if value is _MISSING:
+        return default
+    if not isinstance(value, bool):
+        raise where.child(key).error(f"expected true or false, got {_show(value)}")
+    return value
+
+
+def names(parent: dict, key: str, where: Where) -> tuple[str, ...]:
+    """A string or a list of strings (joint names)."""
+    value = parent.get(key, _MISSING)
+    if value is _MISSING:
+        return ()
+    w = where.child(key)
+    items = [value] if isinstance(value, str) else value
+    if not isinstance(items, list) or not all(isinstance(x, str) and x for x in items):
+        raise w.error(f"expected a name or a list of names, got {_show(value)}")
+    return tuple(items)
+
+
+def path(
+    parent: dict, key: str, where: Where, base: Path | None, *, folder: bool = False
+) -> Path | None:
+    """A file (or folder) path, relative to the scenario file's folder; it must exist."""
+    value = parent.get(key, _MISSING)
+    if value is _MISSING:
+        return None
+    return _resolve(value, where.child(key), base, folder)
+
+
+def _resolve(value: Any, w: Where, base: Path | None, folder: bool) -> Path:
+    if not isinstance(value, str) or not value:
+        raise w.error(f"expected a path (a string), got {_show(value)}")
+    resolved = Path(value).expanduser()
+    if not resolved.is_absolute() and base is not None:
+        resolved = base / resolved
+    resolved = resolved.resolve()
+    if folder and not resolved.is_dir():
+        raise w.error(f"no such folder: {resolved}")
+    if not folder and not resolved.is_file():
+        raise w.error(f"no such file: {resolved}")
+    return resolved
+
+
+def paths(parent: dict, key: str, where: Where, base: Path | None) -> tuple[Path, ...]:
+    """A list of folders (``package_dirs``), each relative to the scenario file."""
+    value = parent.get(key, _MISSING)
+    if value is _MISSING:
+        return ()
+    items = [value] if isinstance(value, str) else value
+    w = where.child(key)
+    if not isinstance(items, list):
+        raise w.error(f"expected a list of folders, got {_show(value)}")
+    return tuple(_resolve(item, w.child(i), base, True) for i, item in enumerate(items))
