@@ -14,7 +14,15 @@ from .exceptions import ControllerError, DimensionError, InvalidParameterError
 from .lq_regulator import PAPER_Q, LQRegulator, closed_form_solution, riccati_solution
 from .outer_loop import LinearOuterLoop, OuterLoop
 from .pd import PD
-from .reference import ConstantReference, QuinticReference, Reference, ReferenceSample
+from .reference import (
+    ConstantReference,
+    QuinticReference,
+    RampReference,
+    Reference,
+    ReferenceSample,
+    SineReference,
+    WithoutFeedforward,
+)
 
 __all__ = [
     "MIN_DAMPING",
@@ -32,9 +40,12 @@ __all__ = [
     "LinearOuterLoop",
     "OuterLoop",
     "QuinticReference",
+    "RampReference",
     "Reference",
     "ReferenceSample",
     "RobotDynamics",
+    "SineReference",
+    "WithoutFeedforward",
     "closed_form_solution",
     "mpc_gains",
     "mpc_tuning",

@@ -17,7 +17,16 @@ Two ways of applying the control law:
   state and its torque is held constant in between (zero-order hold); the
   controller may keep state between calls.
 
-Applied torques may be clipped to ``torque_limits`` (actuator saturation).
+The plant may also be a :class:`~twolink_pin.simulation.plant.Plant`: a model
+plus joint friction (a torque of the plant only, inside its forward dynamics)
+and measurement noise (added to the state given to the controller, never to
+the plant's state). With noise in continuous mode, the run is integrated one
+noise interval ``[k / rate, (k + 1) / rate)`` at a time, since the measured
+state jumps at those instants; in sampled mode the controller sees the noise
+held at the start of each control period.
+
+Applied torques may be clipped to ``torque_limits`` (actuator saturation); the
+recorded ``tau`` is the applied (clipped) actuator torque, without friction.
 Outputs are sampled every ``output_dt`` seconds (1 ms by default) from the
 integrator's continuous extension; torques and synthetic controls at the
 samples are those of the law at the sampled state (continuous mode) or the
@@ -27,6 +36,7 @@ held values (sampled mode).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,6 +47,7 @@ from controllers import ConstantReference, Controller, Reference
 from ..exceptions import ParameterError, SimulationDiverged
 from ..models.robot_model import RobotModel
 from .integrator import IntegrationCounters, IntegratorSettings, integrate_interval
+from .plant import MeasurementNoise, Plant
 from .trajectory import Trajectory
 
 Vector = NDArray[np.float64]
@@ -104,7 +115,7 @@ class SimulationOptions:
 
 
 def simulate(
-    plant: RobotModel,
+    plant: RobotModel | Plant,
     controller: Controller,
     reference: Reference | ArrayLike,
     q0: ArrayLike,
@@ -117,7 +128,8 @@ def simulate(
     """Simulate the closed loop and return the sampled trajectory.
 
     Args:
-        plant: the simulated robot.
+        plant: the simulated robot: a model, or a :class:`Plant` (model,
+            friction, measurement noise).
         controller: the control law (its own model may differ from the plant).
         reference: a :class:`controllers.Reference`, or a target configuration
             (constant reference).
@@ -128,12 +140,20 @@ def simulate(
         counters: filled with the integrator's work, if given.
 
     Raises:
-        ParameterError: wrong size or non-finite ``q0``, ``v0`` or reference, or
-            a stateful controller in continuous mode.
+        ParameterError: wrong size or non-finite ``q0``, ``v0`` or reference,
+            a stateful controller in continuous mode, or more noise intervals
+            than :data:`MAX_CONTROL_PERIODS`.
         SimulationDiverged: the closed loop left the bounds of
             ``options.integrator`` (or the controller returned NaN).
     """
     options = options or SimulationOptions()
+    if isinstance(plant, Plant):
+        noise = plant.noise
+        forward = plant.forward_dynamics_function()
+        plant = plant.model
+    else:
+        noise = None
+        forward = plant.forward_dynamics
     nq, nv = plant.nq, plant.nv
     q0 = _vector("q0", q0, nq, plant)
     v0 = np.zeros(nv) if v0 is None else _vector("v0", v0, nv, plant)
@@ -157,10 +177,25 @@ def simulate(
 
     n_out = int(math.floor(options.duration / options.output_dt + 1e-9)) + 1
     t_out = np.arange(n_out) * options.output_dt
-    forward = plant.forward_dynamics
     integrate = plant.integrate
+    noise_q = noise_v = None
+    if noise is not None:
+        intervals = options.duration * noise.rate
+        if intervals > MAX_CONTROL_PERIODS:
+            raise ParameterError(
+                "noise.rate",
+                noise.rate,
+                f"at most {MAX_CONTROL_PERIODS:.0e} noise intervals in the run: "
+                f"duration x rate = {intervals:.3g}",
+            )
+        noise_q, noise_v = noise.samples(options.duration, nv)
 
-    if options.control_rate is None:
+    if options.control_rate is None and noise is not None:
+        Q, V, tau, v_cmd, q_ref = _simulate_continuous_noisy(
+            plant, forward, controller, reference, q0, v0, options, t_out, limits, counters,
+            noise, noise_q, noise_v,
+        )  # fmt: skip
+    elif options.control_rate is None:
         sample_ref = reference.sample
         compute = controller.torque
 
@@ -184,8 +219,9 @@ def simulate(
             )
     else:
         Q, V, tau, v_cmd = _simulate_sampled(
-            plant, controller, reference, q0, v0, options, t_out, limits, counters
-        )
+            plant, forward, controller, reference, q0, v0, options, t_out, limits, counters,
+            noise, noise_q, noise_v,
+        )  # fmt: skip
         q_ref = reference.sample_batch(t_out)[0]
     if limits is not None:
         tau = np.clip(tau, -limits, limits)
@@ -204,8 +240,9 @@ def simulate(
     )
 
 
-def _simulate_sampled(
+def _simulate_continuous_noisy(
     plant: RobotModel,
+    forward: Callable[[Vector, Vector, Vector], Vector],
     controller: Controller,
     reference: Reference,
     q0: Vector,
@@ -214,8 +251,78 @@ def _simulate_sampled(
     t_out: Vector,
     limits: Vector | None,
     counters: IntegrationCounters,
+    noise: MeasurementNoise,
+    noise_q: Vector,
+    noise_v: Vector,
+) -> tuple[Vector, Vector, Vector, Vector, Vector]:
+    """Continuous law on a measured state whose noise is held per interval ``1 / rate``."""
+    period = 1.0 / noise.rate
+    n_intervals = int(math.ceil(options.duration / period - 1e-9))
+    Q = np.empty((len(t_out), plant.nq))
+    V = np.empty((len(t_out), plant.nv))
+    sample_ref = reference.sample
+    compute = controller.torque
+    measure = plant.integrate
+    q, v = q0, v0
+    h = None
+    k_out = 0
+    for k in range(n_intervals):
+        t0 = k * period
+        t1 = min((k + 1) * period, options.duration)
+        j = _segment_end(t_out, k_out, t1, k == n_intervals - 1)
+        nq_k, nv_k = noise_q[k], noise_v[k]
+
+        def accel(t: float, qq: Vector, vv: Vector, nq_k: Vector = nq_k, nv_k: Vector = nv_k):
+            tau = compute(t, measure(qq, nq_k), vv + nv_k, sample_ref(t))
+            if limits is not None:
+                tau = np.clip(tau, -limits, limits)
+            return forward(qq, vv, tau)
+
+        q, v, Qk, Vk, h = integrate_interval(
+            accel, plant.integrate, t0, q, v, t1, t_out[k_out:j], options.integrator, counters,
+            h, euclidean=plant.is_euclidean, integrate_many=plant.integrate_batch,
+        )  # fmt: skip
+        Q[k_out:j], V[k_out:j] = Qk, Vk
+        k_out = j
+    # The law at the samples, on the state measured there (same noise as the integration).
+    index = np.minimum(noise.index(t_out), n_intervals - 1)
+    Qm = plant.integrate_batch(Q, noise_q[index])
+    Vm = V + noise_v[index]
+    q_ref, v_ref, a_ref = reference.sample_batch(t_out)
+    tau, v_cmd = controller.compute_batch(t_out, Qm, Vm, q_ref, v_ref, a_ref)
+    if not np.all(np.isfinite(tau)):
+        bad = int(np.argmax(~np.all(np.isfinite(tau), axis=1)))
+        raise SimulationDiverged(float(t_out[bad]), "the controller returned a non-finite torque")
+    return Q, V, tau, v_cmd, q_ref
+
+
+def _segment_end(t_out: Vector, start: int, t1: float, last: bool) -> int:
+    """End index of the samples in ``[t0, t1)`` from ``start`` (the last segment takes ``t1``)."""
+    j = start
+    while j < len(t_out) and (t_out[j] < t1 - 1e-12 or (last and t_out[j] <= t1 + 1e-12)):
+        j += 1
+    return j
+
+
+def _simulate_sampled(
+    plant: RobotModel,
+    forward: Callable[[Vector, Vector, Vector], Vector],
+    controller: Controller,
+    reference: Reference,
+    q0: Vector,
+    v0: Vector,
+    options: SimulationOptions,
+    t_out: Vector,
+    limits: Vector | None,
+    counters: IntegrationCounters,
+    noise: MeasurementNoise | None = None,
+    noise_q: Vector | None = None,
+    noise_v: Vector | None = None,
 ) -> tuple[Vector, Vector, Vector, Vector]:
-    """Zero-order hold: one control evaluation per period, torque held in between."""
+    """Zero-order hold: one control evaluation per period, torque held in between.
+
+    With noise, the controller sees the noise held at the period's start ``t0``.
+    """
     period = 1.0 / float(options.control_rate)
     n_periods = int(math.ceil(options.duration / period - 1e-9))
     nv = plant.nv
@@ -223,7 +330,6 @@ def _simulate_sampled(
     V = np.empty((len(t_out), nv))
     held_tau = np.empty((n_periods, nv))
     held_v = np.empty((n_periods, nv))
-    forward = plant.forward_dynamics
     q, v = q0, v0
     h = None
     settings = options.integrator
@@ -236,7 +342,12 @@ def _simulate_sampled(
     for k in range(n_periods):
         t0 = k * period
         t1 = min((k + 1) * period, options.duration)
-        out = controller.compute(t0, q, v, reference.sample(t0))
+        if noise is None:
+            out = controller.compute(t0, q, v, reference.sample(t0))
+        else:
+            i = min(int(noise.index(t0)), len(noise_q) - 1)
+            qm, vm = plant.integrate(q, noise_q[i]), v + noise_v[i]
+            out = controller.compute(t0, qm, vm, reference.sample(t0))
         tau = np.asarray(out.tau, dtype=float)
         if not np.all(np.isfinite(tau)):
             raise SimulationDiverged(t0, "the controller returned a non-finite torque")
@@ -244,10 +355,7 @@ def _simulate_sampled(
             tau = np.clip(tau, -limits, limits)
         held_tau[k], held_v[k] = tau, out.v_cmd
         # Samples in [t0, t1) belong to this period; the last period also takes t1.
-        last = k == n_periods - 1
-        j = k_out
-        while j < len(t_out) and (t_out[j] < t1 - 1e-12 or (last and t_out[j] <= t1 + 1e-12)):
-            j += 1
+        j = _segment_end(t_out, k_out, t1, k == n_periods - 1)
 
         def accel(t: float, qq: Vector, vv: Vector, tau: Vector = tau) -> Vector:
             return forward(qq, vv, tau)
