@@ -369,9 +369,11 @@ def _transaction(targets: list[Path]) -> Iterator[tuple[dict, dict, list]]:
         for target in reversed(renamed):
             try:
                 if target in backups:
-                    os.rename(backups.pop(target), target)
+                    backup = backups.pop(target)
+                    os.rename(backup, target)
+                    _unlink(backup)  # rename does nothing when both names are one file
                 else:
-                    os.unlink(target)
+                    _unlink(str(target))
             except OSError:
                 lost.append(target)
         for path in list(temps.values()) + [b for t, b in backups.items() if t not in lost]:
@@ -446,9 +448,9 @@ def write_outputs(
             guard.check()
             for path, target in zip(paths, targets):
                 current = path
+                renamed.append(target)  # first: undone even if the rename is cut short
                 os.replace(temps[target], target)
                 del temps[target]
-                renamed.append(target)
             for folder in dict.fromkeys(_folder(t) for t in targets):
                 _fsync_folder(folder)
             guard.check()  # the last moment a signal undoes the write
