@@ -49,7 +49,7 @@ def test_failed_write_leaves_nothing(traj, tmp_path, monkeypatch):
     def boom(*args, **kwargs):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr("twolink_pin.simulation.trajectory.os.replace", boom)
+    monkeypatch.setattr("twolink_pin.outputs.os.replace", boom)
     with pytest.raises(OutputPathError, match="No space left"):
         traj.to_csv(tmp_path / "run.csv")
     assert list(tmp_path.iterdir()) == []

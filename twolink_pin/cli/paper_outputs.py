@@ -14,7 +14,7 @@ import math
 from pathlib import Path
 
 from ..exceptions import OutputPathError, ParameterError
-from ..simulation.trajectory import atomic_write
+from ..outputs import write_outputs
 from ..studies.paper import SECTION5_R, SECTION5_W0, RowResult, paper_robot
 
 
@@ -79,6 +79,4 @@ def write_paper_outputs(
     files["lq.csv"] = lq.csv_bytes()
     files["metrics.json"] = (json.dumps(doc, indent=2) + "\n").encode()
     files["replay.html"] = replay_page([mpc, lq], robot=robot, speed=speed).encode("utf-8")
-    return [
-        atomic_write(out / name, lambda f, data=data: f.write(data)) for name, data in files.items()
-    ]
+    return write_outputs({out / name: data for name, data in files.items()})

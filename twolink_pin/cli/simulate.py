@@ -13,9 +13,10 @@ from ..exceptions import OutputPathError
 from ..models import robots
 from ..models.assets import TWO_LINK_URDF
 from ..models.robot_model import RobotModel
+from ..outputs import check_output_path, write_outputs
 from ..simulation.metrics import DEFAULT_BAND, StepMetrics, metrics_table, step_metrics
 from ..simulation.simulator import SimulationOptions, simulate
-from ..simulation.trajectory import Trajectory, atomic_write, check_writable
+from ..simulation.trajectory import Trajectory
 from ..studies.paper import SECTION5_R, SECTION5_W0, ZETA
 from ._args import UsageError, number, one_or_list
 
@@ -139,14 +140,7 @@ def run_simulate(args) -> int:
         from ..visualization.replay import replay_page
 
         outputs.append((args.html, replay_page([traj], robot=robot).encode("utf-8")))
-    written = []
-    try:
-        for path, data in outputs:
-            written.append(atomic_write(path, lambda f, data=data: f.write(data)))
-    except BaseException:
-        for path in written:
-            path.unlink(missing_ok=True)
-        raise
+    write_outputs(dict(outputs))
     if args.format == "json":
         doc = {
             "robot": robot_dict(robot, traj),
@@ -334,7 +328,7 @@ def check_output_file(path: Path, suffixes: tuple[str, ...]) -> None:
         raise OutputPathError(
             path, f"unknown suffix '{path.suffix}': expected {' or '.join(suffixes)}"
         )
-    check_writable(path)
+    check_output_path(path, suffixes=suffixes)
 
 
 # ----------------------------------------------------------------- printing

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..exceptions import ParameterError, UrdfError
-from ..simulation.trajectory import atomic_write
+from ..outputs import write_outputs
 from .urdf_check import _yourdfpy, check_urdf_text, validate_urdf
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -188,8 +188,7 @@ def write_two_link(path: str | Path, params: TwoLinkParameters | None = None) ->
     """
     text = two_link_xml(params)
     check_urdf_text(text, "<generated two-link URDF>")
-    data = text.encode("utf-8")
-    return atomic_write(path, lambda f: f.write(data))
+    return write_outputs({Path(path): text.encode("utf-8")})[0]
 
 
 def _translation(x: float, y: float, z: float) -> np.ndarray:

@@ -5,20 +5,18 @@ A :class:`Trajectory` saves to CSV with the header
 ``t,q1..q<nq>,v1..v<nv>,tau1..tau<nv>,qref1..qref<nq>,ee_x,ee_y,ee_z``
 
 (one row per output sample) and to NPZ (which also keeps the synthetic control
-``v_cmd``, the joint names and the label). Both writes are atomic: the file
-appears whole or not at all.
+``v_cmd``, the joint names and the label). Both writes go through
+:func:`twolink_pin.outputs.write_outputs`: the file appears whole or not at all,
+and a file that was there before is kept if the write fails.
 """
 
 from __future__ import annotations
 
 import csv
 import io
-import os
 import re
-import tempfile
 import warnings
 import zipfile
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -26,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import OutputPathError, TrajectoryFileError
+from ..outputs import write_outputs
 
 Array = NDArray[np.float64]
 
@@ -187,19 +186,16 @@ class Trajectory:
         raise OutputPathError(path, f"unknown suffix '{suffix}': expected .csv or .npz")
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write the CSV form atomically and return the path."""
-        data = self.csv_bytes()
-        return atomic_write(path, lambda f: f.write(data))
+        """Write the CSV form (all or nothing, :func:`~twolink_pin.outputs.write_outputs`)."""
+        return write_outputs({Path(path): self.csv_bytes()})[0]
 
     def to_npz(self, path: str | Path) -> Path:
-        """Write every field (NumPy ``.npz``) atomically and return the path."""
-        data = self.npz_bytes()
-        return atomic_write(path, lambda f: f.write(data))
+        """Write every field (NumPy ``.npz``), all or nothing, and return the path."""
+        return write_outputs({Path(path): self.npz_bytes()})[0]
 
     def save(self, path: str | Path) -> Path:
         """Write CSV or NPZ according to the suffix."""
-        data = self.file_bytes(path)
-        return atomic_write(path, lambda f: f.write(data))
+        return write_outputs({Path(path): self.file_bytes(path)})[0]
 
     @classmethod
     def from_csv(cls, path: str | Path, label: str | None = None) -> Trajectory:
@@ -348,66 +344,3 @@ def _count(header: list[str], prefix: str) -> int:
     while f"{prefix}{n + 1}" in header:
         n += 1
     return n
-
-
-def atomic_write(path: str | Path, write: Callable[[io.BufferedWriter], object]) -> Path:
-    """Write a file through a temporary file in the same folder, then rename it.
-
-    Nothing is left behind if ``write`` fails: either the whole file appears or
-    none does. Errors of the file system become :class:`OutputPathError`.
-    """
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise OutputPathError(path, f"folder {folder} does not exist")
-    try:
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
-    except OSError as error:
-        reason = f"the folder is not writable ({error.strerror or error})"
-        raise OutputPathError(path, reason) from error
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except OSError as error:
-        _remove(tmp)
-        raise OutputPathError(path, error.strerror or str(error)) from error
-    except BaseException:
-        _remove(tmp)
-        raise
-    return path
-
-
-def check_writable(path: str | Path) -> Path:
-    """Fail early, with :class:`OutputPathError`, when ``path`` cannot be written.
-
-    Creates and removes a temporary file in the target folder, so that a
-    read-only or special folder is caught before any work is done.
-    """
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if path.is_dir():
-        raise OutputPathError(path, "it is a folder")
-    if not folder.is_dir():
-        raise OutputPathError(path, f"folder {folder} does not exist")
-    try:
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
-    except OSError as error:
-        raise OutputPathError(path, f"the folder is not writable ({error.strerror})") from error
-    os.close(fd)
-    _remove(tmp)
-    return path
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-def _remove(tmp: str) -> None:
-    try:
-        os.unlink(tmp)
-    except FileNotFoundError:
-        pass

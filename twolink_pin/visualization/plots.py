@@ -32,8 +32,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from ..exceptions import OutputPathError, ParameterError
-from ..simulation.trajectory import Trajectory, atomic_write
+from ..exceptions import ParameterError
+from ..outputs import prepare_output_dir, write_outputs
+from ..simulation.trajectory import Trajectory
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -307,12 +308,6 @@ def save_paper_figures(
     Raises:
         OutputPathError: ``out_dir`` cannot be created or a file cannot be written.
     """
-    out = Path(out_dir)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise OutputPathError(out, error.strerror or str(error)) from error
-    if not out.is_dir():
-        raise OutputPathError(out, "it is not a folder")
+    out = prepare_output_dir(out_dir, what="out_dir")
     pngs = render_paper_figures(mpc, lq, robot=robot, dpi=dpi)
-    return [atomic_write(out / name, lambda f, png=png: f.write(png)) for name, png in pngs.items()]
+    return write_outputs({out / name: png for name, png in pngs.items()})

@@ -17,7 +17,8 @@ from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING, TextIO
 
-from ..simulation.trajectory import Trajectory, atomic_write, check_writable
+from ..outputs import check_output_path, write_outputs
+from ..simulation.trajectory import Trajectory
 from .meshcat_server import DEFAULT_WEB_PORT, MeshcatServer
 from .replay_scene import (
     CAMERA_FOV_DEG,
@@ -100,9 +101,9 @@ def replay_html(
         TrajectoryFileError: a trajectory does not fit the robot.
         ParameterError: a bad ``speed``/``fps`` or no trajectory.
     """
-    path = check_writable(path)
+    path = check_output_path(path, suffixes=(), what="path")
     data = replay_page(trajectories, robot, speed=speed, fps=fps).encode("utf-8")
-    return atomic_write(path, lambda f: f.write(data))
+    return write_outputs({path: data})[0]
 
 
 def replay_page(
