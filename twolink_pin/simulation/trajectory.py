@@ -27,6 +27,8 @@ from ..exceptions import OutputPathError, TrajectoryFileError
 from ..outputs import write_outputs
 
 Array = NDArray[np.float64]
+#: First bytes of a zip archive (an .npz file is one): a member, or an empty archive.
+_ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")
 
 
 @dataclass(frozen=True, eq=False)
@@ -210,6 +212,8 @@ class Trajectory:
                 header = next(csv.reader(f), None)
             if not header:
                 raise TrajectoryFileError(path, "the file is empty")
+            if any("\x00" in h for h in header):
+                raise TrajectoryFileError(path, "it is a binary file (NUL bytes), not a CSV table")
             header = [h.strip() for h in header]
             nq = _count(header, "q")
             nv = _count(header, "v")
@@ -235,7 +239,11 @@ class Trajectory:
         except OSError as error:
             reason = f"cannot read it ({error.strerror or error})"
             raise TrajectoryFileError(path, reason) from error
-        except (ValueError, UnicodeDecodeError) as error:
+        except UnicodeDecodeError as error:
+            bad = error.object[error.start : error.start + 1].hex()
+            reason = f"it is not a UTF-8 text file (byte 0x{bad}), expected a CSV table"
+            raise TrajectoryFileError(path, reason) from None
+        except ValueError as error:
             raise TrajectoryFileError(path, _csv_reason(error, len(expected))) from None
         if table.shape[0] == 0:
             raise TrajectoryFileError(path, "it has no data rows")
@@ -279,6 +287,9 @@ class Trajectory:
         """Read the NPZ form written by :meth:`to_npz`."""
         path = Path(path)
         try:
+            with path.open("rb") as f:
+                if f.read(4) not in _ZIP_MAGIC:
+                    raise TrajectoryFileError(path, "not a valid .npz file (no zip archive)")
             with np.load(path, allow_pickle=False) as z:
                 missing = {"t", "q", "v", "tau", "v_cmd", "q_ref", "ee", "error"} - set(z.files)
                 if missing:
