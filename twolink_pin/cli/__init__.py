@@ -31,6 +31,9 @@ def build_parser() -> ArgumentParser:
     sub.required = True
     add_reproduce(sub)
     add_simulate(sub)
+    from .compare import add_compare
+
+    add_compare(sub)
     _add_optional_commands(sub)
     return parser
 

@@ -45,9 +45,12 @@ class ControllerSpec:
 
     Attributes:
         label: the name shown in tables, plots and replays (unique in a scenario).
+        feedforward: use the reference's velocity and acceleration in the outer
+            loop; ``None``: as ``[reference].feedforward`` says.
     """
 
     label: str = ""
+    feedforward: bool | None = None
     kind: ClassVar[str] = ""
 
     #: Keys of the TOML table besides ``label`` and ``kind``.
@@ -72,13 +75,13 @@ class ControllerSpec:
         if self.label != self.default_label():  # a default label follows the tuning
             out["label"] = self.label
         for key, value in asdict(self).items():
-            if key != "label" and value is not None:
+            if key not in ("label", "kind") and value is not None:
                 out[key] = list(value) if isinstance(value, tuple) else value
         return out
 
     @classmethod
     def numeric_keys(cls) -> tuple[str, ...]:
-        return tuple(fl.name for fl in fields(cls) if fl.name != "label")
+        return tuple(fl.name for fl in fields(cls) if fl.name not in ("label", "feedforward"))
 
 
 @dataclass(frozen=True)
@@ -183,14 +186,18 @@ def controller_from_table(entry: dict, where: Where) -> ControllerSpec:
     reader = getattr(cls, "from_table", None)
     if reader is not None:  # kinds with settings of their own
         return reader(entry, where)
-    f.check_keys(entry, ("kind", "label", *cls.tuning_keys), where)
+    f.check_keys(entry, ("kind", "label", "feedforward", *cls.tuning_keys), where)
     values = {}
     for key in cls.tuning_keys:
         above, maximum = _BOUNDS.get(key, (None, None))
         minimum = 0.0 if key == "kd" else None
         values[key] = f.tuning(entry, key, where, above=above, maximum=maximum, minimum=minimum)
     _check_pairs(cls, values, where)
-    spec = cls(label=f.text(entry, "label", where, default=""), **values)
+    spec = cls(
+        label=f.text(entry, "label", where, default=""),
+        feedforward=f.flag(entry, "feedforward", where, None),
+        **values,
+    )
     _check_builds(spec, where)
     return spec
 

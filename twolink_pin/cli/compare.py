@@ -1,0 +1,73 @@
+"""``twolink-pin compare``: every controller of a scenario file on the same plant and reference."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from ._args import positive
+
+
+def add_compare(sub) -> None:
+    parser = sub.add_parser(
+        "compare",
+        help="run every controller of a scenario file and print their metrics side by side",
+        description=(
+            "Load a TOML scenario (robot, plant, reference, simulation, controllers; see the "
+            "README's 'Scenario files'), run every controller on the same plant and reference, "
+            "and print the metrics with one column per controller. With --out DIR: "
+            "metrics.csv, metrics.json (with the resolved scenario), one trajectory CSV per "
+            "controller, joint_angles.png, torques.png, errors.png, end_effector.png and "
+            "replay.html, all written or none."
+        ),
+    )
+    parser.add_argument("scenario", type=Path, metavar="SCENARIO.toml")
+    parser.add_argument("--out", type=Path, metavar="DIR", help="write the report to DIR")
+    parser.add_argument("--format", choices=("table", "json"), default="table")
+    parser.add_argument("--force", action="store_true", help="write over a report already in --out")
+    parser.add_argument(
+        "--speed", type=positive, default=1.0, help="replay speed of replay.html (default 1)"
+    )
+    parser.add_argument(
+        "--no-replay", action="store_true", help="leave replay.html out of the report (faster)"
+    )
+    parser.set_defaults(run=run_compare)
+
+
+def run_compare(args) -> int:
+    from ..exceptions import OutputPathError
+    from ..studies.report import holds_report, report_files
+    from ..studies.runner import run_scenario
+    from ..studies.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    if args.out is not None:
+        from ..outputs import prepare_output_dir
+
+        if args.out.exists() and not args.out.is_dir():
+            raise OutputPathError(args.out, "--out exists and is not a folder")
+        if args.out.is_dir() and holds_report(args.out) and not args.force:
+            raise OutputPathError(
+                args.out, "--out already holds a report (metrics.json): pass --force to replace it"
+            )
+        prepare_output_dir(args.out)
+    comparison = run_scenario(scenario)
+    text = (
+        json.dumps(comparison.to_dict(), indent=2, allow_nan=False)
+        if args.format == "json"
+        else comparison.describe() + "\n\n" + comparison.table()
+    )
+    if args.out is not None:
+        from ..outputs import write_outputs
+
+        files = report_files(comparison, speed=args.speed, replay=not args.no_replay)
+        written = write_outputs(
+            {args.out / name: data for name, data in files.items()}, inputs=[args.scenario]
+        )
+        print(f"twolink-pin: wrote {len(written)} files to {args.out}", file=sys.stderr)
+    print(text)
+    for run in comparison.runs:
+        if not run.ok:
+            print(f"twolink-pin: {run.label}: {run.reason}", file=sys.stderr)
+    return 0

@@ -1,0 +1,347 @@
+"""The one runner of every study: a :class:`~twolink_pin.studies.scenario.Scenario` in,
+a :class:`~twolink_pin.studies.comparison.Comparison` out.
+
+``simulate``'s flags, a scenario file given to ``compare``, ``reproduce``
+(``paper.toml``) and each row of a sweep all become a scenario and come here,
+so a fix or a speed-up reaches them all.
+
+Steps (:func:`prepare`, then :func:`run_prepared`):
+
+1. the controller's model from ``[robot]`` (a registry robot, a URDF, or the
+   paper's arm), loaded once per process and cached;
+2. the plant from ``[plant]``: the same model, or another URDF with the same
+   joints, plus a payload at the end-effector frame and a mass scale (both
+   change the plant's inertias, never the model's), its own gravity, joint
+   friction and measurement noise (:class:`~twolink_pin.simulation.plant.Plant`);
+3. the reference from ``[reference]`` (step, ramp, sine or quintic), with or
+   without feed-forward;
+4. each controller built on the controller's model and simulated on the plant
+   from the same ``q0``; a run whose closed loop diverges is kept as a run with
+   ``status = "diverged"`` and its reason, and the others go on.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from controllers import ConstantReference, Controller, QuinticReference, Reference
+
+from ..exceptions import ParameterError, ScenarioError, SimulationDiverged
+from ..models import robots
+from ..models.assets import TWO_LINK_URDF
+from ..models.robot_model import RobotModel
+from ..simulation.integrator import IntegratorSettings
+from ..simulation.metrics import step_metrics
+from ..simulation.plant import Friction, MeasurementNoise, Plant
+from ..simulation.simulator import SimulationOptions, simulate
+from .comparison import Comparison, Run
+from .controller_specs import ControllerSpec
+from .scenario import RobotSection, Scenario
+
+Vector = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class Prepared:
+    """A scenario made concrete: models, plant, reference, initial state and options.
+
+    Attributes:
+        scenario: what it was made from.
+        model: the controller's model.
+        plant: what is integrated.
+        reference: what the controllers track, with its feed-forward terms
+            (:meth:`reference_for` removes them for a controller that asks).
+        q0: initial configuration [rad] (``model.nq`` values).
+        options: the simulator's options (duration, rate, limits, tolerances).
+        torque_limits: the applied-torque limits [N m], or ``None``.
+        metric_limits: limits for the metrics' ``peak_torque_fraction``
+            (the clipping limits, else the URDF's effort limits).
+    """
+
+    scenario: Scenario
+    model: RobotModel
+    plant: Plant
+    reference: Reference
+    q0: Vector
+    options: SimulationOptions
+    torque_limits: Vector | None
+    metric_limits: Vector | None
+
+    @property
+    def moving_reference(self) -> bool:
+        return self.scenario.reference.kind != "step"
+
+    def reference_for(self, spec: ControllerSpec) -> Reference:
+        """The reference as ``spec`` sees it: without feed-forward when it (or the file) says so."""
+        feedforward = spec.feedforward
+        if feedforward is None:
+            feedforward = self.scenario.reference.feedforward
+        if feedforward:
+            return self.reference
+        from controllers import WithoutFeedforward
+
+        return WithoutFeedforward(self.reference)
+
+
+# ------------------------------------------------------------------ models
+@functools.lru_cache(maxsize=32)
+def _cached_model(
+    name: str | None,
+    urdf: Path | None,
+    package_dirs: tuple[Path, ...],
+    lock: tuple[str, ...],
+    ee_frame: str | None,
+    gravity: float,
+) -> RobotModel:
+    if urdf is None:
+        spec = robots.robot_spec(name or "two_link")
+        return robots.load_robot(
+            spec.name,
+            gravity=gravity,
+            ee_frame=ee_frame,
+            locked_joints=tuple(dict.fromkeys((*spec.locked_joints, *lock))),
+        )
+    return RobotModel.from_urdf(
+        urdf,
+        gravity=gravity,
+        ee_frame=ee_frame,
+        package_dirs=package_dirs,
+        locked_joints=lock,
+        validate=urdf.resolve() != TWO_LINK_URDF.resolve(),
+    )
+
+
+def load_model(section: RobotSection, gravity: float | None = None) -> RobotModel:
+    """The robot of a ``[robot]`` section (cached: do not modify the result)."""
+    return _cached_model(
+        section.name,
+        section.urdf,
+        tuple(section.package_dirs),
+        tuple(section.lock),
+        section.ee_frame,
+        float(section.gravity if gravity is None else gravity),
+    )
+
+
+def registry_spec(section: RobotSection) -> robots.RobotSpec | None:
+    """The registry entry whose default step applies (the paper's arm by default)."""
+    if section.name is not None:
+        return robots.robot_spec(section.name)
+    if section.urdf is None or section.urdf.resolve() == TWO_LINK_URDF.resolve():
+        return robots.robot_spec("two_link")
+    return None
+
+
+def scaled_masses(robot: RobotModel, scale: float) -> RobotModel:
+    """A copy of ``robot`` whose every body has ``scale`` times its mass and inertia."""
+    model = pin.Model(robot.model)
+    for i in range(1, model.njoints):
+        inertia = model.inertias[i]
+        model.inertias[i] = pin.Inertia(
+            inertia.mass * scale, inertia.lever, inertia.inertia * scale
+        )
+    return RobotModel(
+        model,
+        urdf_path=robot.urdf_path,
+        package_dirs=robot.package_dirs,
+        ee_frame=robot.ee_frame,
+        gravity=robot.gravity,
+        locked_joints=robot.locked_joints,
+    )
+
+
+def _plant(scenario: Scenario, model: RobotModel) -> Plant:
+    section = scenario.plant
+    gravity = scenario.robot.gravity if section.gravity is None else section.gravity
+    if section.urdf is not None:
+        other = RobotSection(
+            urdf=section.urdf,
+            package_dirs=section.package_dirs or scenario.robot.package_dirs,
+            lock=tuple(model.locked_joints),
+            ee_frame=model.ee_frame,
+            gravity=gravity,
+        )
+        body = load_model(other)
+        if body.joint_names != model.joint_names or body.nq != model.nq:
+            raise ScenarioError(
+                scenario.name,
+                "plant.urdf",
+                f"its joints ({', '.join(body.joint_names)}) differ from the model's "
+                f"({', '.join(model.joint_names)}); the plant must have the same joints",
+            )
+    elif gravity != model.gravity:
+        body = load_model(scenario.robot, gravity=gravity)
+    else:
+        body = model
+    if section.mass_scale != 1.0:
+        body = scaled_masses(body, section.mass_scale)
+    if section.payload > 0.0:
+        from ..models.payload import add_payload
+
+        body = add_payload(body, section.payload)
+    friction = None
+    if section.friction.active:
+        friction = Friction(viscous=section.friction.viscous, coulomb=section.friction.coulomb)
+    noise = None
+    if section.noise.active:
+        n = section.noise
+        noise = MeasurementNoise(q_std=n.q_std, v_std=n.v_std, seed=n.seed, rate=n.rate)
+    try:
+        return Plant(body, friction=friction, noise=noise)
+    except ParameterError as error:  # a per-joint list of the wrong length
+        raise ScenarioError(scenario.name, f"plant.{error.name}", _reason(error)) from None
+
+
+def _joint_values(scenario: Scenario, robot: RobotModel, key: str, values) -> Vector:
+    """A ``[reference]`` vector as a configuration of ``robot`` (angles for continuous joints)."""
+    try:
+        return robot.configuration(list(values), f"reference.{key}")
+    except ParameterError as error:
+        raise ScenarioError(scenario.name, f"reference.{key}", _reason(error)) from None
+
+
+def _reason(error: Exception) -> str:
+    expected = getattr(error, "expected", None)
+    value = getattr(error, "value", None)
+    if expected is not None:
+        return f"expected {expected}, got {value}"
+    return str(error)
+
+
+def _per_joint(scenario: Scenario, key: str, value, nv: int) -> Vector:
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.size not in (1, nv):
+        raise ScenarioError(
+            scenario.name, key, f"expected 1 value or {nv} (one per joint), got {arr.size}"
+        )
+    return np.broadcast_to(arr, (nv,)).copy()
+
+
+def _reference(scenario: Scenario, model: RobotModel, q0: Vector, target: Vector) -> Reference:
+    section = scenario.reference
+    kind = section.kind
+    if kind == "step":
+        reference: Reference = ConstantReference(target, nv=model.nv)
+    else:
+        if not model.is_euclidean:
+            raise ScenarioError(
+                scenario.name,
+                "reference.kind",
+                f"'{kind}' needs joints whose configuration is a vector; {model.name} has "
+                'continuous joints (use kind = "step")',
+            )
+        from controllers import RampReference, SineReference
+
+        if kind == "ramp":
+            velocity = _per_joint(scenario, "reference.velocity", section.velocity, model.nv)
+            reference = RampReference(target, velocity)
+        elif kind == "sine":
+            amplitude = _per_joint(scenario, "reference.amplitude", section.amplitude, model.nv)
+            reference = SineReference(target, amplitude, section.frequency)
+        else:
+            reference = QuinticReference(q0, target, section.duration)
+    return reference
+
+
+def _torque_limits(scenario: Scenario, plant: Plant) -> Vector | None:
+    value = scenario.plant.torque_limit
+    if value is None:
+        return None
+    if value == "urdf":
+        limits = plant.model.torque_limits
+        if limits is None:
+            raise ScenarioError(
+                scenario.name,
+                "plant.torque_limit",
+                f'"urdf", but {plant.model.name} ({plant.model.urdf_path}) has no effort '
+                "limit (all zero or missing); give a number [N m] or drop the key",
+            )
+        return limits
+    return _per_joint(scenario, "plant.torque_limit", value, plant.nv)
+
+
+def prepare(scenario: Scenario) -> Prepared:
+    """Load the models and build plant, reference, ``q0`` and options of ``scenario``.
+
+    Raises:
+        ScenarioError: joint counts or names that do not fit the robot.
+        UrdfError: a URDF that does not load.
+    """
+    model = load_model(scenario.robot)
+    plant = _plant(scenario, model)
+    spec = registry_spec(scenario.robot)
+    section = scenario.reference
+    if section.q0 is not None:
+        q0 = _joint_values(scenario, model, "q0", section.q0)
+    elif spec is not None:
+        q0 = robots.default_q0(spec, model)
+    else:
+        q0 = model.neutral()
+    if section.target is not None:
+        target = _joint_values(scenario, model, "target", section.target)
+    elif spec is not None:
+        target = robots.default_qref(spec, model, q0)
+    else:
+        target = model.integrate(q0, np.full(model.nv, 0.5))
+    limits = _torque_limits(scenario, plant)
+    sim = scenario.simulation
+    options = SimulationOptions(
+        duration=sim.duration,
+        output_dt=min(sim.output_dt, sim.duration),
+        control_rate=sim.control_rate if sim.control_rate > 0 else None,
+        torque_limits=limits,
+        integrator=IntegratorSettings(rtol=sim.rtol, atol=sim.atol),
+    )
+    return Prepared(
+        scenario=scenario,
+        model=model,
+        plant=plant,
+        reference=_reference(scenario, model, q0, target),
+        q0=q0,
+        options=options,
+        torque_limits=limits,
+        metric_limits=limits if limits is not None else plant.model.torque_limits,
+    )
+
+
+def build_controller(prepared: Prepared, spec: ControllerSpec) -> Controller:
+    """The controller of ``spec`` on the prepared scenario's controller model."""
+    return spec.build(prepared.model)
+
+
+def run_controller(prepared: Prepared, spec: ControllerSpec) -> Run:
+    """Simulate one controller of the prepared scenario (divergence becomes a run's status)."""
+    controller = build_controller(prepared, spec)
+    try:
+        trajectory = simulate(
+            prepared.plant,
+            controller,
+            prepared.reference_for(spec),
+            prepared.q0,
+            options=prepared.options,
+            label=spec.label,
+        )
+    except SimulationDiverged as error:
+        return Run(spec, "diverged", str(error), None, None, controller.describe())
+    metrics = step_metrics(
+        trajectory, band=prepared.scenario.simulation.settling_band,
+        torque_limits=prepared.metric_limits,
+    )  # fmt: skip
+    return Run(spec, "ok", "", trajectory, metrics, controller.describe())
+
+
+def run_prepared(prepared: Prepared) -> Comparison:
+    """Every controller of the prepared scenario, in order."""
+    runs = tuple(run_controller(prepared, spec) for spec in prepared.scenario.controllers)
+    return Comparison(prepared.scenario, prepared, runs)
+
+
+def run_scenario(scenario: Scenario) -> Comparison:
+    """Prepare ``scenario`` and run every controller on the same plant and reference."""
+    return run_prepared(prepare(scenario))
