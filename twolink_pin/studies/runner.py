@@ -23,7 +23,7 @@ Steps (:func:`prepare`, then :func:`run_prepared`):
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from controllers import ConstantReference, Controller, QuinticReference, Reference
 
-from ..exceptions import ParameterError, ScenarioError, SimulationDiverged
+from ..exceptions import ParameterError, ScenarioError, SimulationDiverged, UrdfError
 from ..models import robots
 from ..models.assets import TWO_LINK_URDF
 from ..models.robot_model import RobotModel
@@ -160,21 +160,7 @@ def _plant(scenario: Scenario, model: RobotModel) -> Plant:
     section = scenario.plant
     gravity = scenario.robot.gravity if section.gravity is None else section.gravity
     if section.urdf is not None:
-        other = RobotSection(
-            urdf=section.urdf,
-            package_dirs=section.package_dirs or scenario.robot.package_dirs,
-            lock=tuple(model.locked_joints),
-            ee_frame=model.ee_frame,
-            gravity=gravity,
-        )
-        body = load_model(other)
-        if body.joint_names != model.joint_names or body.nq != model.nq:
-            raise ScenarioError(
-                scenario.name,
-                "plant.urdf",
-                f"its joints ({', '.join(body.joint_names)}) differ from the model's "
-                f"({', '.join(model.joint_names)}); the plant must have the same joints",
-            )
+        body = _plant_urdf(scenario, model, gravity)
     elif gravity != model.gravity:
         body = load_model(scenario.robot, gravity=gravity)
     else:
@@ -196,6 +182,42 @@ def _plant(scenario: Scenario, model: RobotModel) -> Plant:
         return Plant(body, friction=friction, noise=noise)
     except ParameterError as error:  # a per-joint list of the wrong length
         raise ScenarioError(scenario.name, f"plant.{error.name}", _reason(error)) from None
+
+
+def _plant_urdf(scenario: Scenario, model: RobotModel, gravity: float) -> RobotModel:
+    """The plant's own URDF, with the model's locks and end-effector frame where it has them."""
+    section = scenario.plant
+    other = RobotSection(
+        urdf=section.urdf,
+        package_dirs=section.package_dirs or scenario.robot.package_dirs,
+        gravity=gravity,
+    )
+    try:
+        body = load_model(other)
+        if body.joint_names != model.joint_names or body.nq != model.nq:
+            locked = set(model.locked_joints) & set(body.joint_names)
+            if not locked:
+                raise ScenarioError(
+                    scenario.name,
+                    "plant.urdf",
+                    f"its joints ({', '.join(body.joint_names)}) differ from the model's "
+                    f"({', '.join(model.joint_names)}); the plant must have the same joints",
+                )
+            body = load_model(replace(other, lock=tuple(model.locked_joints)))
+        if body.model.existFrame(model.ee_frame):
+            body = load_model(
+                replace(other, lock=tuple(model.locked_joints), ee_frame=model.ee_frame)
+            )
+    except (UrdfError, ParameterError) as error:
+        raise ScenarioError(scenario.name, "plant.urdf", str(error)) from None
+    if body.joint_names != model.joint_names:
+        raise ScenarioError(
+            scenario.name,
+            "plant.urdf",
+            f"its joints ({', '.join(body.joint_names)}) differ from the model's "
+            f"({', '.join(model.joint_names)}); the plant must have the same joints",
+        )
+    return body
 
 
 def _joint_values(scenario: Scenario, robot: RobotModel, key: str, values) -> Vector:

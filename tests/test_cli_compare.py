@@ -1,0 +1,108 @@
+"""``twolink-pin compare``: scenario files from the command line."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+
+import pytest
+from _cli import assert_user_error, run
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
+REPORT = {
+    "metrics.csv", "metrics.json", "joint_angles.png", "torques.png", "errors.png",
+    "end_effector.png", "replay.html",
+}  # fmt: skip
+
+
+def test_table_has_one_column_per_controller(capsys):
+    status, out, err = run(capsys, "compare", str(EXAMPLES / "paper.toml"))
+    assert status == 0, err
+    header = out.splitlines()[3]
+    assert header.split() == ["MPC", "LQ"]
+    line = next(x for x in out.splitlines() if x.startswith("t_settle joint1"))
+    assert [float(x) for x in line.split()[-2:]] == pytest.approx([1.3855, 1.7702], abs=1e-4)
+
+
+def test_json_holds_the_resolved_scenario(capsys):
+    status, out, _ = run(capsys, "compare", str(EXAMPLES / "paper.toml"), "--format", "json")
+    assert status == 0
+    doc = json.loads(out)
+    assert doc["scenario"]["robot"]["gravity"] == 10.0
+    assert doc["scenario"]["controllers"][1]["R"] == pytest.approx(1 / 150)
+    assert [r["label"] for r in doc["runs"]] == ["MPC", "LQ"]
+    assert doc["runs"][0]["controller"]["k1"] == pytest.approx(12.25)
+
+
+def test_out_writes_the_whole_report(tmp_path, capsys):
+    out_dir = tmp_path / "report"
+    status, out, err = run(capsys, "compare", str(EXAMPLES / "paper.toml"), "--out", str(out_dir))
+    assert status == 0, err
+    assert {p.name for p in out_dir.iterdir()} == REPORT | {"mpc.csv", "lq.csv"}
+    assert "wrote 9 files" in err
+    rows = list(csv.DictReader(io.StringIO((out_dir / "metrics.csv").read_text())))
+    assert [r["controller"] for r in rows] == ["MPC", "MPC", "LQ", "LQ"]
+    html = (out_dir / "replay.html").read_text()
+    assert "MPC" in html and "LQ" in html
+    assert (out_dir / "mpc.csv").read_text().startswith("t,q1,q2,v1,v2,tau1,tau2")
+
+
+def test_an_existing_report_is_kept_unless_force(tmp_path, capsys):
+    out_dir = tmp_path / "report"
+    out_dir.mkdir()
+    (out_dir / "metrics.json").write_text("{}")
+    args = ("compare", str(EXAMPLES / "sampled.toml"), "--out", str(out_dir), "--no-replay")
+    status, _, err = run(capsys, *args)
+    assert_user_error(status, err, "already holds a report", "--force")
+    assert (out_dir / "metrics.json").read_text() == "{}"
+    assert [p.name for p in out_dir.iterdir()] == ["metrics.json"]
+    status, _, err = run(capsys, *args, "--force")
+    assert status == 0, err
+    assert json.loads((out_dir / "metrics.json").read_text())["runs"]
+
+
+@pytest.mark.parametrize(
+    ("text", "fragments"),
+    [
+        ('[[controllers]]\nkind = "lq"\nR = -1\n', ["bad.toml: controllers[0].R", "got -1"]),
+        ("[robot]\n", ["no controller"]),
+        (
+            '[plant]\nurdf = "nope.urdf"\n[[controllers]]\nkind = "pd"\n',
+            ["plant.urdf", "nope.urdf"],
+        ),
+        ('[reference]\ntarget = [1, 2, 3]\n[[controllers]]\nkind = "pd"\n', ["reference.target"]),
+    ],
+)
+def test_bad_scenarios_are_one_line_and_write_nothing(tmp_path, capsys, text, fragments):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    out_dir = tmp_path / "out"
+    status, out, err = run(capsys, "compare", str(path), "--out", str(out_dir))
+    assert_user_error(status, err, *fragments)
+    assert out == ""
+    assert not out_dir.exists() or not any(out_dir.iterdir())
+
+
+def test_missing_scenario_and_out_that_is_a_file(tmp_path, capsys):
+    status, _, err = run(capsys, "compare", str(tmp_path / "none.toml"))
+    assert_user_error(status, err, "none.toml", "no such file")
+    target = tmp_path / "file"
+    target.write_text("keep")
+    status, _, err = run(capsys, "compare", str(EXAMPLES / "paper.toml"), "--out", str(target))
+    assert_user_error(status, err, "not a folder")
+    assert target.read_text() == "keep"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.name)
+def test_every_example_scenario_runs_and_writes_its_report(tmp_path, capsys, path):
+    out_dir = tmp_path / path.stem
+    status, out, err = run(capsys, "compare", str(path), "--out", str(out_dir), "--no-replay")
+    assert status == 0, err
+    names = {p.name for p in out_dir.iterdir()}
+    assert REPORT - {"replay.html"} <= names
+    doc = json.loads((out_dir / "metrics.json").read_text())
+    assert all(r["status"] == "ok" for r in doc["runs"]), doc["runs"]
+    assert len([n for n in names if n.endswith(".csv")]) == len(doc["runs"]) + 1

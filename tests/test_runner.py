@@ -1,0 +1,150 @@
+"""twolink_pin.studies.runner: a scenario's models, plant, reference and runs."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from twolink_pin.exceptions import ScenarioError
+from twolink_pin.models.robots import robot_files
+from twolink_pin.models.urdf_builder import TwoLinkParameters, write_two_link
+from twolink_pin.studies.paper import reproduce_table1, reproduce_table2
+from twolink_pin.studies.runner import prepare, run_scenario
+from twolink_pin.studies.scenario import load_scenario, scenario_from_dict
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
+PAPER_STEP = {
+    "q0": [-math.pi / 2, math.pi / 2],
+    "target": [math.pi / 2, -math.pi / 2],
+}
+#: Two runs of the same closed loop through the same code path: equal to rounding.
+SAME_PATH_RTOL = 1e-12
+#: 1e-9 kg m^2 point-mass inertias scaled with the masses: a difference of ~1e-9 in M.
+SCALED_INERTIA_ATOL = 1e-6
+
+
+def scenario(**sections):
+    data = {"robot": {"gravity": 10.0}, "reference": dict(PAPER_STEP)}
+    data.update(sections)
+    data.setdefault("controllers", [{"kind": "mpc", "w0": 3.5}])
+    return scenario_from_dict(data)
+
+
+def test_paper_file_gives_the_metrics_of_reproduce():
+    comparison = run_scenario(load_scenario(EXAMPLES / "paper.toml"))
+    mpc_row = next(r for r in reproduce_table1() if r.parameters["w0"] == 3.5)
+    lq_row = next(r for r in reproduce_table2() if r.parameters["R_label"] == "1/150")
+    for label, row in (("MPC", mpc_row), ("LQ", lq_row)):
+        ours = comparison.run(label).metrics
+        for key in ("tau_min", "tau_max", "settling_time", "overshoot", "iae", "effort"):
+            np.testing.assert_allclose(
+                getattr(ours, key), getattr(row.metrics, key), rtol=SAME_PATH_RTOL, err_msg=key
+            )
+
+
+def test_mass_scale_equals_a_urdf_with_scaled_masses(tmp_path):
+    heavy = tmp_path / "heavy.urdf"
+    write_two_link(heavy, TwoLinkParameters(m1=1.5, m2=1.5))
+    scaled = run_scenario(scenario(plant={"mass_scale": 1.5})).runs[0].trajectory
+    from_urdf = run_scenario(scenario(plant={"urdf": str(heavy)})).runs[0].trajectory
+    np.testing.assert_allclose(scaled.q, from_urdf.q, atol=SCALED_INERTIA_ATOL)
+    np.testing.assert_allclose(scaled.tau, from_urdf.tau, atol=SCALED_INERTIA_ATOL)
+    # The plant differs from the model: the heavier arm stops short of the target.
+    assert np.max(np.abs(scaled.error[-1])) > 1e-2
+
+
+def test_plant_changes_never_reach_the_model(tmp_path):
+    prepared = prepare(scenario(plant={"payload": 0.5, "mass_scale": 1.2, "gravity": 9.0}))
+    q = np.array([0.3, -0.2])
+    assert prepared.model.gravity == 10.0
+    assert prepared.plant.model.gravity == 9.0
+    assert not np.allclose(
+        prepared.model.mass_matrix(q), prepared.plant.model.mass_matrix(q), atol=1e-3
+    )
+    again = prepare(scenario())
+    np.testing.assert_allclose(again.model.mass_matrix(q), prepared.model.mass_matrix(q))
+
+
+def test_torque_limit_from_the_urdf_clips_the_applied_torque():
+    s = scenario(plant={"torque_limit": "urdf"}, controllers=[{"kind": "mpc", "w0": 4.0}])
+    run = run_scenario(s).runs[0]
+    assert np.max(np.abs(run.trajectory.tau)) <= 100.0 + 1e-9
+    assert run.metrics.tau_max[0] == pytest.approx(100.0, abs=1e-9)  # 120.5 unclipped
+    assert run.metrics.peak_torque_fraction[0] == pytest.approx(1.0, abs=1e-9)
+
+
+def test_torque_limit_urdf_without_efforts_is_refused():
+    s = scenario_from_dict(
+        {"robot": {"name": "double_pendulum"}, "plant": {"torque_limit": "urdf"},
+         "controllers": [{"kind": "pd"}]}
+    )  # fmt: skip
+    with pytest.raises(ScenarioError, match=r"plant.torque_limit.*no effort limit"):
+        prepare(s)
+
+
+def test_plant_with_other_joints_is_refused_naming_them():
+    ur5 = robot_files("ur5").urdf
+    with pytest.raises(ScenarioError, match=r"plant.urdf: its joints \(shoulder_pan_joint"):
+        prepare(scenario(plant={"urdf": str(ur5)}))
+
+
+def test_reference_of_the_wrong_size_names_the_key():
+    with pytest.raises(ScenarioError, match=r"reference.target: expected 2 values"):
+        prepare(scenario(reference={"q0": [0.0, 0.0], "target": [1.0, 2.0, 3.0]}))
+
+
+def test_per_joint_list_of_the_wrong_size_names_the_key():
+    with pytest.raises(ScenarioError, match=r"plant.torque_limit: expected 1 value or 2"):
+        prepare(scenario(plant={"torque_limit": [100.0, 100.0, 100.0]}))
+
+
+def test_moving_reference_on_continuous_joints_is_refused():
+    s = scenario_from_dict(
+        {"robot": {"name": "double_pendulum_continuous"},
+         "reference": {"kind": "sine", "amplitude": 0.1, "frequency": 1.0},
+         "controllers": [{"kind": "pd"}]}
+    )  # fmt: skip
+    with pytest.raises(ScenarioError, match="continuous joints"):
+        prepare(s)
+
+
+def test_a_diverging_controller_is_a_run_status_and_the_others_go_on():
+    s = scenario(
+        simulation={"duration": 2.0, "control_rate": 10.0},
+        controllers=[{"kind": "pd", "w0": 60.0}, {"kind": "mpc", "w0": 3.5}],
+    )
+    comparison = run_scenario(s)
+    diverged, ok = comparison.runs
+    assert diverged.status == "diverged" and "diverged" in diverged.reason
+    assert diverged.trajectory is None
+    assert ok.status == "ok" and ok.trajectory is not None
+    doc = json.loads(comparison.to_json())
+    assert [r["status"] for r in doc["runs"]] == ["diverged", "ok"]
+    assert "diverged" in comparison.table()
+
+
+def test_feedforward_per_controller_overrides_the_reference():
+    s = scenario(
+        reference={"kind": "sine", "q0": [0.0, 0.0], "target": [0.0, 0.0], "amplitude": 0.2,
+                   "frequency": 0.5, "feedforward": False},
+        controllers=[{"kind": "pd", "label": "a", "w0": 8.0},
+                     {"kind": "pd", "label": "b", "w0": 8.0, "feedforward": True}],
+        simulation={"duration": 6.0},
+    )  # fmt: skip
+    a, b = run_scenario(s).runs
+    # Without feed-forward the law lags the sine; with it, an exact model tracks it.
+    assert a.metric("tracking_peak")[0] > 1e-2
+    assert b.metric("tracking_peak")[0] < 1e-5
+
+
+def test_metrics_csv_has_a_row_per_controller_and_joint():
+    comparison = run_scenario(load_scenario(EXAMPLES / "paper.toml"))
+    lines = comparison.metrics_csv().decode().splitlines()
+    assert lines[0].startswith("controller,kind,status,joint,tau_min,tau_max")
+    assert [line.split(",")[0] for line in lines[1:]] == ["MPC", "MPC", "LQ", "LQ"]
+    tau_max = float(lines[1].split(",")[5])
+    assert tau_max == comparison.run("MPC").metrics.tau_max[0]
