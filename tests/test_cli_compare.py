@@ -68,7 +68,7 @@ def test_an_existing_report_is_kept_unless_force(tmp_path, capsys):
     [
         ('[[controllers]]\nkind = "lq"\nR = -1\n', ["bad.toml: controllers[0].R", "got -1"]),
         ("[robot]\n", ["no controller"]),
-        (
+        (  # noqa: E501
             '[plant]\nurdf = "nope.urdf"\n[[controllers]]\nkind = "pd"\n',
             ["plant.urdf", "nope.urdf"],
         ),

@@ -115,10 +115,10 @@ def test_scenario_built_in_python_needs_a_controller():
         ("[plant]\nnoise = { q_std = -1 }\n" + MINIMAL, ["plant.noise.q_std", ">= 0"]),
         ("[plant]\nnoise = { seed = 1.5 }\n" + MINIMAL, ["plant.noise.seed", "whole number"]),
         ('[plant]\ntorque_limit = "max"\n' + MINIMAL, ["plant.torque_limit", '"urdf"']),
-        ('[plant]\nurdf = "missing.urdf"\n' + MINIMAL, ["plant.urdf", "no such file", "missing.urdf"]),
+        ('[plant]\nurdf = "missing.urdf"\n' + MINIMAL, ["plant.urdf", "no such file", "missing.urdf"]),  # noqa: E501
         ("[robot]\ngravity = 1e300\n" + MINIMAL, ["robot.gravity", "<= 100"]),
         ('[robot]\nname = "ur5"\nurdf = "x.urdf"\n' + MINIMAL, ["robot.urdf"]),
-        ('[reference]\nkind = "sine"\namplitude = 1\n' + MINIMAL, ["reference.frequency", "missing"]),
+        ('[reference]\nkind = "sine"\namplitude = 1\n' + MINIMAL, ["reference.frequency", "missing"]),  # noqa: E501
         ('[reference]\nkind = "step"\nvelocity = 1\n' + MINIMAL, ["reference.velocity", "step"]),
         ('[reference]\nkind = "circle"\n' + MINIMAL, ["reference.kind", "step, ramp, sine"]),
         ("[reference]\nq0 = 1\n" + MINIMAL, ["reference.q0", "list of numbers"]),
