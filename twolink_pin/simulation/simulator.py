@@ -270,6 +270,10 @@ def _simulate_continuous_noisy(
         t0 = k * period
         t1 = min((k + 1) * period, options.duration)
         j = _segment_end(t_out, k_out, t1, k == n_intervals - 1)
+        if k_out < j and t_out[k_out] <= t0 + 1e-12:
+            # A sample at the interval's start is the state there: no dense output needed.
+            Q[k_out], V[k_out] = q, v
+            k_out += 1
         nq_k, nv_k = noise_q[k], noise_v[k]
 
         def accel(t: float, qq: Vector, vv: Vector, nq_k: Vector = nq_k, nv_k: Vector = nv_k):
