@@ -79,3 +79,11 @@ def test_html_replay(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert out.is_file() and out.stat().st_size > 10_000
     assert "<html" in out.read_text()[:2000].lower()
+
+
+def test_compare_example_prints_the_steady_state_errors(tmp_path):
+    proc = run_example("compare_mpc_lq.py", "--payload", "0.25", "--out", str(tmp_path / "r"))
+    assert proc.returncode == 0, proc.stderr
+    lines = [x for x in proc.stdout.splitlines() if "steady-state error" in x]
+    assert [x.split(":")[0] for x in lines] == ["MPC", "LQ"]
+    assert (tmp_path / "r" / "metrics.json").is_file()
