@@ -1,0 +1,571 @@
+"""A receding-horizon MPC that respects joint torque limits (condensed QP).
+
+Prediction model. Under computed torque ``tau = M(q) v + C(q, qd) + G(q)``
+(Guechi et al., Eq. 8) each joint is a double integrator ``qdd = v``
+(Eq. 10). Per joint, the deviation from the reference ``p = q (-) q_d``
+[rad], ``w = qd - qd_d`` [rad/s] and the feedback acceleration
+``u = v - a_d`` [rad/s^2] obey, with ``u`` held over each sample ``dt``
+(zero-order hold),
+
+.. math::
+
+    x_{k+1} = A x_k + B u_k, \\quad x = (p, w), \\quad
+    A = \\begin{bmatrix} 1 & dt \\\\ 0 & 1 \\end{bmatrix}, \\quad
+    B = \\begin{bmatrix} dt^2/2 \\\\ dt \\end{bmatrix} ,
+
+the reference being extrapolated over the horizon with its current velocity
+and acceleration. Each control step minimizes, over ``u_0 .. u_{N-1}``,
+
+.. math::
+
+    J = \\sum_{k=0}^{N-1} \\left( x_k^T Q x_k + r u_k^2 \\right) + x_N^T P x_N ,
+    \\quad Q = \\mathrm{diag}(q_w, v_w),\\ r = a_w ,
+
+per joint (the discrete counterpart of the LQ cost, Eq. 33), with ``P`` the
+discrete LQ Riccati solution (``terminal="lq"``: then an unconstrained
+problem gives the infinite-horizon LQ law whatever ``N``) or ``P = Q``
+(``terminal=None``). The joints are coupled by the torque limits
+
+.. math::
+
+    -\\tau_{max} \\le M(q_k) (a_d + u_k) + C(q_k, \\dot q_k) + G(q_k) \\le \\tau_{max},
+    \\quad k = 0 .. N-1 ,
+
+linear in ``u`` once ``M`` and the bias are fixed. **Approximation**: at stage
+0 they are those of the measured state (so the torque applied now is within
+the limit exactly, up to the QP tolerance); at stages ``k >= 1`` they are
+taken along the predicted trajectory of the previous solution shifted by one
+step (``torque_model="prediction"``) or, cruder, at the measured state for
+all stages (``torque_model="current"``). Optional hard limits on the
+predicted joint velocities ``|qd_k| <= v_max`` and positions
+``q_min <= q_k <= q_max`` (``k = 1 .. N``) may make a step infeasible; torque
+limits alone never do (``M`` is invertible, so any torque has an
+acceleration).
+
+The QP is condensed (the accelerations are the only unknowns, ``N nv`` of
+them), has a constant Hessian (the cost is scaled by ``1 / max diag(H)``, which
+leaves the minimizer unchanged), and is warm-started from the previous solution
+shifted by one step. When the solver fails (infeasible step, iteration cap),
+the step falls back to the saturated analytic law: ``v = a_d + w0^2 e +
+2 zeta w0 de`` (Eq. 17 with Eqs. 19-21) with its torque clipped to the
+limits; :attr:`ConstrainedMPC.stats` counts those events.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import ArrayLike, NDArray
+
+from .analytic_mpc import AnalyticMPC
+from .controller import Controller, ControlOutput
+from .dynamics import RobotDynamics
+from .exceptions import InvalidParameterError
+from .qp import DEFAULT_EPS_ABS, DEFAULT_MAX_ITER, QP_SOLVERS, QPProblem, QPResult, make_qp_solver
+from .reference import ReferenceSample
+
+Vector = NDArray[np.float64]
+Matrix = NDArray[np.float64]
+
+#: Accepted values of :attr:`ConstrainedMPCSettings.terminal`.
+TERMINAL_COSTS: tuple[str | None, ...] = ("lq", None)
+#: Accepted values of :attr:`ConstrainedMPCSettings.torque_model`.
+TORQUE_MODELS: tuple[str, ...] = ("prediction", "current")
+
+PerJoint = float | tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class ConstrainedMPCSettings:
+    """Parameters of :class:`ConstrainedMPC` (per-joint values: one number or one per joint).
+
+    Attributes:
+        horizon: number of prediction steps ``N`` (integer >= 1).
+        dt: prediction sample time [s] (> 0); normally the control period.
+        q_weight: weight ``q_w`` of the position error [1/rad^2] (> 0).
+        v_weight: weight ``v_w`` of the velocity error [s^2/rad^2] (>= 0).
+        a_weight: weight ``a_w`` of the feedback acceleration [s^4/rad^2] (> 0).
+        terminal: ``"lq"`` (discrete Riccati cost-to-go) or ``None`` (``P = Q``).
+        tau_max: torque limits [N m] (> 0, ``inf`` allowed), or ``None``: none.
+        v_max: joint speed limits [rad/s] (> 0), or ``None``.
+        q_min, q_max: joint position limits [rad] (one per joint, ``q_min <
+            q_max``), or ``None``; only for robots whose configuration is a vector.
+        torque_model: where ``M`` and the bias of stages ``k >= 1`` are taken
+            (``"prediction"`` or ``"current"``, see the module docstring).
+        solver: ``"proxsuite"`` or ``"osqp"``.
+        eps_abs: absolute tolerance of the QP solver; ``None``: the solver's
+            default (:data:`controllers.qp.DEFAULT_EPS_ABS`: 1e-9 for proxsuite).
+        max_iter: iteration cap of the QP solver; ``None``: the solver's default
+            (:data:`controllers.qp.DEFAULT_MAX_ITER`).
+        torque_margin: the torque bounds of the QP are tightened by this much
+            plus ``2 eps_abs`` [N m] (>= 0), so that the solver's primal residue
+            never pushes the output past a limit.
+        fallback_w0: natural frequency of the fallback law [rad/s] (> 0).
+        fallback_zeta: damping of the fallback law (> sqrt(2)/2, Eqs. 22-26).
+
+    Raises:
+        InvalidParameterError: any field out of range (naming it, its value and
+            what was expected).
+    """
+
+    horizon: int = 30
+    dt: float = 0.01
+    q_weight: PerJoint = 1.0
+    v_weight: PerJoint = 0.0
+    a_weight: PerJoint = 1e-6
+    terminal: str | None = "lq"
+    tau_max: PerJoint | None = None
+    v_max: PerJoint | None = None
+    q_min: tuple[float, ...] | None = None
+    q_max: tuple[float, ...] | None = None
+    torque_model: str = "prediction"
+    solver: str = "proxsuite"
+    eps_abs: float | None = None
+    max_iter: int | None = None
+    torque_margin: float = 1e-7
+    fallback_w0: float = 10.0
+    fallback_zeta: float = 1.0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.horizon, bool) or not isinstance(self.horizon, (int, np.integer)):
+            raise InvalidParameterError("horizon", self.horizon, "an integer >= 1 (steps)")
+        if self.horizon < 1:
+            raise InvalidParameterError("horizon", self.horizon, "an integer >= 1 (steps)")
+        _scalar("dt", self.dt, "s")
+        self._set("q_weight", _per_joint("q_weight", self.q_weight, "1/rad^2"))
+        self._set("v_weight", _per_joint("v_weight", self.v_weight, "s^2/rad^2", zero=True))
+        self._set("a_weight", _per_joint("a_weight", self.a_weight, "s^4/rad^2"))
+        if self.terminal not in TERMINAL_COSTS:
+            raise InvalidParameterError("terminal", self.terminal, "'lq' or None")
+        if self.tau_max is not None:
+            self._set("tau_max", _per_joint("tau_max", self.tau_max, "N m", inf=True))
+        if self.v_max is not None:
+            self._set("v_max", _per_joint("v_max", self.v_max, "rad/s", inf=True))
+        if (self.q_min is None) != (self.q_max is None):
+            raise InvalidParameterError(
+                "q_min" if self.q_min is None else "q_max", None, "q_min and q_max together"
+            )
+        if self.q_min is not None:
+            q_min = _finite_tuple("q_min", self.q_min)
+            q_max = _finite_tuple("q_max", self.q_max)
+            if len(q_min) != len(q_max) or any(a >= b for a, b in zip(q_min, q_max)):
+                raise InvalidParameterError(
+                    "q_max", q_max, f"as many values as q_min = {list(q_min)}, each above it"
+                )
+            self._set("q_min", q_min)
+            self._set("q_max", q_max)
+        if self.torque_model not in TORQUE_MODELS:
+            raise InvalidParameterError(
+                "torque_model", self.torque_model, f"one of {', '.join(TORQUE_MODELS)}"
+            )
+        if self.solver not in QP_SOLVERS:
+            raise InvalidParameterError("solver", self.solver, f"one of {', '.join(QP_SOLVERS)}")
+        if self.eps_abs is None:
+            self._set("eps_abs", DEFAULT_EPS_ABS[self.solver])
+        _scalar("eps_abs", self.eps_abs, "-")
+        if self.max_iter is None:
+            self._set("max_iter", DEFAULT_MAX_ITER[self.solver])
+        bad_int = isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int)
+        if bad_int or self.max_iter < 1:
+            raise InvalidParameterError("max_iter", self.max_iter, "an integer >= 1")
+        _scalar("torque_margin", self.torque_margin, "N m", zero=True)
+        _scalar("fallback_w0", self.fallback_w0, "rad/s")
+        AnalyticMPC.from_damping(zeta=self.fallback_zeta, w0=self.fallback_w0)
+
+    def _set(self, name: str, value: object) -> None:
+        object.__setattr__(self, name, value)
+
+    def as_dict(self) -> dict:
+        """The settings as JSON-serializable values (tuples as lists, ``inf`` as ``None``)."""
+        out: dict = {}
+        for name in self.__dataclass_fields__:
+            value = getattr(self, name)
+            if isinstance(value, tuple):
+                value = [None if math.isinf(x) else x for x in value]
+            elif isinstance(value, float) and math.isinf(value):
+                value = None
+            out[name] = value
+        return out
+
+
+@dataclass(frozen=True)
+class ConstrainedMPCStats:
+    """What the controller did since its last :meth:`ConstrainedMPC.reset`.
+
+    Attributes:
+        steps: control steps computed.
+        fallbacks: steps that used the saturated analytic law instead of the QP.
+        fallback_events: ``(t [s], solver status)`` of each fallback.
+        clipped: steps whose QP torque exceeded a limit (by a solver residue
+            beyond ``torque_margin``) and was clipped.
+        solve_times: wall time of each QP call [s] (update and solve).
+        iterations: solver iterations of each QP call.
+    """
+
+    steps: int
+    fallbacks: int
+    fallback_events: tuple[tuple[float, str], ...]
+    clipped: int
+    solve_times: Vector = field(repr=False)
+    iterations: NDArray[np.int64] = field(repr=False)
+
+    @property
+    def median_solve_time(self) -> float:
+        """Median QP time per step [s] (NaN before any step)."""
+        return float(np.median(self.solve_times)) if self.solve_times.size else math.nan
+
+    @property
+    def max_solve_time(self) -> float:
+        """Longest QP time [s] (NaN before any step)."""
+        return float(self.solve_times.max()) if self.solve_times.size else math.nan
+
+    def as_dict(self) -> dict:
+        """Counts and solve times [s] for reports."""
+        return {
+            "steps": self.steps,
+            "fallbacks": self.fallbacks,
+            "fallback_events": [list(e) for e in self.fallback_events],
+            "clipped": self.clipped,
+            "median_solve_time": self.median_solve_time,
+            "max_solve_time": self.max_solve_time,
+            "median_iterations": float(np.median(self.iterations)) if self.iterations.size else 0,
+        }
+
+
+@dataclass(frozen=True)
+class MPCStep:
+    """One control step, kept in :attr:`ConstrainedMPC.last_step` for inspection.
+
+    Attributes:
+        t: time of the step [s].
+        problem: the QP that was solved (stage-major unknowns ``u[k * nv + i]``).
+        result: the solver's answer.
+        fallback: True when the fallback law was applied instead.
+        u: the optimal feedback accelerations, shape ``(N, nv)`` [rad/s^2].
+        tau_predicted: ``M_k (a_d + u_k) + b_k`` with the constraint's model, ``(N, nv)``.
+    """
+
+    t: float
+    problem: QPProblem
+    result: QPResult
+    fallback: bool
+    u: Matrix
+    tau_predicted: Matrix
+
+
+class ConstrainedMPC(Controller):
+    """Receding-horizon MPC of the feedback-linearized robot under torque limits.
+
+    See the module docstring for the prediction model, the cost, the
+    constraints and their approximation. The controller keeps state (warm
+    start, statistics), so it runs with a control rate and a zero-order hold.
+
+    Args:
+        model: the controller's model of the robot (``mass_matrix``,
+            ``nonlinear_effects``, ``difference``; ``integrate`` if present).
+        settings: horizon, weights, limits and solver.
+
+    Raises:
+        InvalidParameterError: a per-joint setting has neither 1 nor ``nv``
+            values, or position limits for a robot whose configuration is not a
+            vector (``nq != nv``).
+    """
+
+    stateless = False
+
+    def __init__(self, model: RobotDynamics, settings: ConstrainedMPCSettings) -> None:
+        self.model = model
+        self.settings = settings
+        s = settings
+        n = self.nv = int(model.nv)
+        self.N = int(s.horizon)
+        self._qw = _joints("q_weight", s.q_weight, n)
+        self._vw = _joints("v_weight", s.v_weight, n)
+        self._aw = _joints("a_weight", s.a_weight, n)
+        self.tau_max = None if s.tau_max is None else _joints("tau_max", s.tau_max, n)
+        self.v_max = None if s.v_max is None else _joints("v_max", s.v_max, n)
+        self.q_min = self.q_max = None
+        if s.q_min is not None:
+            if model.nq != n:
+                raise InvalidParameterError(
+                    "q_min", list(s.q_min), f"no position limits for nq = {model.nq} != nv = {n}"
+                )
+            self.q_min = _joints("q_min", s.q_min, n, broadcast=False)
+            self.q_max = _joints("q_max", s.q_max, n, broadcast=False)
+        self._fallback = AnalyticMPC.from_damping(zeta=s.fallback_zeta, w0=s.fallback_w0)
+        self._build_matrices()
+        self.reset()
+
+    # ------------------------------------------------------------------ setup
+    def _build_matrices(self) -> None:
+        """Condensed prediction and cost matrices (constant over the run)."""
+        s, n, N, dt = self.settings, self.nv, self.N, float(self.settings.dt)
+        A = np.array([[1.0, dt], [0.0, 1.0]])
+        B = np.array([[0.5 * dt * dt], [dt]])
+        k = np.arange(1, N + 1)
+        diff = k[:, None] - np.arange(N)[None, :]  # k - l for rows k = 1..N, columns l
+        self._Gp = np.where(diff > 0, dt * dt * (diff - 0.5), 0.0)  # p_k from u_l
+        self._Gw = np.where(diff > 0, dt, 0.0)  # w_k from u_l
+        self._tk = k * dt  # times of stages 1..N
+        self.P = np.empty((n, 2, 2))
+        self.K = np.empty((n, 2))
+        H = np.zeros((N, n, N, n))
+        F = np.empty((n, N, 2))  # g_j = 2 F_j x0_j
+        for j in range(n):
+            Q = np.diag([self._qw[j], self._vw[j]])
+            r = self._aw[j]
+            if s.terminal == "lq":
+                P = scipy.linalg.solve_discrete_are(A, B, Q, np.array([[r]]))
+            else:
+                P = Q
+            self.P[j] = P
+            self.K[j] = np.linalg.solve(r + B.T @ P @ B, B.T @ P @ A)[0]
+            # Stacked states x_1..x_N = Phi x0 + Gamma u (rows: p_1, w_1, p_2, ...).
+            Gamma = np.empty((2 * N, N))
+            Gamma[0::2], Gamma[1::2] = self._Gp, self._Gw
+            Phi = np.empty((2 * N, 2))
+            Phi[0::2] = np.column_stack([np.ones(N), self._tk])
+            Phi[1::2] = [0.0, 1.0]
+            Qbar = np.kron(np.eye(N), Q)
+            Qbar[-2:, -2:] = P
+            H[:, j, :, j] = 2.0 * (Gamma.T @ Qbar @ Gamma + r * np.eye(N))
+            F[j] = Gamma.T @ Qbar @ Phi
+        H = H.reshape(N * n, N * n)
+        # Scale the cost so that max diag(H) = 1 (same minimizer, better-conditioned
+        # tolerances: the solver's absolute eps then means the same for any weights).
+        self.cost_scale = 1.0 / float(np.diag(H).max())
+        self.H = 0.5 * (H + H.T) * self.cost_scale
+        self._F = F * self.cost_scale
+        eye = np.eye(n)
+        rows = [np.zeros((N * n, N * n))]  # torque block, filled each step
+        if self.v_max is not None:
+            rows.append(np.kron(self._Gw, eye))
+        if self.q_min is not None:
+            rows.append(np.kron(self._Gp, eye))
+        C = np.vstack(rows)
+        # State rows scaled to a largest coefficient of 1 (their bounds alike).
+        scale = np.ones(C.shape[0])
+        state = np.abs(C[N * n :]).max(axis=1)
+        scale[N * n :] = 1.0 / np.where(state > 0, state, 1.0)
+        self._row_scale = scale
+        self._C_template = C * scale[:, None]
+        structure = self._C_template != 0.0
+        for kk in range(N):
+            structure[kk * n : (kk + 1) * n, kk * n : (kk + 1) * n] = True
+        self._structure = structure
+
+    def reset(self) -> None:
+        s = self.settings
+        self._solver = make_qp_solver(
+            s.solver, eps_abs=s.eps_abs, max_iter=s.max_iter, structure=self._structure
+        )
+        self._solver.setup(self.H, self._C_template.shape[0])
+        self._u_prev: Matrix | None = None
+        self._z_prev: Vector | None = None
+        self._t_prev: float | None = None
+        self._steps = 0
+        self._events: list[tuple[float, str]] = []
+        self._clipped = 0
+        self._times: list[float] = []
+        self._iters: list[int] = []
+        self.last_step: MPCStep | None = None
+
+    @property
+    def stats(self) -> ConstrainedMPCStats:
+        """Counts of steps, fallbacks and clipped torques, and the QP solve times."""
+        return ConstrainedMPCStats(
+            steps=self._steps,
+            fallbacks=len(self._events),
+            fallback_events=tuple(self._events),
+            clipped=self._clipped,
+            solve_times=np.array(self._times),
+            iterations=np.array(self._iters, dtype=np.int64),
+        )
+
+    def lq_gain(self) -> Matrix:
+        """Discrete LQ gains ``K_j`` (shape ``(nv, 2)``): ``u = -K_j (p_j, w_j)``."""
+        return self.K.copy()
+
+    # ------------------------------------------------------------------ step
+    def compute(self, t: float, q: Vector, v: Vector, ref: ReferenceSample) -> ControlOutput:
+        s, n, N = self.settings, self.nv, self.N
+        model = self.model
+        e = model.difference(q, ref.q)
+        p0, w0 = -e, v - ref.v
+        a_d = np.asarray(ref.a, dtype=float)
+        M0 = model.mass_matrix(q)
+        b0 = model.nonlinear_effects(q, v)
+        u_ws, z_ws = self._warm_start(t, p0, w0)
+        # Predicted states of stages 0..N-1 along the warm start (for the torque model).
+        Ms, bs = self._stage_dynamics(q, v, p0, w0, ref, u_ws, M0, b0)
+        C = self._C_template.copy()
+        lo_parts, hi_parts = [], []
+        Ma = Ms @ a_d
+        for k in range(N):
+            C[k * n : (k + 1) * n, k * n : (k + 1) * n] = Ms[k]
+        if self.tau_max is not None:
+            room = np.maximum(self.tau_max - s.torque_margin - 2.0 * s.eps_abs, 0.0)
+            lo_parts.append((-room - bs - Ma).ravel())
+            hi_parts.append((room - bs - Ma).ravel())
+        else:
+            lo_parts.append(np.full(N * n, -np.inf))
+            hi_parts.append(np.full(N * n, np.inf))
+        tk = self._tk[:, None]
+        if self.v_max is not None:
+            base = ref.v + a_d * tk + w0
+            lo_parts.append((-self.v_max - base).ravel())
+            hi_parts.append((self.v_max - base).ravel())
+        if self.q_min is not None:
+            base = ref.q + ref.v * tk + 0.5 * a_d * tk**2 + p0 + w0 * tk
+            lo_parts.append((self.q_min - base).ravel())
+            hi_parts.append((self.q_max - base).ravel())
+        lo = np.concatenate(lo_parts) * self._row_scale
+        hi = np.concatenate(hi_parts) * self._row_scale
+        x0 = np.stack([p0, w0], axis=1)  # (n, 2)
+        g = 2.0 * np.einsum("jki,ji->kj", self._F, x0).ravel()
+        result = self._solver.solve(g, C, lo, hi, u_ws.ravel(), z_ws)
+        self._steps += 1
+        self._times.append(result.solve_time)
+        self._iters.append(result.iterations)
+        problem = QPProblem(self.H, g, C, lo, hi)
+        self._t_prev = t
+        if result.solved:
+            u = result.x.reshape(N, n)
+            v_cmd = a_d + u[0]
+            tau = M0 @ v_cmd + b0
+            if self.tau_max is not None and np.any(np.abs(tau) > self.tau_max):
+                self._clipped += 1
+                tau = np.clip(tau, -self.tau_max, self.tau_max)
+                v_cmd = np.linalg.solve(M0, tau - b0)
+            self._u_prev, self._z_prev = u, result.z
+            tau_pred = np.einsum("kij,kj->ki", Ms, a_d + u) + bs
+            self.last_step = MPCStep(t, problem, result, False, u, tau_pred)
+            return ControlOutput(tau=tau, v_cmd=v_cmd)
+        # Fallback: the saturated analytic law; the next step starts cold.
+        self._events.append((float(t), result.status))
+        self._u_prev = self._z_prev = None
+        v_cmd = self._fallback.synthetic_control(e, ref.v - v, a_d)
+        tau = M0 @ v_cmd + b0
+        if self.tau_max is not None:
+            tau = np.clip(tau, -self.tau_max, self.tau_max)
+            v_cmd = np.linalg.solve(M0, tau - b0)
+        self.last_step = MPCStep(t, problem, result, True, np.full((N, n), np.nan), np.nan * bs)
+        return ControlOutput(tau=tau, v_cmd=v_cmd)
+
+    def _warm_start(self, t: float, p0: Vector, w0: Vector) -> tuple[Matrix, Vector | None]:
+        """The previous solution shifted by the steps elapsed (LQ law or 0 appended)."""
+        N, n = self.N, self.nv
+        if self._u_prev is None:
+            return np.zeros((N, n)), None
+        dt = float(self.settings.dt)
+        shift = 1 if self._t_prev is None else max(1, int(round((t - self._t_prev) / dt)))
+        shift = min(shift, N)
+        u = np.empty((N, n))
+        u[: N - shift] = self._u_prev[shift:]
+        m = N - shift
+        if self.settings.terminal == "lq":
+            # Continue with the LQ law from the end of the shifted prediction.
+            if m > 0:
+                p = p0 + w0 * self._tk[m - 1] + self._Gp[m - 1, :m] @ u[:m]
+                w = w0 + self._Gw[m - 1, :m] @ u[:m]
+            else:
+                p, w = p0, w0
+            for k in range(m, N):
+                u[k] = -(self.K[:, 0] * p + self.K[:, 1] * w)
+                p, w = p + dt * w + 0.5 * dt * dt * u[k], w + dt * u[k]
+        else:
+            u[m:] = 0.0
+        z = None
+        if self._z_prev is not None:
+            blocks = self._z_prev.reshape(-1, N, n)  # (constraint groups, N, n)
+            zs = np.zeros_like(blocks)
+            zs[:, : N - shift] = blocks[:, shift:]
+            z = zs.ravel()
+        return u, z
+
+    def _stage_dynamics(self, q, v, p0, w0, ref, u_ws, M0, b0) -> tuple[Matrix, Matrix]:
+        """``M_k`` (shape ``(N, n, n)``) and bias ``b_k`` (``(N, n)``) of stages 0..N-1."""
+        N, n = self.N, self.nv
+        Ms = np.empty((N, n, n))
+        bs = np.empty((N, n))
+        Ms[0], bs[0] = M0, b0
+        if self.settings.torque_model == "current" or N == 1:
+            Ms[1:], bs[1:] = M0, b0
+            return Ms, bs
+        integrate = getattr(self.model, "integrate", None)
+        if integrate is None and self.model.nq != n:
+            Ms[1:], bs[1:] = M0, b0
+            return Ms, bs
+        tk = self._tk[: N - 1, None]
+        a_d = ref.a
+        # Displacement from q of the predicted configuration at stages 1..N-1.
+        dp = w0 * tk + self._Gp[: N - 1] @ u_ws + ref.v * tk + 0.5 * a_d * tk**2
+        qd = ref.v + a_d * tk + w0 + self._Gw[: N - 1] @ u_ws
+        model = self.model
+        for k in range(1, N):
+            qk = integrate(q, dp[k - 1]) if integrate is not None else q + dp[k - 1]
+            Ms[k] = model.mass_matrix(qk)
+            bs[k] = model.nonlinear_effects(qk, qd[k - 1])
+        return Ms, bs
+
+    def describe(self) -> dict:
+        return {"name": type(self).__name__, **self.settings.as_dict()}
+
+
+# ---------------------------------------------------------------- validation
+def _scalar(name: str, value: object, unit: str, *, zero: bool = False) -> None:
+    ok = (
+        isinstance(value, (int, float, np.floating))
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and (value >= 0 if zero else value > 0)
+    )
+    if not ok:
+        bound = ">= 0" if zero else "> 0"
+        raise InvalidParameterError(name, value, f"a finite number {bound} [{unit}]")
+
+
+def _per_joint(
+    name: str, value: ArrayLike, unit: str, *, zero: bool = False, inf: bool = False
+) -> PerJoint:
+    """A number or a tuple of numbers > 0 (``>= 0`` with ``zero``; ``inf`` only with ``inf``)."""
+    bound = ">= 0" if zero else "> 0"
+    what = f"a number {bound} or one per joint [{unit}]" + (" (inf: no limit)" if inf else "")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise InvalidParameterError(name, value, what) from error
+    if arr.ndim > 1 or arr.size == 0 or isinstance(value, bool):
+        raise InvalidParameterError(name, value, what)
+    bad = np.isnan(arr) | (arr < 0 if zero else arr <= 0)
+    if not inf:
+        bad |= np.isinf(arr)
+    if np.any(bad):
+        raise InvalidParameterError(name, value, what)
+    return float(arr) if arr.ndim == 0 else tuple(float(x) for x in arr)
+
+
+def _finite_tuple(name: str, value: object) -> tuple[float, ...]:
+    try:
+        arr = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as error:
+        raise InvalidParameterError(name, value, "one finite number per joint [rad]") from error
+    if arr.size == 0 or not np.all(np.isfinite(arr)):
+        raise InvalidParameterError(name, value, "one finite number per joint [rad]")
+    return tuple(float(x) for x in arr)
+
+
+def _joints(name: str, value: PerJoint, n: int, *, broadcast: bool = True) -> Vector:
+    """``value`` as ``n`` per-joint values (a scalar is broadcast)."""
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.size == 1 and broadcast:
+        return np.full(n, float(arr[0]))
+    if arr.size != n:
+        expected = f"{n} values (one per joint)"
+        if broadcast:
+            expected = "1 or " + expected
+        raise InvalidParameterError(name, arr.tolist(), expected)
+    return arr.copy()
