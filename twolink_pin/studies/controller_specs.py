@@ -152,9 +152,110 @@ class PDSpec(ControllerSpec):
         return f"PD (w0 = {_fmt(w0)}, zeta = {_fmt(1.0 if self.zeta is None else self.zeta)})"
 
 
+@dataclass(frozen=True)
+class CMPCSpec(ControllerSpec):
+    """``kind = "cmpc"``: receding-horizon MPC with torque limits through a QP.
+
+    See :class:`controllers.ConstrainedMPC`: ``horizon`` steps of ``dt`` [s],
+    weights ``q_weight`` [1/rad^2], ``v_weight`` [s^2/rad^2], ``a_weight``
+    [s^4/rad^2], ``terminal`` (``"lq"`` or ``"none"``), ``tau_max`` [N m]
+    (default: the model's URDF effort limits), ``v_max`` [rad/s], ``solver``
+    (``"proxsuite"`` or ``"osqp"``). It keeps state between steps, so it runs
+    at ``simulation.control_rate``, or at ``1/dt`` when the file gives none.
+    Unset values take :class:`controllers.ConstrainedMPCSettings`' defaults.
+    """
+
+    horizon: int | None = None
+    dt: float | None = None
+    q_weight: Tuning | None = None
+    v_weight: Tuning | None = None
+    a_weight: Tuning | None = None
+    tau_max: Tuning | None = None
+    v_max: Tuning | None = None
+    terminal: str | None = None
+    solver: str | None = None
+    torque_model: str | None = None
+    kind: ClassVar[str] = "cmpc"
+    tuning_keys: ClassVar[tuple[str, ...]] = (
+        "horizon", "dt", "q_weight", "v_weight", "a_weight", "tau_max", "v_max",
+    )  # fmt: skip
+    text_keys: ClassVar[tuple[str, ...]] = ("terminal", "solver", "torque_model")
+
+    @classmethod
+    def numeric_keys(cls) -> tuple[str, ...]:
+        return cls.tuning_keys
+
+    def settings(self, model=None):
+        """The :class:`controllers.ConstrainedMPCSettings` (limits from ``model`` by default)."""
+        from controllers import ConstrainedMPCSettings
+
+        values = {k: getattr(self, k) for k in (*self.tuning_keys, *self.text_keys)}
+        values = {k: v for k, v in values.items() if v is not None}
+        if "terminal" in values:
+            values["terminal"] = None if values["terminal"] == "none" else values["terminal"]
+        if "horizon" in values:
+            values["horizon"] = int(values["horizon"])
+        if "tau_max" not in values and model is not None:
+            limits = getattr(model, "torque_limits", None)
+            if limits is not None:
+                values["tau_max"] = tuple(float(x) for x in limits)
+        return ConstrainedMPCSettings(**values)
+
+    def build(self, model) -> Controller:
+        from controllers import ConstrainedMPC
+
+        try:
+            return ConstrainedMPC(model, self.settings(model))
+        except ControllerError as error:
+            raise ScenarioError("<scenario>", f"controllers.{self.label}", str(error)) from error
+
+    def outer_loop(self) -> LinearOuterLoop:  # pragma: no cover - not a linear loop
+        raise TypeError("cmpc is not a linear outer loop")
+
+    def default_label(self) -> str:
+        parts = [
+            f"N = {self.horizon}" if self.horizon else "",
+            f"dt = {self.dt:g}" if self.dt else "",
+        ]
+        detail = ", ".join(p for p in parts if p)
+        return f"CMPC ({detail})" if detail else "CMPC"
+
+    @classmethod
+    def from_table(cls, entry: dict, where: Where) -> CMPCSpec:
+        f.check_keys(
+            entry, ("kind", "label", "feedforward", *cls.tuning_keys, *cls.text_keys), where
+        )
+        horizon = f.number(entry, "horizon", where, None, minimum=1.0, maximum=10_000.0)
+        if horizon is not None and not float(horizon).is_integer():
+            raise where.child("horizon").error(f"expected a whole number >= 1, got {horizon:g}")
+        spec = cls(
+            label=f.text(entry, "label", where, default=""),
+            feedforward=f.flag(entry, "feedforward", where, None),
+            horizon=None if horizon is None else int(horizon),
+            dt=f.number(entry, "dt", where, None, above=0.0, maximum=10.0),
+            q_weight=f.tuning(entry, "q_weight", where, above=0.0, maximum=1e12),
+            v_weight=f.tuning(entry, "v_weight", where, minimum=0.0, maximum=1e12),
+            a_weight=f.tuning(entry, "a_weight", where, above=0.0, maximum=1e12),
+            tau_max=f.tuning(entry, "tau_max", where, above=0.0, maximum=1e9),
+            v_max=f.tuning(entry, "v_max", where, above=0.0, maximum=1e6),
+            terminal=f.text(entry, "terminal", where, choices=("lq", "none")),
+            solver=f.text(entry, "solver", where, choices=("proxsuite", "osqp")),
+            torque_model=f.text(entry, "torque_model", where, choices=("prediction", "current")),
+        )
+        try:
+            spec.settings()
+        except ControllerError as error:
+            name = getattr(error, "name", "")
+            key = where.child(name) if name in (*cls.tuning_keys, *cls.text_keys) else where
+            raise key.error(
+                f"expected {getattr(error, 'expected', error)}, got {getattr(error, 'value', '')}"
+            ) from None
+        return spec
+
+
 #: Every controller kind of a scenario file, by its ``kind`` name.
 CONTROLLER_KINDS: dict[str, type[ControllerSpec]] = {
-    spec.kind: spec for spec in (MPCSpec, LQSpec, PDSpec)
+    spec.kind: spec for spec in (MPCSpec, LQSpec, PDSpec, CMPCSpec)
 }
 
 
@@ -246,6 +347,7 @@ def _plain_fields(spec: ControllerSpec) -> dict:
 
 __all__ = [
     "CONTROLLER_KINDS",
+    "CMPCSpec",
     "ControllerSpec",
     "LQSpec",
     "MPCSpec",

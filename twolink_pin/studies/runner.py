@@ -346,16 +346,41 @@ def run_controller(prepared: Prepared, spec: ControllerSpec) -> Run:
             controller,
             prepared.reference_for(spec),
             prepared.q0,
-            options=prepared.options,
+            options=options_for(prepared, controller),
             label=spec.label,
         )
     except SimulationDiverged as error:
-        return Run(spec, "diverged", str(error), None, None, controller.describe())
+        return Run(spec, "diverged", str(error), None, None, _report(controller))
     metrics = step_metrics(
         trajectory, band=prepared.scenario.simulation.settling_band,
         torque_limits=prepared.metric_limits,
     )  # fmt: skip
-    return Run(spec, "ok", "", trajectory, metrics, controller.describe())
+    return Run(spec, "ok", "", trajectory, metrics, _report(controller))
+
+
+def options_for(prepared: Prepared, controller: Controller) -> SimulationOptions:
+    """The run's options; a stateful controller runs sampled at ``1/dt`` when no rate is set."""
+    options = prepared.options
+    if options.control_rate is not None or controller.stateless:
+        return options
+    settings = getattr(controller, "settings", None)
+    dt = getattr(settings, "dt", None)
+    if dt is None:
+        raise ScenarioError(
+            prepared.scenario.name,
+            "simulation.control_rate",
+            f"{type(controller).__name__} keeps state between steps: give a control rate [Hz]",
+        )
+    return replace(options, control_rate=1.0 / dt)
+
+
+def _report(controller: Controller) -> dict:
+    """The controller's parameters, and what it did (solver statistics) when it says."""
+    report = dict(controller.describe())
+    stats = getattr(controller, "stats", None)
+    if stats is not None and hasattr(stats, "as_dict"):
+        report["stats"] = stats.as_dict()
+    return report
 
 
 def run_prepared(prepared: Prepared) -> Comparison:
