@@ -148,3 +148,23 @@ def test_metrics_csv_has_a_row_per_controller_and_joint():
     assert [line.split(",")[0] for line in lines[1:]] == ["MPC", "MPC", "LQ", "LQ"]
     tau_max = float(lines[1].split(",")[5])
     assert tau_max == comparison.run("MPC").metrics.tau_max[0]
+
+
+def test_per_joint_tuning_of_the_wrong_size_names_the_controller():
+    s = scenario(controllers=[{"kind": "mpc", "w0": [3.0, 3.0, 3.0]}])
+    with pytest.raises(ScenarioError, match=r"controllers\[0\].w0: expected 1 value .* or 2"):
+        prepare(s)
+
+
+def test_constrained_mpc_keeps_the_urdf_limits_and_reports_its_solver():
+    s = scenario(
+        controllers=[{"kind": "cmpc", "horizon": 20, "dt": 0.02}],
+        simulation={"duration": 1.5},
+    )
+    run = run_scenario(s).runs[0]
+    assert run.ok, run.reason
+    # Sampled at 1/dt (no control rate in the file): one held torque every 20 ms.
+    tau = run.trajectory.tau[:, 0]
+    assert len(np.unique(tau[:20])) == 1 and tau[20] != tau[0]
+    assert np.max(np.abs(run.trajectory.tau)) <= 100.0 + 1e-9  # the URDF's effort limits
+    assert run.report["stats"]["steps"] == 75

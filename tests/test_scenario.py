@@ -153,3 +153,21 @@ def test_utf8_bom_is_accepted(tmp_path):
     path = tmp_path / "bom.toml"
     path.write_bytes(b"\xef\xbb\xbf" + MINIMAL.encode())
     assert load_scenario(path).controllers[0].kind == "mpc"
+
+
+@pytest.mark.parametrize(
+    ("entry", "fragments"),
+    [
+        ("horizon = 0", ["controllers[0].horizon", ">= 1"]),
+        ("horizon = 2.5", ["controllers[0].horizon", "whole number"]),
+        ("dt = -0.01", ["controllers[0].dt", "> 0"]),
+        ("a_weight = 0", ["controllers[0].a_weight", "> 0"]),
+        ("tau_max = [100, -1]", ["controllers[0].tau_max[1]", "> 0"]),
+        ('solver = "cvx"', ["controllers[0].solver", "proxsuite, osqp"]),
+        ('terminal = "lqr"', ["controllers[0].terminal", "lq, none"]),
+    ],
+)
+def test_bad_constrained_mpc_settings(tmp_path, entry, fragments):
+    message = error_of(tmp_path, f'[[controllers]]\nkind = "cmpc"\n{entry}\n')
+    for fragment in fragments:
+        assert fragment in message, (fragment, message)

@@ -312,6 +312,7 @@ def prepare(scenario: Scenario) -> Prepared:
     else:
         target = model.integrate(q0, np.full(model.nv, 0.5))
     limits = _torque_limits(scenario, plant)
+    _check_tuning_sizes(scenario, model)
     sim = scenario.simulation
     options = SimulationOptions(
         duration=sim.duration,
@@ -330,6 +331,20 @@ def prepare(scenario: Scenario) -> Prepared:
         torque_limits=limits,
         metric_limits=limits if limits is not None else plant.model.torque_limits,
     )
+
+
+def _check_tuning_sizes(scenario: Scenario, model: RobotModel) -> None:
+    """Every per-joint tuning has 1 value (every joint) or one per joint of the model."""
+    for i, spec in enumerate(scenario.controllers):
+        for key in spec.numeric_keys():
+            value = getattr(spec, key)
+            if isinstance(value, tuple) and len(value) not in (1, model.nv):
+                raise ScenarioError(
+                    scenario.name,
+                    f"controllers[{i}].{key}",
+                    f"expected 1 value (every joint) or {model.nv}, one per joint "
+                    f"({', '.join(model.joint_names)}), got {len(value)}",
+                )
 
 
 def build_controller(prepared: Prepared, spec: ControllerSpec) -> Controller:
