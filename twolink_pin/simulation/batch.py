@@ -1,0 +1,571 @@
+"""Many closed loops that share a robot, simulated in lock step as one batch.
+
+:func:`simulate_batch` runs ``B`` variants of one scenario at once: computed
+torque (Guechi et al., Eq. 8) on a shared controller model around the linear
+outer loop that every law of the paper is (Eq. 11 and its feed-forward form,
+``v = a_d + k1 e + k2 de``: :class:`~controllers.AnalyticMPC`,
+:class:`~controllers.LQRegulator`, :class:`~controllers.PD`), with per-variant
+
+- gains ``k1`` [1/s^2], ``k2`` [1/s] (``LinearOuterLoop.gains(nv)``),
+- initial state ``q0``, ``v0`` and constant target ``q_d`` (or one shared
+  :class:`~controllers.Reference`),
+- actuator limits (``tau`` clipped to ``[-limit, limit]`` [N m]) and viscous
+  friction ``b`` [N m s/rad] of the plant (``qdd = ABA(q, qd, tau - b qd)``).
+
+The state of all variants is one matrix; each integrator stage is one
+``pin.rneaInParallel`` (the control law on the controller's model) and one
+``pin.abaInParallel`` (the plant) over a ``pin.ModelPool``; each variant keeps
+its own adaptive step (:mod:`.batch_integrator`), so a row equals what
+:func:`~twolink_pin.simulation.simulator.simulate` gives for that variant alone,
+to rounding. Outputs at the shared sample times come from the dense output,
+their torques from one batched RNEA call per chunk of variants, and the
+metrics from :mod:`.batch_metrics`. A variant that diverges is flagged (status
+and reason, as :class:`~twolink_pin.SimulationDiverged` would say) and the
+others go on.
+
+What cannot share a batch -- another Pinocchio model (URDF, payload, gravity),
+a stateful or nonlinear controller, sampled control, Coulomb friction,
+measurement noise -- is told by :func:`batch_key` and goes to ``simulate``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import pickle
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from controllers import ComputedTorque, ConstantReference, Controller, LinearOuterLoop, Reference
+
+from ..exceptions import ParameterError
+from ..models.robot_model import RobotModel
+from .batch_integrator import BatchSteps, dense_output, integrate_lockstep, sample_steps
+from .batch_metrics import BatchMetrics, batch_step_metrics
+from .metrics import DEFAULT_BAND, StepMetrics
+from .plant import Plant
+from .simulator import SimulationOptions
+from .trajectory import Trajectory
+
+Vector = NDArray[np.float64]
+Matrix = NDArray[np.float64]
+
+#: Status of a variant that ran to the end.
+STATUS_OK = "ok"
+#: Status of a variant whose closed loop diverged (see ``BatchResult.reason``).
+STATUS_DIVERGED = "diverged"
+#: Variants post-processed together (dense output, torques, metrics): about
+#: 64 x 5001 samples, a few MB per array.
+CHUNK_VARIANTS = 64
+
+
+@dataclass(frozen=True, eq=False)
+class BatchResult:
+    """The runs of a batch: row ``i`` is variant ``i``.
+
+    Attributes:
+        t: sample times [s], shape ``(N,)``.
+        status: ``"ok"`` or ``"diverged"`` per variant.
+        reason: why a variant diverged (``""`` for ``"ok"``).
+        diverged_at: time of divergence [s], NaN for ``"ok"``.
+        metrics: per-variant, per-joint metrics (NaN rows where diverged).
+        q, v, tau, v_cmd, error, q_ref: samples of shape ``(B, N, nq or nv)``
+            as in :class:`~twolink_pin.simulation.trajectory.Trajectory` (NaN
+            for diverged variants); ``None`` when ``samples=False``.
+        ee: end-effector positions ``(B, N, 3)`` [m], or ``None``.
+        steps, rejected, evaluations: integrator work per variant.
+        joint_names: names of the joints.
+        labels: one label per variant (may be empty strings).
+    """
+
+    t: Vector
+    status: tuple[str, ...]
+    reason: tuple[str, ...]
+    diverged_at: Vector
+    metrics: BatchMetrics
+    q: NDArray[np.float64] | None
+    v: NDArray[np.float64] | None
+    tau: NDArray[np.float64] | None
+    v_cmd: NDArray[np.float64] | None
+    error: NDArray[np.float64] | None
+    q_ref: NDArray[np.float64] | None
+    ee: NDArray[np.float64] | None
+    steps: NDArray[np.int64]
+    rejected: NDArray[np.int64]
+    evaluations: NDArray[np.int64]
+    joint_names: tuple[str, ...]
+    labels: tuple[str, ...]
+
+    def __len__(self) -> int:
+        return len(self.status)
+
+    @property
+    def ok(self) -> NDArray[np.bool_]:
+        """True for the variants that ran to the end."""
+        return np.array([s == STATUS_OK for s in self.status], dtype=bool)
+
+    def message(self, i: int) -> str:
+        """``""``, or the divergence as :class:`~twolink_pin.SimulationDiverged` words it."""
+        if self.status[i] == STATUS_OK:
+            return ""
+        return f"closed loop diverged at t = {self.diverged_at[i]:.4g} s: {self.reason[i]}"
+
+    def step_metrics(self, i: int) -> StepMetrics | None:
+        """The metrics of variant ``i`` (``None`` if it diverged)."""
+        return self.metrics.row(i) if self.status[i] == STATUS_OK else None
+
+    def trajectory(self, i: int) -> Trajectory:
+        """Variant ``i`` as a :class:`Trajectory`.
+
+        Raises:
+            ParameterError: the variant diverged, or the samples were not kept.
+        """
+        if self.q is None:
+            raise ParameterError("samples", False, "samples=True to get trajectories")
+        if self.status[i] != STATUS_OK:
+            raise ParameterError(f"variant {i}", self.status[i], f"'ok' ({self.message(i)})")
+        ee = self.ee[i] if self.ee is not None else np.full((len(self.t), 3), np.nan)
+        return Trajectory(
+            t=self.t, q=self.q[i], v=self.v[i], tau=self.tau[i], v_cmd=self.v_cmd[i],
+            q_ref=self.q_ref[i], ee=ee, error=self.error[i], joint_names=self.joint_names,
+            label=self.labels[i],
+        )  # fmt: skip
+
+
+def model_signature(robot: RobotModel) -> str:
+    """A fingerprint of the Pinocchio model (joints, inertias, placements, gravity)."""
+    return hashlib.sha1(pickle.dumps(robot.model)).hexdigest()
+
+
+def batch_gains(controller: Controller, nv: int) -> tuple[Vector, Vector] | None:
+    """``(k1, k2)`` of a computed-torque controller around a linear outer loop, else ``None``.
+
+    Only a :class:`~controllers.ComputedTorque` whose outer loop is a stateless
+    :class:`~controllers.LinearOuterLoop` that keeps its law
+    ``v = a_d + k1 e + k2 de`` (MPC, LQ, PD) can be batched.
+    """
+    if not isinstance(controller, ComputedTorque) or not controller.stateless:
+        return None
+    outer = controller.outer_loop
+    if not isinstance(outer, LinearOuterLoop) or not outer.stateless:
+        return None
+    if type(outer).synthetic_control is not LinearOuterLoop.synthetic_control:
+        return None
+    return outer.gains(nv)
+
+
+def batch_key(
+    plant: RobotModel | Plant, controller: Controller, options: SimulationOptions
+) -> tuple[str, str] | None:
+    """Variants with equal keys can share one :func:`simulate_batch` call; ``None``: none can.
+
+    The key is the pair of model fingerprints (plant, controller's model).
+    ``None`` for sampled control, a controller that is not computed torque
+    around a linear outer loop, or a plant with Coulomb friction or noise.
+    """
+    robot = plant.model if isinstance(plant, Plant) else plant
+    if batch_incompatibility(plant, controller, options) is not None:
+        return None
+    model = getattr(controller, "model", None)
+    return model_signature(robot), model_signature(model)
+
+
+def batch_incompatibility(
+    plant: RobotModel | Plant, controller: Controller, options: SimulationOptions
+) -> str | None:
+    """Why this variant cannot be batched (one line), or ``None`` if it can."""
+    if options.control_rate is not None:
+        return "sampled control (control_rate) runs one variant at a time"
+    if isinstance(plant, Plant):
+        if plant.noise is not None:
+            return "measurement noise runs one variant at a time"
+        if plant.friction is not None and any(plant.friction.coulomb):
+            return "Coulomb (stick-slip) friction runs one variant at a time"
+    robot = plant.model if isinstance(plant, Plant) else plant
+    if batch_gains(controller, robot.nv) is None:
+        return f"{type(controller).__name__} is not computed torque around a linear outer loop"
+    if not isinstance(getattr(controller, "model", None), RobotModel):
+        return "the controller's model is not a RobotModel"
+    return None
+
+
+def stack_gains(controllers: Sequence[Controller], nv: int) -> tuple[Matrix, Matrix]:
+    """The gains of batchable controllers as ``(k1, k2)`` arrays of shape ``(B, nv)``.
+
+    Raises:
+        ParameterError: a controller is not batchable (see :func:`batch_gains`).
+    """
+    k1, k2 = [], []
+    for i, c in enumerate(controllers):
+        gains = batch_gains(c, nv)
+        if gains is None:
+            raise ParameterError(
+                f"controllers[{i}]", type(c).__name__, "ComputedTorque around a LinearOuterLoop"
+            )
+        k1.append(gains[0])
+        k2.append(gains[1])
+    return np.array(k1, dtype=float).reshape(-1, nv), np.array(k2, dtype=float).reshape(-1, nv)
+
+
+def simulate_batch(
+    plant: RobotModel | Plant,
+    gains: tuple[ArrayLike, ArrayLike],
+    reference: Reference | ArrayLike,
+    q0: ArrayLike,
+    v0: ArrayLike | None = None,
+    options: SimulationOptions | None = None,
+    *,
+    model: RobotModel | None = None,
+    torque_limits: ArrayLike | None = None,
+    viscous: ArrayLike | None = None,
+    band: float = DEFAULT_BAND,
+    metric_limits: ArrayLike | None = None,
+    samples: bool = True,
+    threads: int = 1,
+    labels: Sequence[str] = (),
+) -> BatchResult:
+    """Simulate ``B`` computed-torque closed loops on one robot in lock step.
+
+    Each variant is the continuous-time loop ``tau = RNEA_model(q, qd, v)``
+    with ``v = a_d + k1 e + k2 (qd_d - qd)``, ``e = q_d (-) q`` (Eqs. 8, 11;
+    MPC Eq. 17, LQ Eq. 37), ``tau`` clipped to the limits, and the plant
+    ``qdd = ABA_plant(q, qd, tau - b qd)``, integrated as
+    :func:`~twolink_pin.simulation.simulator.simulate` integrates one.
+
+    Per-variant inputs have a leading batch axis; shared ones do not:
+
+    Args:
+        plant: the simulated robot, or a :class:`Plant` with (viscous) friction.
+        gains: ``(k1 [1/s^2], k2 [1/s])``, each a scalar, ``(nv,)`` or ``(B, nv)``
+            (finite; negative gains are allowed and make unstable loops).
+        reference: a shared :class:`~controllers.Reference`, or constant targets
+            ``q_d`` [rad]: ``(nq,)`` or ``(B, nq)``, or one Reference per variant
+            when they are all :class:`~controllers.ConstantReference` (or all
+            the same object).
+        q0: initial configurations [rad], ``(nq,)`` or ``(B, nq)``.
+        v0: initial velocities [rad/s], ``(nv,)`` or ``(B, nv)`` (default zero).
+        options: duration, output period and integrator settings as for
+            ``simulate`` (``control_rate`` must be ``None``); its
+            ``torque_limits`` apply unless ``torque_limits`` is given.
+        model: the controller's model (default: the plant's robot).
+        torque_limits: actuator limits [N m], scalar, ``(nv,)`` or ``(B, nv)``
+            (``inf`` = none), overriding ``options.torque_limits``.
+        viscous: viscous friction ``b`` [N m s/rad] of the plant, scalar,
+            ``(nv,)`` or ``(B, nv)``; default: the Plant's, else none.
+        band: settling band of the metrics [rad].
+        metric_limits: limits for ``peak_torque_fraction`` (default: the
+            applied limits).
+        samples: keep the sampled trajectories (else only metrics and status).
+        threads: OpenMP threads of the Pinocchio calls (1 is the safe default
+            on a shared 2-core machine; use processes for more cores).
+        labels: one label per variant, for :meth:`BatchResult.trajectory`.
+
+    Raises:
+        ParameterError: inconsistent shapes or batch sizes, non-finite inputs,
+            a sampled-control option, a Plant with noise or Coulomb friction.
+    """
+    options = options or SimulationOptions()
+    robot, plant_b = _plant_parts(plant)
+    model = robot if model is None else model
+    nq, nv = robot.nq, robot.nv
+    if (model.nq, model.nv) != (nq, nv):
+        raise ParameterError(
+            "model", f"nq = {model.nq}, nv = {model.nv}", f"the plant's nq = {nq}, nv = {nv}"
+        )
+    if options.control_rate is not None:
+        raise ParameterError(
+            "control_rate",
+            options.control_rate,
+            "None in a batch (simulate() runs sampled control)",
+        )
+    if not (isinstance(threads, int) and threads >= 1):
+        raise ParameterError("threads", threads, "an integer >= 1")
+    shared_ref, reference = _reference(reference)
+    inputs = {
+        "k1": _per_variant("k1", gains[0], nv),
+        "k2": _per_variant("k2", gains[1], nv),
+        "q0": _per_variant("q0", q0, nq),
+        "v0": _per_variant("v0", np.zeros(nv) if v0 is None else v0, nv),
+    }
+    if shared_ref is None:
+        inputs["q_ref"] = _per_variant("q_ref", reference, nq)
+    limits = options.torque_limits if torque_limits is None else torque_limits
+    if limits is not None:
+        inputs["torque_limits"] = _per_variant("torque_limits", limits, nv, positive=True)
+    b = plant_b if viscous is None else viscous
+    if b is not None:
+        inputs["viscous"] = _per_variant("viscous", b, nv, nonnegative=True)
+    B = _batch_size(inputs, labels)
+    cols = {
+        name: np.ascontiguousarray(np.broadcast_to(a, (B, a.shape[1])).T)
+        for name, a in inputs.items()
+    }
+    loop = _ClosedLoop(robot, model, cols, shared_ref, threads)
+    steps = integrate_lockstep(
+        loop, cols["q0"], cols["v0"], options.duration, options.integrator,
+        robot.is_euclidean, _columns(robot.integrate_batch),
+    )  # fmt: skip
+    n_out = int(math.floor(options.duration / options.output_dt + 1e-9)) + 1
+    t_out = np.arange(n_out) * options.output_dt
+    if metric_limits is None and limits is not None:
+        metric_limits = cols["torque_limits"].T
+    elif metric_limits is not None:
+        metric_limits = np.broadcast_to(_per_variant("metric_limits", metric_limits, nv), (B, nv))
+    return _outputs(
+        steps, loop, robot, model, t_out, B, band, metric_limits, samples and True,
+        options.record_ee and samples, labels,
+    )  # fmt: skip
+
+
+class _ClosedLoop:
+    """Batched ``qdd(t, q, qd)`` of the variants ``rows``, in columns (see simulate_batch)."""
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        model: RobotModel,
+        cols: dict[str, Matrix],
+        reference: Reference | None,
+        threads: int,
+    ) -> None:
+        self.robot, self.model, self.cols, self.reference = robot, model, cols, reference
+        self.threads = threads
+        self.nv = robot.nv
+        self.model_pool = pin.ModelPool(model.model, threads)
+        self.plant_pool = pin.ModelPool(robot.model, threads)
+        self._rows: NDArray[np.intp] | None = None
+        self._params: dict[str, Matrix] = {}
+
+    def params(self, rows: NDArray[np.intp]) -> dict[str, Matrix]:
+        """The per-variant columns of ``rows`` (cached while the active set is the same)."""
+        if rows is not self._rows:
+            full = rows.size == next(iter(self.cols.values())).shape[1]
+            self._params = {k: c if full else c[:, rows] for k, c in self.cols.items()}
+            self._rows = rows
+        return self._params
+
+    def control(
+        self, t: Vector, q: Matrix, v: Matrix, p: dict[str, Matrix]
+    ) -> tuple[Matrix, Matrix, Matrix]:
+        """``(tau, v_cmd, q_ref)``: the computed-torque law (before clipping) and the target."""
+        if self.reference is None:
+            q_ref = p["q_ref"]
+            e = _difference(self.model, q, q_ref)
+            v_cmd = p["k1"] * e + p["k2"] * -v
+        else:
+            q_ref, v_ref, a_ref = (
+                np.ascontiguousarray(x.T) for x in self.reference.sample_batch(t)
+            )
+            e = _difference(self.model, q, q_ref)
+            v_cmd = a_ref + p["k1"] * e + p["k2"] * (v_ref - v)
+        tau = self.rnea(q, v, v_cmd)
+        return tau, v_cmd, q_ref
+
+    def applied(self, tau: Matrix, p: dict[str, Matrix]) -> Matrix:
+        """The actuator torque after the limits."""
+        lim = p.get("torque_limits")
+        return tau if lim is None else np.clip(tau, -lim, lim)
+
+    def rnea(self, q: Matrix, v: Matrix, a: Matrix) -> Matrix:
+        out = pin.rneaInParallel(self.threads, self.model_pool, q, v, a)
+        return np.asarray(out).reshape(self.nv, -1)
+
+    def __call__(self, t: Vector, q: Matrix, v: Matrix, rows: NDArray[np.intp]) -> Matrix:
+        p = self.params(rows)
+        tau = self.applied(self.control(t, q, v, p)[0], p)
+        b = p.get("viscous")
+        if b is not None:
+            tau = tau - b * v
+        out = pin.abaInParallel(self.threads, self.plant_pool, q, v, tau)
+        return np.asarray(out).reshape(self.nv, -1)
+
+
+def _outputs(
+    steps: BatchSteps, loop: _ClosedLoop, robot: RobotModel, model: RobotModel, t_out: Vector,
+    B: int, band: float, metric_limits: Matrix | None, keep: bool, record_ee: bool,
+    labels: Sequence[str],
+) -> BatchResult:  # fmt: skip
+    """Dense output, torques and metrics of the variants that reached the end, by chunks.
+
+    Columns layout here: ``(n, c, N)`` for the ``c`` variants of a chunk (time
+    last, so that the metrics reduce along contiguous memory); the result's
+    arrays are ``(B, N, n)`` views of ``(B, n, N)`` storage.
+    """
+    nq, nv, N = robot.nq, robot.nv, len(t_out)
+    status = [STATUS_OK if math.isnan(d) else STATUS_DIVERGED for d in steps.diverged_at]
+    reasons, diverged_at = list(steps.reasons), steps.diverged_at.copy()
+    sizes = {"q": nq, "v": nv, "tau": nv, "v_cmd": nv, "error": nv}
+    store = {name: np.empty((B, size, N)) for name, size in sizes.items()} if keep else {}
+    ee = np.full((B, N, 3), np.nan) if record_ee else None
+    metrics = BatchMetrics.empty(B, nv, band)
+    params = {k: col[:, :, None] for k, col in loop.cols.items()}  # (n, B, 1)
+    ref = None
+    if loop.reference is not None:
+        ref = [np.ascontiguousarray(x.T)[:, None, :] for x in loop.reference.sample_batch(t_out)]
+    done = np.flatnonzero(np.isnan(steps.diverged_at))
+    for start in range(0, done.size, CHUNK_VARIANTS):
+        chunk = done[start : start + CHUNK_VARIANTS]
+        c = chunk.size
+        index, count = sample_steps(steps, chunk, t_out)
+        x = dense_output(steps, index, count, np.tile(t_out, c))
+        if robot.is_euclidean:
+            Q = x[:nv]
+        else:
+            configs = np.repeat(steps.config[:, index], count, axis=1)
+            Q = _columns(robot.integrate_batch)(configs, x[:nv])
+        V = x[nv:]
+        p = {k: a[:, chunk] for k, a in params.items()}
+        Q3, V3 = Q.reshape(nq, c, N), V.reshape(nv, c, N)
+        q_ref = np.broadcast_to(p["q_ref"] if ref is None else ref[0], (nq, c, N))
+        e = _difference3(model, Q3, q_ref)
+        if ref is None:
+            v_cmd = p["k1"] * e + p["k2"] * -V3
+        else:
+            v_cmd = ref[2] + p["k1"] * e + p["k2"] * (ref[1] - V3)
+        tau = loop.rnea(Q, V, v_cmd.reshape(nv, c * N)).reshape(nv, c, N)
+        finite = np.isfinite(tau).all(axis=0)  # (c, N)
+        lim = p.get("torque_limits")
+        if lim is not None:
+            np.clip(tau, -lim, lim, out=tau)
+        same = model.is_euclidean and robot.is_euclidean
+        error = e if same else _difference3(robot, Q3, q_ref)
+        part = batch_step_metrics(
+            t_out, *(a.transpose(1, 2, 0) for a in (error, tau, V3)), band,
+            None if metric_limits is None else metric_limits[chunk],
+        )  # fmt: skip
+        for name in BatchMetrics.names():
+            getattr(metrics, name)[chunk] = getattr(part, name)
+        for j in np.flatnonzero(~finite.all(axis=1)):
+            i = chunk[j]
+            status[i], diverged_at[i] = STATUS_DIVERGED, float(t_out[np.argmin(finite[j])])
+            reasons[i] = "the controller returned a non-finite torque"
+        if keep:
+            arrays = {"q": Q3, "v": V3, "tau": tau, "v_cmd": v_cmd, "error": error}
+            for name, arr in arrays.items():
+                store[name][chunk] = arr.transpose(1, 0, 2)
+        if ee is not None:
+            ee[chunk] = robot.ee_positions(Q.T).reshape(c, N, 3)
+    failed = np.flatnonzero(np.array(status) != STATUS_OK)
+    for arr in (*store.values(), *(() if ee is None else (ee,)), *_fields(metrics)):
+        arr[failed] = np.nan
+    views = {k: a.transpose(0, 2, 1) for k, a in store.items()}
+    if keep:
+        targets = loop.cols["q_ref"].T[:, None, :] if ref is None else ref[0][:, 0, :].T[None]
+        views["q_ref"] = np.broadcast_to(targets, (B, N, nq))
+    return BatchResult(
+        t=t_out, status=tuple(status), reason=tuple(reasons), diverged_at=diverged_at,
+        metrics=metrics, q=views.get("q"), v=views.get("v"), tau=views.get("tau"),
+        v_cmd=views.get("v_cmd"), error=views.get("error"), q_ref=views.get("q_ref"),
+        ee=ee, steps=steps.steps, rejected=steps.rejected, evaluations=steps.evaluations,
+        joint_names=robot.joint_names, labels=tuple(labels) if labels else ("",) * B,
+    )  # fmt: skip
+
+
+def _fields(metrics: BatchMetrics) -> list[Matrix]:
+    return [getattr(metrics, name) for name in BatchMetrics.names()]
+
+
+def _reference(reference: object) -> tuple[Reference | None, ArrayLike | None]:
+    """``(shared reference, None)`` or ``(None, constant targets)``."""
+    if isinstance(reference, ConstantReference):
+        return None, reference.q
+    if isinstance(reference, Reference):
+        return reference, None
+    if isinstance(reference, Sequence) and reference and isinstance(reference[0], Reference):
+        if all(isinstance(r, ConstantReference) for r in reference):
+            return None, np.array([r.q for r in reference])
+        if all(r is reference[0] for r in reference):
+            return reference[0], None
+        raise ParameterError(
+            "reference",
+            f"{len(reference)} different references",
+            "one shared Reference, or constant targets (group variants by reference)",
+        )
+    return None, reference
+
+
+def _plant_parts(plant: RobotModel | Plant) -> tuple[RobotModel, Vector | None]:
+    """The plant's robot and viscous coefficients; refuse what a batch cannot run."""
+    if isinstance(plant, RobotModel):
+        return plant, None
+    if not isinstance(plant, Plant):
+        raise ParameterError("plant", type(plant).__name__, "a RobotModel or a Plant")
+    if plant.noise is not None:
+        raise ParameterError("plant.noise", plant.noise, "None in a batch (use simulate)")
+    if plant.friction is None:
+        return plant.model, None
+    b, tau_c = plant.friction.per_joint(plant.nv)
+    if np.any(tau_c > 0.0):
+        raise ParameterError(
+            "plant.friction.coulomb", tau_c.tolist(), "0 in a batch (stick-slip: use simulate)"
+        )
+    return plant.model, (b if np.any(b > 0.0) else None)
+
+
+def _per_variant(
+    name: str, value: ArrayLike, size: int, *, positive: bool = False, nonnegative: bool = False
+) -> Matrix:
+    """A shared value (scalar or ``(size,)``) as ``(1, size)``, or per variant ``(B, size)``."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise ParameterError(name, value, f"numbers: scalar, ({size},) or (B, {size})") from error
+    if arr.ndim == 0 or (arr.ndim == 1 and arr.size == 1):
+        arr = np.full((1, size), float(arr.reshape(-1)[0]))
+    elif arr.ndim == 1 and arr.size == size:
+        arr = arr[None, :]
+    elif arr.ndim == 2 and arr.shape[1] in (1, size) and arr.shape[0] >= 1:
+        arr = np.broadcast_to(arr, (arr.shape[0], size))
+    else:
+        raise ParameterError(name, f"shape {arr.shape}", f"scalar, ({size},) or (B, {size})")
+    if positive:
+        if np.any(np.isnan(arr)) or np.any(arr <= 0.0):
+            raise ParameterError(name, arr.tolist(), "numbers > 0 (inf = no limit)")
+    elif not np.all(np.isfinite(arr)):
+        raise ParameterError(name, arr.tolist(), "finite numbers (no NaN or inf)")
+    if nonnegative and np.any(arr < 0.0):
+        raise ParameterError(name, arr.tolist(), "numbers >= 0")
+    return np.asarray(arr, dtype=float)
+
+
+def _batch_size(inputs: dict[str, Matrix], labels: Sequence[str]) -> int:
+    sizes = {name: a.shape[0] for name, a in inputs.items() if a.shape[0] != 1}
+    if labels:
+        sizes["labels"] = len(labels)
+    distinct = set(sizes.values())
+    if len(distinct) > 1:
+        raise ParameterError(
+            "batch size", sizes, "the same number of variants in every per-variant input"
+        )
+    return distinct.pop() if distinct else 1
+
+
+def _difference3(robot: RobotModel, q: NDArray, q_ref: NDArray) -> NDArray:
+    """``q_ref (-) q`` over ``(nq, c, N)`` columns: ``(nv, c, N)``."""
+    if robot.is_euclidean:
+        return q_ref - q
+    nq, c, N = q.shape
+    rows = robot.difference_batch(
+        q.reshape(nq, -1).T, np.broadcast_to(q_ref, q.shape).reshape(nq, -1).T
+    )
+    return np.ascontiguousarray(rows.T).reshape(robot.nv, c, N)
+
+
+def _difference(robot: RobotModel, q: Matrix, q_ref: Matrix) -> Matrix:
+    """Column-wise ``q_ref (-) q`` (tangent vectors, shape ``(nv, n)``)."""
+    if robot.is_euclidean:
+        return q_ref - q
+    return np.ascontiguousarray(robot.difference_batch(q.T, q_ref.T).T)
+
+
+def _columns(rows_function):
+    """A row-wise ``(q, dq) -> q'`` function applied to column layouts."""
+
+    def apply(q: Matrix, dq: Matrix) -> Matrix:
+        return np.ascontiguousarray(rows_function(q.T, dq.T).T)
+
+    return apply

@@ -1,0 +1,178 @@
+"""Step-response metrics of many runs at once (vectorized :func:`~.metrics.step_metrics`).
+
+The same definitions as :mod:`twolink_pin.simulation.metrics` -- settling time
+as the last exit from the absolute band with linear interpolation (Tables 1-2's
+``t_r +-5 %``), overshoot in the step's direction, extreme torques, IAE, ISE,
+effort and work by the trapezoidal rule -- computed over arrays of shape
+``(B, N, nv)`` (``B`` runs sharing the sample times ``t``) instead of one run.
+Row ``i`` of a :class:`BatchMetrics` equals ``step_metrics`` of run ``i``.
+
+Missing values are NaN in the arrays (a settling time that never came, an
+overshoot percentage of a zero step, a torque fraction without a limit, and
+every metric of a run that diverged); :meth:`BatchMetrics.row` turns them back
+into the ``None`` of :class:`~.metrics.StepMetrics`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..exceptions import ParameterError
+from .metrics import DEFAULT_BAND, StepMetrics, _trapezoid
+
+Array = NDArray[np.float64]
+
+#: Metrics whose NaN means ``None`` in :class:`StepMetrics` (not "diverged").
+OPTIONAL_METRICS: frozenset[str] = frozenset(
+    {"settling_time", "overshoot_pct_of_step", "peak_torque_fraction"}
+)
+
+
+@dataclass(frozen=True, eq=False)
+class BatchMetrics:
+    """Per-run, per-joint metrics: every field has shape ``(B, nv)``.
+
+    The fields are those of :class:`~.metrics.StepMetrics` (same names, units
+    and definitions), NaN where that class has ``None``.
+    """
+
+    tau_min: Array
+    tau_max: Array
+    settling_time: Array
+    overshoot: Array
+    overshoot_pct_of_step: Array
+    max_error: Array
+    rms_error: Array
+    iae: Array
+    ise: Array
+    effort: Array
+    work: Array
+    peak_torque_fraction: Array
+    band: float
+
+    @staticmethod
+    def names() -> tuple[str, ...]:
+        """The per-joint metric names, in :class:`StepMetrics` order."""
+        return tuple(f.name for f in fields(BatchMetrics) if f.name != "band")
+
+    def __len__(self) -> int:
+        return self.tau_min.shape[0]
+
+    def row(self, i: int) -> StepMetrics:
+        """The metrics of run ``i`` as a :class:`StepMetrics` (NaN -> ``None``)."""
+        values = {}
+        for name in self.names():
+            row = getattr(self, name)[i].tolist()
+            if name in OPTIONAL_METRICS:
+                row = [None if math.isnan(x) else x for x in row]
+            values[name] = row
+        return StepMetrics(**values, band=self.band)
+
+    def take(self, rows: ArrayLike) -> BatchMetrics:
+        """The metrics of some runs (an index array or a boolean mask)."""
+        return BatchMetrics(
+            **{name: getattr(self, name)[rows] for name in self.names()}, band=self.band
+        )
+
+    @staticmethod
+    def concatenate(parts: list[BatchMetrics]) -> BatchMetrics:
+        """The runs of several batches, in order (all with the same band)."""
+        band = parts[0].band
+        if any(p.band != band for p in parts):
+            raise ParameterError("band", [p.band for p in parts], "the same band in every part")
+        return BatchMetrics(
+            **{n: np.concatenate([getattr(p, n) for p in parts]) for n in BatchMetrics.names()},
+            band=band,
+        )
+
+    @staticmethod
+    def empty(rows: int, nv: int, band: float) -> BatchMetrics:
+        """All-NaN metrics (filled in by parts)."""
+        return BatchMetrics(
+            **{n: np.full((rows, nv), np.nan) for n in BatchMetrics.names()}, band=band
+        )
+
+
+def batch_settling_time(t: Array, error: Array, band: float = DEFAULT_BAND) -> Array:
+    """Last time [s] at which ``|error|`` exceeds ``band``, shape ``(B, nv)``.
+
+    ``error`` has shape ``(B, N, nv)``. NaN when the last sample is still outside
+    the band, ``t[0]`` when no sample is (see :func:`~.metrics.settling_time`).
+    """
+    mag = np.abs(error)
+    outside = mag > band
+    n = len(t)
+    last = n - 1 - np.argmax(outside[:, ::-1, :], axis=1)  # (B, nv)
+    never = ~outside.any(axis=1)
+    k = np.minimum(last, n - 2) if n > 1 else last
+    a = np.take_along_axis(mag, k[:, None, :], axis=1)[:, 0, :]
+    b = np.take_along_axis(mag, np.minimum(k + 1, n - 1)[:, None, :], axis=1)[:, 0, :]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        frac = np.where(a != b, (a - band) / (a - b), 0.0)
+    tk = t[k]
+    tk1 = t[np.minimum(k + 1, n - 1)]
+    out = tk + frac * (tk1 - tk)
+    out = np.where(last == n - 1, np.nan, out)
+    return np.where(never, float(t[0]), out)
+
+
+def batch_overshoot(error: Array) -> Array:
+    """Overshoot [rad] past the reference in the direction of the initial error, ``(B, nv)``."""
+    direction = np.sign(error[:, 0, :])
+    past = np.max(-direction[:, None, :] * error, axis=1)
+    return np.where(direction == 0.0, 0.0, np.maximum(0.0, past))
+
+
+def batch_step_metrics(
+    t: Array,
+    error: Array,
+    tau: Array,
+    v: Array,
+    band: float = DEFAULT_BAND,
+    torque_limits: ArrayLike | None = None,
+) -> BatchMetrics:
+    """Metrics of ``B`` runs sampled at the same times.
+
+    Args:
+        t: sample times [s], shape ``(N,)``.
+        error: tangent-space errors ``q_ref (-) q`` [rad], shape ``(B, N, nv)``.
+        tau: applied torques [N m], shape ``(B, N, nv)``.
+        v: joint velocities [rad/s], shape ``(B, N, nv)``.
+        band: settling band [rad] (> 0).
+        torque_limits: limits [N m] for ``peak_torque_fraction``: scalar,
+            ``(nv,)`` or ``(B, nv)``; ``inf`` or ``None`` for no limit.
+    """
+    if not (isinstance(band, (int, float)) and math.isfinite(band) and band > 0):
+        raise ParameterError("settling_band", band, "a finite number > 0 [rad]")
+    t = np.asarray(t, dtype=float)
+    B, _, nv = error.shape
+    if torque_limits is None:
+        limits = np.full((B, nv), np.inf)
+    else:
+        limits = np.broadcast_to(np.asarray(torque_limits, dtype=float), (B, nv))
+    abs_e = np.abs(error)
+    over = batch_overshoot(error)
+    step = abs_e[:, 0, :]
+    peak = np.max(np.abs(tau), axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        pct = np.where(step > 0.0, 100.0 * over / step, np.nan)
+        fraction = np.where(np.isfinite(limits) & (limits > 0), peak / limits, np.nan)
+    return BatchMetrics(
+        tau_min=np.min(tau, axis=1),
+        tau_max=np.max(tau, axis=1),
+        settling_time=batch_settling_time(t, error, band),
+        overshoot=over,
+        overshoot_pct_of_step=pct,
+        max_error=np.max(abs_e, axis=1),
+        rms_error=np.sqrt(np.mean(error**2, axis=1)),
+        iae=_trapezoid(abs_e, t, axis=1),
+        ise=_trapezoid(error**2, t, axis=1),
+        effort=_trapezoid(tau**2, t, axis=1),
+        work=_trapezoid(np.abs(tau * v), t, axis=1),
+        peak_torque_fraction=fraction,
+        band=float(band),
+    )
