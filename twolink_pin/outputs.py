@@ -40,6 +40,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from .exceptions import OutputPathError
+from .interrupts import STOP_SIGNALS, Interrupted
 
 __all__ = [
     "Interrupted",
@@ -54,9 +55,7 @@ TEMP_MARK = "twolink-pin"
 #: ``.NAME.twolink-pin-PID-TOKEN.tmp`` / ``.bak``: what :func:`remove_stale_temporaries` removes.
 TEMP_PATTERN = re.compile(rf"^\..*\.{TEMP_MARK}-(?P<pid>\d+)-[0-9a-f]+\.(tmp|bak)$")
 #: Signals that abort a write (and are re-raised once the files are restored).
-ABORT_SIGNALS = tuple(
-    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
-)
+ABORT_SIGNALS = STOP_SIGNALS
 _CHUNK = 1 << 20
 _KINDS = {
     stat.S_ISDIR: "a folder",
@@ -65,23 +64,6 @@ _KINDS = {
     stat.S_ISBLK: "a block device",
     stat.S_ISSOCK: "a socket",
 }
-
-
-class Interrupted(KeyboardInterrupt):
-    """A signal (SIGINT, SIGTERM, SIGHUP) stopped the command; exit status ``128 + signum``.
-
-    A ``KeyboardInterrupt``, so that code which cleans up on Ctrl-C cleans up
-    on SIGTERM and SIGHUP the same way.
-    """
-
-    def __init__(self, signum: int) -> None:
-        self.signum = int(signum)
-        super().__init__(signal.Signals(self.signum).name)
-
-    @property
-    def exit_status(self) -> int:
-        """The shell's convention: 128 + the signal number (130 for Ctrl-C)."""
-        return 128 + self.signum
 
 
 # ------------------------------------------------------------------ checks

@@ -2,77 +2,198 @@
 
 Every user mistake (bad number, missing file, diverging closed loop) ends as
 one line on stderr, ``twolink-pin: error: ...``, and exit status 2, with no
-traceback and no partial output file.
+traceback and no partial output file. Ctrl-C, SIGTERM and SIGHUP at any moment
+(imports included) end with ``twolink-pin: interrupted`` and exit status
+``128 + signum`` (130 for Ctrl-C); a standard output that cannot be written
+(``> /dev/full``) with one line and exit status 1; a closed pipe
+(``| head``) silently.
+
+Only :mod:`twolink_pin.interrupts` is imported with this module: the signal
+handlers are in place before numpy, scipy or Pinocchio are loaded.
 """
 
 from __future__ import annotations
 
 import sys
-from collections.abc import Sequence
 
-from controllers import ControllerError
+from .. import interrupts
 
-from ..exceptions import TwoLinkPinError
-from ._args import ArgumentParser, UsageError
-from .reproduce import add_reproduce
-from .simulate import add_simulate
+TYPE_CHECKING = False
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
 #: Exit status of user errors.
 EXIT_USAGE = 2
+#: Exit status when standard output cannot be written.
+EXIT_STDOUT = 1
+#: Prefix of every error line.
+ERROR_PREFIX = "twolink-pin: error: "
+#: argparse's own prefix, ``twolink-pin simulate: error: `` (one prefix is kept).
+_PARSER_PREFIX = r"^twolink-pin(?: [\w-]+)*: error: "
+#: Imports that catch BaseException (trimesh, through pinocchio.visualize and
+#: yourdfpy): loaded with signals held, so that a Ctrl-C there is not lost.
+SWALLOWING_IMPORTS = ("pinocchio.visualize", "yourdfpy")
 
 
-def build_parser() -> ArgumentParser:
+def build_parser():
     """The argument parser with all subcommands."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    from ._args import ArgumentParser
+    from .reproduce import add_reproduce
+    from .simulate import add_simulate
+
+    try:
+        release = version("twolink-pin")
+    except PackageNotFoundError:  # pragma: no cover - run from a source tree
+        release = "unknown"
     parser = ArgumentParser(
         prog="twolink-pin",
         description="Computed-torque control (analytic MPC, LQ, PD) of robot arms with Pinocchio.",
     )
+    parser.add_argument("--version", action="version", version=f"twolink-pin {release}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=ArgumentParser)
     sub.required = True
     add_reproduce(sub)
     add_simulate(sub)
-    from .compare import add_compare
-
-    add_compare(sub)
     _add_optional_commands(sub)
     return parser
 
 
 def _add_optional_commands(sub) -> None:
-    """Commands that live in modules of their own (replay, urdf)."""
+    """Commands that live in modules of their own (replay, urdf, compare)."""
+    import importlib
+
+    for module, function in (
+        ("replay", "add_replay"),
+        ("urdf", "add_urdf"),
+        ("compare", "add_compare"),
+    ):
+        try:
+            add = getattr(importlib.import_module(f".{module}", __name__), function)
+        except (ImportError, AttributeError):  # pragma: no cover - module not present
+            continue
+        add(sub)
+
+
+class StdoutError(Exception):
+    """Standard output cannot be written (disk full, I/O error); not a closed pipe."""
+
+    def __init__(self, error: OSError) -> None:
+        self.error = error
+        super().__init__(error.strerror or str(error))
+
+
+class _GuardedStdout:
+    """``sys.stdout`` whose write errors (other than a closed pipe) raise :class:`StdoutError`."""
+
+    def __init__(self, stream) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        try:
+            return self._stream.write(text)
+        except BrokenPipeError:
+            raise
+        except OSError as error:
+            raise StdoutError(error) from None
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except BrokenPipeError:
+            raise
+        except OSError as error:
+            raise StdoutError(error) from None
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
+def _say(line: str) -> None:
+    """One line on stderr (ignored if stderr itself cannot be written)."""
     try:
-        from .replay import add_replay
-    except ImportError:  # pragma: no cover - module not present
-        add_replay = None
-    if add_replay is not None:
-        add_replay(sub)
+        print(line, file=sys.stderr, flush=True)
+    except (OSError, ValueError):
+        pass
+
+
+def _silence_stdout(stream) -> None:
+    """Point the real stdout at /dev/null so that the flush at exit cannot fail again."""
+    import os
+
     try:
-        from .urdf import add_urdf
-    except ImportError:  # pragma: no cover - module not present
-        add_urdf = None
-    if add_urdf is not None:
-        add_urdf(sub)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, stream.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):  # capsys and other in-memory streams
+        pass
+
+
+def _swallowing_imports_needed(args) -> bool:
+    """Whether the command will import a library that catches BaseException."""
+    return args.command in ("replay", "urdf", "compare") or any(
+        getattr(args, name, None) is not None for name in ("html", "out", "urdf")
+    )
+
+
+def _run(argv: Sequence[str] | None) -> int:
+    # A signal during these imports is held until they are done: numpy and
+    # other C extensions turn an exception raised inside them into ImportError.
+    with interrupts.deferred():
+        import re
+
+        from controllers import ControllerError
+
+        from ..exceptions import TwoLinkPinError
+        from ._args import UsageError
+
+        parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        if _swallowing_imports_needed(args):
+            interrupts.import_deferred(*SWALLOWING_IMPORTS)
+        status = int(args.run(args) or 0)
+        interrupts.check()  # an interrupt that a library swallowed
+        sys.stdout.flush()
+        return status
+    except UsageError as error:
+        interrupts.check()
+        _say(ERROR_PREFIX + re.sub(_PARSER_PREFIX, "", str(error)))
+        return EXIT_USAGE
+    except (TwoLinkPinError, ControllerError) as error:
+        interrupts.check()  # an error caused by an interrupt is an interrupt
+        _say(f"{ERROR_PREFIX}{error}")
+        return EXIT_USAGE
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-        return int(args.run(args) or 0)
-    except UsageError as error:
-        text = str(error)
-        prefix = "" if text.startswith("twolink-pin") else "twolink-pin: error: "
-        print(f"{prefix}{text}", file=sys.stderr)
-        return EXIT_USAGE
-    except (TwoLinkPinError, ControllerError) as error:
-        print(f"twolink-pin: error: {error}", file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("twolink-pin: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:  # e.g. `twolink-pin reproduce | head`
-        return 0
+    real_stdout = sys.stdout
+    with interrupts.stop_signals_raise():
+        sys.stdout = _GuardedStdout(real_stdout)
+        try:
+            return _run(argv)
+        except KeyboardInterrupt as error:
+            _say("twolink-pin: interrupted")
+            return getattr(error, "exit_status", 130)
+        except StdoutError as error:
+            _silence_stdout(real_stdout)
+            _say(f"{ERROR_PREFIX}cannot write to standard output ({error})")
+            return EXIT_STDOUT
+        except BrokenPipeError:  # e.g. `twolink-pin reproduce | head`
+            _silence_stdout(real_stdout)
+            return 0
+        except Exception:
+            signum = interrupts.pending()
+            if signum is None:
+                raise
+            # What a signal turned into (an ImportError raised by a C extension
+            # around it, for one): report the signal.
+            _say("twolink-pin: interrupted")
+            return 128 + signum
+        finally:
+            sys.stdout = real_stdout
 
 
 if __name__ == "__main__":  # pragma: no cover

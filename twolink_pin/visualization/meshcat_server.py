@@ -27,6 +27,8 @@ Example::
 from __future__ import annotations
 
 import asyncio
+import base64
+import binascii
 import errno
 import json
 import logging
@@ -87,7 +89,12 @@ class MeshcatServerError(TwoLinkPinError, RuntimeError):
 
 
 class _QuietWebSocketHandler(tornado.websocket.WebSocketHandler):
-    """Meshcat's websocket handler, without its prints to stderr."""
+    """Meshcat's websocket handler, without its prints to stderr.
+
+    The only message a viewer sends is its answer to ``capture_image``:
+    ``{"data": "data:image/png;base64,..."}``. Anything else (or an image nobody
+    asked for) is logged as one line and ignored; the server goes on.
+    """
 
     def initialize(self, bridge: _LoopbackBridge) -> None:
         self.bridge = bridge
@@ -97,11 +104,32 @@ class _QuietWebSocketHandler(tornado.websocket.WebSocketHandler):
         self.bridge.send_scene(self)
 
     def on_message(self, message: str | bytes) -> None:
-        # The viewer answers "capture_image" with a data URL; forward it.
-        self.bridge.send_image(json.loads(message)["data"])
+        image, problem = _image_reply(message)
+        if problem is None and not self.bridge.awaiting_image:
+            problem = "an image that was not asked for"
+        if problem is not None:
+            log.warning("Meshcat server: ignored a websocket message: %s", problem)
+            return
+        self.bridge.awaiting_image = False
+        self.bridge.zmq_stream.send(image)
 
     def on_close(self) -> None:
         self.bridge.websocket_pool.discard(self)
+
+
+def _image_reply(message: str | bytes) -> tuple[bytes, None] | tuple[None, str]:
+    """The image bytes of a viewer's ``capture_image`` answer, or what is wrong with it."""
+    try:
+        doc = json.loads(message)
+    except (ValueError, TypeError, RecursionError):  # UnicodeDecodeError is a ValueError
+        return None, f"not JSON ({len(message)} {type(message).__name__})"
+    data = doc.get("data") if isinstance(doc, dict) else None
+    if not isinstance(data, str) or not data.startswith("data:image/") or "," not in data:
+        return None, 'not an image reply ({"data": "data:image/...;base64,..."})'
+    try:
+        return base64.b64decode(data.split(",", 1)[1], validate=True), None
+    except (ValueError, binascii.Error):
+        return None, "the image is not valid base64"
 
 
 def _no_access_log(handler: tornado.web.RequestHandler) -> None:
@@ -126,6 +154,7 @@ class _LoopbackBridge(ZMQWebSocketBridge):
         self.http_server: tornado.httpserver.HTTPServer | None = None
         self.zmq_socket = None
         self.zmq_stream = None
+        self.awaiting_image = False  # a capture_image was forwarded to the viewers
         try:
             self.fileserver_port, self.port_note = self._listen(port)
             self.zmq_socket, self.zmq_stream, self.zmq_url = self.setup_zmq(f"tcp://{LOOPBACK}:*")
@@ -159,6 +188,11 @@ class _LoopbackBridge(ZMQWebSocketBridge):
         zmq_stream = ZMQStream(zmq_socket)
         zmq_stream.on_recv(self.handle_zmq)
         return zmq_socket, zmq_stream, endpoint
+
+    def handle_zmq(self, frames: list[bytes]) -> None:
+        if frames and frames[0] == b"capture_image" and self.websocket_pool:
+            self.awaiting_image = True
+        super().handle_zmq(frames)
 
     def _listen(self, port: int) -> tuple[int, str]:
         """Bind the web app on 127.0.0.1: ``port``, else the next free port."""
