@@ -288,3 +288,41 @@ def test_describe_and_stats_are_json_ready(robot):
     doc = json.loads(json.dumps({"c": mpc.describe(), "s": mpc.stats.as_dict()}))
     assert doc["c"]["name"] == "ConstrainedMPC" and doc["c"]["v_weight"] == [0.006, 0.01]
     assert doc["s"]["steps"] == 1
+
+
+# ------------------------------------------------------------------ any robot: UR5
+def test_ur5_large_step_stays_within_the_effort_limits():
+    """1 rad on every joint: cmpc never exceeds a URDF limit; the analytic MPC would."""
+    from controllers import ComputedTorque
+    from twolink_pin.models import robots
+
+    ur5 = robots.load_robot("ur5")
+    spec = robots.robot_spec("ur5")
+    limits = ur5.torque_limits
+    q0 = robots.default_q0(spec, ur5)
+    q_ref = q0 + 1.0
+    # q_w / a_w = 1e4 s^-4: the unconstrained LQ law has k1 = 100, i.e. w0 = 10 rad/s.
+    settings = ConstrainedMPCSettings(
+        horizon=30, dt=0.01, v_weight=0.01, a_weight=1e-4, tau_max=tuple(limits)
+    )
+    mpc = ConstrainedMPC(ur5, settings)
+    raw = []
+    compute = mpc.compute
+
+    def recording(t, q, v, ref):
+        out = compute(t, q, v, ref)
+        raw.append(np.abs(out.tau) / limits)
+        return out
+
+    mpc.compute = recording
+    options = SimulationOptions(duration=1.5, control_rate=100.0, torque_limits=limits)
+    traj = simulate(ur5, mpc, q_ref, q0, options=options)
+    assert np.max(raw) <= 1.0 + 1e-9
+    assert mpc.stats.fallbacks == 0 and mpc.stats.clipped == 0
+    m = step_metrics(traj)
+    assert all(ts is not None and ts < 1.0 for ts in m.settling_time)
+    assert np.abs(traj.error[-1]).max() < 1e-3
+    # The analytic MPC with the same nominal speed (w0 = 10, paper's zeta), unclipped.
+    analytic = ComputedTorque(ur5, AnalyticMPC.from_damping(zeta=0.9, w0=10.0))
+    free = simulate(ur5, analytic, q_ref, q0, options=SimulationOptions(duration=1.5))
+    assert (np.abs(free.tau).max(axis=0) / limits).max() > 2.0  # 3.4 x on the shoulder lift
