@@ -430,9 +430,23 @@ class RobotModel:
         return self.frame_position(q)
 
     def ee_positions(self, q: Matrix) -> Matrix:
-        """End-effector positions for a batch of configurations (shape ``(N, 3)``)."""
-        out = np.empty((len(q), 3))
+        """End-effector positions for a batch of configurations (shape ``(N, 3)``).
+
+        Vectorized forward kinematics over all rows (:mod:`.kinematics`) when
+        the chain has only revolute, prismatic and continuous joints; one
+        Pinocchio call per row otherwise.
+        """
+        from .kinematics import FrameKinematics
+
+        q = np.asarray(q, dtype=float)
         model, data, fid = self.model, self.data, self.ee_frame_id
+        cached = self.__dict__.get("_ee_kinematics")
+        if cached is None or cached[0] is not model or cached[1] != fid:
+            kin = FrameKinematics(model, fid) if FrameKinematics.supports(model, fid) else None
+            cached = self.__dict__["_ee_kinematics"] = (model, fid, kin)
+        if cached[2] is not None and q.ndim == 2 and q.shape[1] == self.nq:
+            return cached[2].positions(q)
+        out = np.empty((len(q), 3))
         for i, qi in enumerate(q):
             pin.forwardKinematics(model, data, qi)
             out[i] = pin.updateFramePlacement(model, data, fid).translation
