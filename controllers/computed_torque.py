@@ -63,3 +63,9 @@ class ComputedTorque(Controller):
 
     def describe(self) -> dict:
         return self.outer_loop.describe()
+
+    @property
+    def label(self) -> str:
+        """The outer loop's label (``"MPC (w0 = 3.5, ζ = 0.9)"``): the default
+        label of a simulated trajectory."""
+        return getattr(self.outer_loop, "label", type(self.outer_loop).__name__)

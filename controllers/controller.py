@@ -84,3 +84,8 @@ class Controller(ABC):
     def describe(self) -> dict:
         """Parameters for reports (JSON-serializable)."""
         return {"name": type(self).__name__}
+
+    @property
+    def label(self) -> str:
+        """A short name for legends and replays (the default label of a trajectory)."""
+        return type(self).__name__

@@ -33,6 +33,20 @@ from .exceptions import DimensionError, InvalidParameterError
 
 Vector = NDArray[np.float64]
 
+#: Largest position gain ``k1`` [1/s^2]: a natural frequency of 1e4 rad/s (1.6 kHz),
+#: beyond any actuator's bandwidth. The cost of integrating the closed loop grows
+#: with its fastest pole, so these bounds also bound a simulation's time.
+MAX_K1: float = 1e8
+#: Smallest position gain ``k1`` [1/s^2]: a natural frequency of 1e-4 rad/s (17 h period).
+MIN_K1: float = 1e-8
+#: Largest velocity gain ``k2`` [1/s]: a closed-loop pole at about -2e4 rad/s
+#: (critical damping at the largest natural frequency).
+MAX_K2: float = 2e4
+#: Accepted natural frequencies ``w0`` [rad/s] (``k1 = w0^2`` in [MIN_K1, MAX_K1]).
+W0_RANGE: tuple[float, float] = (1e-4, 1e4)
+#: Largest damping ratio ``zeta`` [-] accepted by the tunings.
+MAX_DAMPING: float = 1e4
+
 
 class OuterLoop(ABC):
     """Synthetic control of the linearized robot: ``(e, de, a_d) -> v``.
@@ -54,6 +68,11 @@ class OuterLoop(ABC):
         """Parameters for reports (JSON-serializable)."""
         return {"name": type(self).__name__}
 
+    @property
+    def label(self) -> str:
+        """A short name for legends and replays (subclasses add their tuning)."""
+        return type(self).__name__
+
 
 class LinearOuterLoop(OuterLoop):
     """``v = a_d + k1 e + k2 de`` with per-joint gains (Eq. 11).
@@ -66,10 +85,17 @@ class LinearOuterLoop(OuterLoop):
         InvalidParameterError: a gain is not finite or not positive.
     """
 
-    def __init__(self, k1: ArrayLike, k2: ArrayLike) -> None:
-        self.k1 = positive_array("k1", k1, "1/s^2")
-        self.k2 = positive_array("k2", k2, "1/s")
+    def __init__(
+        self, k1: ArrayLike, k2: ArrayLike, *, names: tuple[str, str] = ("k1", "k2")
+    ) -> None:
+        self.k1 = positive_array(names[0], k1, "1/s^2", low=MIN_K1, high=MAX_K1)
+        self.k2 = positive_array(names[1], k2, "1/s", high=MAX_K2)
         self._gains: dict[int, tuple[Vector, Vector]] = {}
+
+    @property
+    def label(self) -> str:
+        """A short name with the tuning, for legends: ``"k1 = 12.25, k2 = 6.3"``."""
+        return f"{type(self).__name__} ({tuning_text(k1=self.k1, k2=self.k2)})"
 
     def gains(self, nv: int) -> tuple[Vector, Vector]:
         """``(k1, k2)`` broadcast to ``nv`` joints (error if a per-joint size differs)."""
@@ -97,21 +123,78 @@ class LinearOuterLoop(OuterLoop):
         return {"name": type(self).__name__, "k1": _list(self.k1), "k2": _list(self.k2)}
 
 
-def positive_array(name: str, value: ArrayLike, unit: str, *, allow_zero: bool = False) -> Vector:
-    """A 0-d or 1-d float array of finite positive numbers, or :class:`InvalidParameterError`."""
+def positive_array(
+    name: str,
+    value: ArrayLike,
+    unit: str,
+    *,
+    allow_zero: bool = False,
+    low: float | None = None,
+    high: float | None = None,
+) -> Vector:
+    """A 0-d or 1-d float array of finite positive numbers, or :class:`InvalidParameterError`.
+
+    With ``low``/``high`` the numbers must also lie in ``[low, high]``; the
+    message then states that range (``finite numbers in [1e-08, 1e+08] [1/s^2]``).
+    """
     try:
         arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as error:
+    except (TypeError, ValueError, OverflowError) as error:
         raise InvalidParameterError(
             name, value, f"a number or a list of numbers [{unit}]"
         ) from error
     if arr.ndim > 1 or arr.size == 0:
         raise InvalidParameterError(name, value, f"a number or one number per joint [{unit}]")
-    bad = ~np.isfinite(arr) | ((arr < 0.0) if allow_zero else (arr <= 0.0))
+    with np.errstate(invalid="ignore"):
+        bad = ~np.isfinite(arr) | ((arr < 0.0) if allow_zero else (arr <= 0.0))
+        if low is not None:
+            bad |= arr < low
+        if high is not None:
+            bad |= arr > high
     if np.any(bad):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise InvalidParameterError(name, value, f"finite numbers {bound} [{unit}]")
+        raise InvalidParameterError(
+            name, value, f"finite numbers {_range(allow_zero, low, high)} [{unit}]"
+        )
     return arr
+
+
+def _range(allow_zero: bool, low: float | None, high: float | None) -> str:
+    if low is None and high is None:
+        return ">= 0" if allow_zero else "> 0"
+    left = f"[{low:g}" if low is not None else ("[0" if allow_zero else "(0")
+    right = f"{high:g}]" if high is not None else "inf)"
+    return f"in {left}, {right}"
+
+
+def check_gains(k1: Vector, k2: Vector, names: str, values: object) -> None:
+    """Raise :class:`InvalidParameterError` naming the tuning ``names`` when the gains it
+    gives are outside ``[MIN_K1, MAX_K1]`` x ``(0, MAX_K2]``."""
+    with np.errstate(all="ignore"):
+        k1_ok = np.all(np.isfinite(k1) & (k1 >= MIN_K1) & (k1 <= MAX_K1))
+        k2_ok = np.all(np.isfinite(k2) & (k2 > 0.0) & (k2 <= MAX_K2))
+    if k1_ok and k2_ok:
+        return
+    raise InvalidParameterError(
+        names,
+        values,
+        f"a tuning whose gains are in range: it gives k1 = {_text(k1)} 1/s^2 and "
+        f"k2 = {_text(k2)} 1/s, but k1 must be in [{MIN_K1:g}, {MAX_K1:g}] "
+        f"(natural frequency {W0_RANGE[0]:g}..{W0_RANGE[1]:g} rad/s) and k2 in (0, {MAX_K2:g}]",
+    )
+
+
+def tuning_text(**values: ArrayLike) -> str:
+    """``w0 = 3.5, ζ = 0.9`` from ``w0=3.5, zeta=0.9`` (per-joint values as lists)."""
+    symbols = {"zeta": "ζ", "rho": "ρ"}
+    return ", ".join(f"{symbols.get(k, k)} = {_text(v)}" for k, v in values.items())
+
+
+def _text(value: ArrayLike) -> str:
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.size > 1 and np.all(arr == arr[0]):
+        arr = arr[:1]
+    parts = [f"{x:.4g}" for x in arr]
+    return parts[0] if len(parts) == 1 else "[" + ", ".join(parts) + "]"
 
 
 def broadcast(name: str, arr: Vector, nv: int) -> Vector:

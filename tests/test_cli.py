@@ -102,16 +102,16 @@ def test_simulate_npz(capsys, tmp_path):
 BAD_INPUTS = [
     (["--urdf", "missing.urdf"], ["missing.urdf", "no such file"]),
     (["--zeta", "0.6"], ["zeta", "0.6", "sqrt(2)/2"]),
-    (["--w0", "0"], ["w0", "> 0"]),
-    (["--w0", "-2"], ["w0", "> 0"]),
-    (["--controller", "lq", "--R", "0"], ["R", "> 0"]),
-    (["--controller", "lq", "--R=-1/100"], ["R", "> 0"]),
-    (["--h", "0", "--rho", "0.1"], ["h", "> 0"]),
-    (["--h", "0.1", "--rho", "-0.1"], ["rho", "> 0"]),
+    (["--w0", "0"], ["--w0", "[0.0001, 10000] [rad/s]"]),
+    (["--w0", "-2"], ["--w0", "[0.0001, 10000] [rad/s]"]),
+    (["--controller", "lq", "--R", "0"], ["--R", "[1e-16, 1e+16] [s^4]"]),
+    (["--controller", "lq", "--R=-1/100"], ["--R", "[1e-16, 1e+16] [s^4]"]),
+    (["--h", "0", "--rho", "0.1"], ["--h", "[1e-06, 10000] [s]"]),
+    (["--h", "0.1", "--rho", "-0.1"], ["--rho", "[1e-12, 1e+08] [s^2]"]),
     (["--duration", "0"], ["duration", "> 0"]),
     (["--duration", "-3"], ["duration", "> 0"]),
     (["--q0", "0", "0", "0"], ["q0", "expected 2", "joint1, joint2"]),
-    (["--qref", "1"], ["q_ref", "expected 2"]),
+    (["--qref", "1"], ["--qref", "expected 2"]),
     (["--q0", "nan", "0"], ["--q0", "nan"]),
     (["--qref", "inf", "0"], ["--qref", "inf"]),
     (["--w0", "inf"], ["--w0", "inf"]),
@@ -119,8 +119,8 @@ BAD_INPUTS = [
     (["--R", "1"], ["--R", "does not apply"]),
     (["--w0", "3", "--h", "0.1", "--rho", "0.1"], ["either"]),
     (["--w0", "100", "--control-rate", "20", "--duration", "5"], ["diverged", "exceeds"]),
-    (["--settling-band", "0"], ["settling_band", "> 0"]),
-    (["--control-rate", "0"], ["control_rate", "> 0"]),
+    (["--settling-band", "0"], ["--settling-band", "> 0"]),
+    (["--control-rate", "0"], ["--control-rate", "> 0"]),
 ]
 
 
@@ -155,8 +155,8 @@ def test_console_script_exit_status_and_no_traceback():
     )  # fmt: skip
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [
-        "twolink-pin: error: zeta = 0.5 is invalid: expected > sqrt(2)/2 = 0.707107 "
-        "(Eqs. 26-28 need 4 zeta^2 > 2)"
+        "twolink-pin: error: --zeta = 0.5 is invalid: expected numbers in "
+        "(sqrt(2)/2 = 0.707107, 10000] (Eqs. 26-28 need 4 zeta^2 > 2)"
     ]
 
 

@@ -131,10 +131,10 @@ def _not_xml(tmp_path):
 BAD_SIMULATE = [
     (["--robot", "ur6"], ["robot", "ur6", *robot_names()]),
     (["--robot", "ur5", "--q0", "0", "0"], ["q0", "expected 6", UR5_JOINTS]),
-    (["--robot", "ur5", "--qref", "1", "2", "3"], ["q_ref", "expected 6", UR5_JOINTS]),
+    (["--robot", "ur5", "--qref", "1", "2", "3"], ["--qref", "expected 6", UR5_JOINTS]),
     (["--robot", "double_pendulum_continuous", "--q0", "1", "2", "3"],
      ["q0", "expected 2", "joint1, joint2", "or 4 configuration values"]),
-    (["--robot", "panda", "--ee-frame", "hand"], ["ee_frame", "'hand'", "panda_hand_tcp"]),
+    (["--robot", "panda", "--ee-frame", "hand"], ["--ee-frame", "'hand'", "panda_hand_tcp"]),
     (["--robot", "panda", "--lock", "panda_joint9"], ["panda_joint9", "panda_joint7"]),
     (["--robot", "ur5", "--w0", "1", "2"], ["--w0", "expected 1", "or 6", UR5_JOINTS]),
     (["--robot", "double_pendulum", "--saturate"], ["--saturate", "no effort limit"]),
@@ -194,8 +194,8 @@ def test_urdf_to_stdout_loads_with_the_given_masses(capsys, tmp_path):
 
 def test_urdf_to_file(capsys, tmp_path):
     path = tmp_path / "heavy.urdf"
-    status, out, _ = run(capsys, "urdf", "--m2", "1.5", "--out", str(path))
-    assert status == 0 and str(path) in out
+    status, out, err = run(capsys, "urdf", "--m2", "1.5", "--out", str(path))
+    assert status == 0 and out == "" and f"twolink-pin: wrote {path} (two-link arm" in err
     assert RobotModel.from_urdf(path).model.inertias[2].mass == pytest.approx(1.5)
     status, _, _ = run(capsys, "simulate", "--urdf", str(path), "--duration", "0.5")
     assert status == 0

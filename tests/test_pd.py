@@ -35,5 +35,5 @@ def test_per_joint_size_must_match():
 
 @pytest.mark.parametrize("kp", [0.0, -1.0, float("inf"), [1.0, float("nan")], "abc", [[1.0]]])
 def test_bad_gains(kp):
-    with pytest.raises(InvalidParameterError, match="k1"):
+    with pytest.raises(InvalidParameterError, match="kp"):
         PD(kp=kp, kd=1.0)

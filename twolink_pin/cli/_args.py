@@ -1,26 +1,48 @@
-"""Argument parsing helpers shared by the subcommands."""
+"""Argument parsing shared by the subcommands: the one place where typed numbers are read.
+
+- :func:`number` reads decimals, e-notation and fractions through
+  :func:`twolink_pin.numbers.parse_number` (the parser scenario files use), so
+  huge fractions are refused, not overflowed;
+- :func:`positive`, :func:`number_in` and :func:`replay_speed` add a range,
+  stated in the message (``--gravity 1e300``: "expected a number in [0, 1000]
+  [m/s^2]");
+- :class:`ArgumentParser` reads ``-1/2`` and ``-1e-3`` as negative numbers,
+  not as options;
+- :func:`flags` turns the library's parameter names (``w0``, ``R``,
+  ``duration``) into the flags the user typed (``--w0``, ``--R``,
+  ``--duration``) in the errors raised inside its block.
+"""
 
 from __future__ import annotations
 
 import argparse
 import math
 import re
-from fractions import Fraction
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+
+from controllers.exceptions import InvalidParameterError
+
+from ..exceptions import ParameterError
+from ..numbers import NumberSyntaxError, parse_number
 
 
 class UsageError(Exception):
     """A command-line mistake; reported as one line with exit status 2."""
 
 
-#: What argparse must take for a negative number, not an option: -1, -.5, -1e-3, -2.5E+1.
-_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
+#: What argparse must take for a negative number, not an option:
+#: -1, -.5, -1e-3, -2.5E+1, -1/2, -3/-4.
+_NEGATIVE_NUMBER = re.compile(
+    r"^-(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?(/-?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?)?$"
+)
 
 
 class ArgumentParser(argparse.ArgumentParser):
     """An ``argparse`` parser whose errors are one line (no usage dump).
 
-    It also reads ``-1e-3`` as a negative number (plain argparse takes it for an
-    option and then complains that ``--q0`` got no value).
+    It also reads ``-1e-3`` and ``-1/2`` as negative numbers (plain argparse
+    takes them for options and then complains that ``--q0`` got no value).
     """
 
     def __init__(self, *args, **kwargs) -> None:
@@ -32,22 +54,51 @@ class ArgumentParser(argparse.ArgumentParser):
 
 
 def number(text: str) -> float:
-    """A finite float; fractions such as ``1/150`` are accepted."""
+    """A finite float; fractions such as ``1/150`` and ``-1/2`` are accepted."""
     try:
-        value = float(Fraction(text)) if "/" in text else float(text)
-    except (ValueError, ZeroDivisionError):
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return value
+        return parse_number(text)
+    except NumberSyntaxError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
 
 
 def positive(text: str) -> float:
     """A finite float > 0."""
     value = number(text)
     if value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {_short(text)}")
     return value
+
+
+def number_in(
+    low: float, high: float, unit: str = "", *, open_low: bool = False
+) -> Callable[[str], float]:
+    """An argparse type: a number in ``[low, high]`` (``(low, high]`` with ``open_low``).
+
+    The message states the range and the unit: ``expected a number in
+    [0, 1000] [m/s^2], got '1e300'``.
+    """
+    bracket = "(" if open_low else "["
+    where = f"{bracket}{low:g}, {high:g}]" + (f" [{unit}]" if unit else "")
+
+    def parse(text: str) -> float:
+        try:
+            value = parse_number(text)
+        except NumberSyntaxError:
+            value = math.nan
+        inside = (low < value if open_low else low <= value) and value <= high
+        if not inside:
+            raise argparse.ArgumentTypeError(f"expected a number in {where}, got {_short(text)}")
+        return value
+
+    parse.__name__ = "number"  # argparse names the type in some messages
+    return parse
+
+
+def replay_speed(text: str) -> float:
+    """A replay speed in :data:`twolink_pin.limits.SPEED_RANGE` (``--speed``)."""
+    from ..limits import SPEED_RANGE
+
+    return number_in(*SPEED_RANGE)(text)
 
 
 def one_or_list(values: list[float] | None) -> float | list[float] | None:
@@ -55,3 +106,34 @@ def one_or_list(values: list[float] | None) -> float | list[float] | None:
     if values is None:
         return None
     return values[0] if len(values) == 1 else list(values)
+
+
+def flag_name(name: str, flags: Mapping[str, str]) -> str:
+    """``"w0"`` -> ``"--w0"``; ``"h, rho"`` -> ``"--h, --rho"`` (unknown names are kept)."""
+    parts = [part.strip() for part in name.split(",")]
+    return ", ".join(flags.get(part, part) for part in parts)
+
+
+@contextmanager
+def flags(mapping: Mapping[str, str]) -> Iterator[None]:
+    """Re-raise parameter errors of the block under the user's flag names.
+
+    ``InvalidParameterError("w0", ...)`` (or the library's ``ParameterError``)
+    becomes ``ParameterError("--w0", ...)``; ``"h, rho"`` becomes ``"--h, --rho"``.
+    Only the name is changed: checks whose message refers to *other* parameters
+    (``--duration`` in a control-rate error) are called with flag names directly.
+    """
+    try:
+        yield
+    except InvalidParameterError as error:
+        name = flag_name(str(error.name), mapping)
+        if name == error.name:
+            raise
+        raise ParameterError(name, error.value, error.expected) from None
+
+
+def _short(text: str, limit: int = 40) -> str:
+    """``repr(text)``, cut in the middle when long (a 400-digit number is not quoted whole)."""
+    if len(text) <= limit:
+        return repr(text)
+    return repr(text[: limit // 2] + "..." + text[-limit // 4 :]) + f" ({len(text)} characters)"

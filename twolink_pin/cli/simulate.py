@@ -3,27 +3,50 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from controllers import PD, AnalyticMPC, ComputedTorque, LinearOuterLoop, LQRegulator
 
-from ..exceptions import OutputPathError
+from ..limits import check_control_periods, check_sample_memory
 from ..models import robots
 from ..models.assets import TWO_LINK_URDF
-from ..models.robot_model import RobotModel
+from ..models.robot_model import MAX_GRAVITY, RobotModel
 from ..outputs import check_output_path, write_outputs
 from ..simulation.metrics import DEFAULT_BAND, StepMetrics, metrics_table, step_metrics
 from ..simulation.simulator import SimulationOptions, simulate
 from ..simulation.trajectory import Trajectory
 from ..studies.paper import SECTION5_R, SECTION5_W0, ZETA
-from ._args import UsageError, number, one_or_list
+from . import say_wrote
+from ._args import UsageError, flags, number, number_in, one_or_list, positive
 
 #: Default duration of ``simulate`` [s].
 DEFAULT_DURATION = 10.0
 #: Period of the recorded samples [s].
 DEFAULT_OUTPUT_DT = 1e-3
+#: Largest |q0|, |q_ref| accepted [rad or m] (the integrator's divergence bound is 1e4).
+MAX_JOINT_VALUE = 1000.0
+#: The library's parameter names as the flags of ``simulate`` (for error messages).
+FLAGS: dict[str, str] = {
+    "w0": "--w0",
+    "zeta": "--zeta",
+    "h": "--h",
+    "rho": "--rho",
+    "R": "--R",
+    "kp": "--kp",
+    "kd": "--kd",
+    "duration": "--duration",
+    "output_dt": "--output-step",
+    "control_rate": "--control-rate",
+    "gravity": "--gravity",
+    "q0": "--q0",
+    "q_ref": "--qref",
+    "settling_band": "--settling-band",
+    "ee_frame": "--ee-frame",
+}
+_JOINT_VALUE = number_in(-MAX_JOINT_VALUE, MAX_JOINT_VALUE, "rad or m")
 
 
 def add_simulate(sub) -> None:
@@ -76,7 +99,10 @@ def add_simulate(sub) -> None:
     )
     robot.add_argument("--ee-frame", metavar="NAME", help="end-effector frame (recorded in --save)")
     robot.add_argument(
-        "--gravity", type=number, default=9.81, help="gravity [m/s^2] (default 9.81; paper: 10)"
+        "--gravity",
+        type=number_in(0.0, MAX_GRAVITY, "m/s^2"),
+        default=9.81,
+        help=f"gravity [m/s^2] in [0, {MAX_GRAVITY:g}] (default 9.81; paper: 10)",
     )
     robot.add_argument(
         "--saturate",
@@ -84,9 +110,15 @@ def add_simulate(sub) -> None:
         help="clip the applied torque to the URDF's effort limits",
     )
     run = parser.add_argument_group("run")
-    run.add_argument("--q0", type=number, nargs="+", help="initial configuration [rad]")
-    run.add_argument("--qref", type=number, nargs="+", help="reference configuration [rad]")
+    run.add_argument("--q0", type=_JOINT_VALUE, nargs="+", help="initial configuration [rad]")
+    run.add_argument("--qref", type=_JOINT_VALUE, nargs="+", help="reference configuration [rad]")
     run.add_argument("--duration", type=number, default=DEFAULT_DURATION, help="[s] (default 10)")
+    run.add_argument(
+        "--output-step",
+        type=positive,
+        metavar="S",
+        help=f"period of the recorded samples [s] (default {DEFAULT_OUTPUT_DT:g})",
+    )
     run.add_argument("--control-rate", type=number, help="sampled control [Hz] (zero-order hold)")
     run.add_argument(
         "--settling-band", type=number, default=DEFAULT_BAND, help="[rad] (default 0.05)"
@@ -102,10 +134,16 @@ def add_simulate(sub) -> None:
 
 
 def run_simulate(args) -> int:
+    with flags(FLAGS):  # errors name --w0, --duration... as typed
+        return _run_simulate(args)
+
+
+def _run_simulate(args) -> int:
+    inputs = output_inputs(args)
     if args.save is not None:
-        check_output_file(args.save, (".csv", ".npz"))
+        check_output_path(args.save, suffixes=(".csv", ".npz"), inputs=inputs, what="--save")
     if args.html is not None:
-        check_output_file(args.html, (".html", ".htm"))
+        check_output_path(args.html, suffixes=(".html", ".htm"), inputs=inputs, what="--html")
     robot = load_robot(args)
     outer = build_outer_loop(args)
     check_tuning(args, robot)
@@ -120,19 +158,32 @@ def run_simulate(args) -> int:
         q_ref = (
             robots.default_qref(spec, robot, q0) if spec is not None else default_qref(robot, q0)
         )
+    if args.output_step is not None:
+        output_dt = args.output_step
+    else:  # one sample per millisecond, or two samples for runs shorter than that
+        output_dt = min(DEFAULT_OUTPUT_DT, args.duration) if args.duration > 0 else 1.0
+    # Refuse before allocating: the samples and the --save file in memory, the ZOH periods.
+    suffix = args.save.suffix.lower() if args.save is not None else None
+    check_sample_memory(
+        args.duration, output_dt, robot.nq, robot.nv, file_suffix=suffix,
+        duration_name="--duration", step_name="--output-step",
+    )  # fmt: skip
+    if args.control_rate is not None and args.duration > 0:
+        check_control_periods(
+            args.duration, args.control_rate, rate_name="--control-rate", duration_name="--duration"
+        )
     options = SimulationOptions(
         duration=args.duration,
-        # One sample per millisecond, or two samples for runs shorter than that.
-        output_dt=min(DEFAULT_OUTPUT_DT, args.duration) if args.duration > 0 else 1.0,
+        output_dt=output_dt,
         control_rate=args.control_rate,
         torque_limits=saturation_limits(args, robot),
     )
     controller = ComputedTorque(robot, outer)
-    traj = simulate(robot, controller, q_ref, q0, options=options, label=args.controller)
+    traj = simulate(robot, controller, q_ref, q0, options=options)
     metrics = step_metrics(traj, band=args.settling_band, torque_limits=robot.torque_limits)
     report = controller_report(args.controller, outer, robot.nv)
-    # Every output is made in memory first, then written (temporary file and
-    # rename), and only then is anything printed: an error leaves nothing behind.
+    # Every output is made in memory first, then written all or nothing
+    # (outputs.write_outputs), and only then is anything printed.
     outputs: list[tuple[Path, bytes]] = []
     if args.save is not None:
         outputs.append((args.save, traj.file_bytes(args.save)))
@@ -140,16 +191,19 @@ def run_simulate(args) -> int:
         from ..visualization.replay import replay_page
 
         outputs.append((args.html, replay_page([traj], robot=robot).encode("utf-8")))
-    write_outputs(dict(outputs))
+    written = write_outputs(dict(outputs), inputs=inputs)
     if args.format == "json":
         doc = {
-            "robot": robot_dict(robot, traj),
+            "robot": robot_dict(robot, traj, robot_label(args, robot)),
             "controller": report,
             "metrics": metrics_dict(metrics),
         }
         print(json.dumps(doc, indent=2))
     else:
-        print(format_run(robot, report, metrics, traj, options))
+        print(format_run(robot, report, metrics, traj, options, robot_label(args, robot)))
+    if written:
+        sys.stdout.flush()  # the results before the note on stderr
+        say_wrote(written)
     return 0
 
 
@@ -293,11 +347,20 @@ def controller_report(name: str, outer: LinearOuterLoop, nv: int) -> dict:
     return report
 
 
-def robot_dict(robot: RobotModel, traj: Trajectory) -> dict:
-    """The ``robot`` object of the JSON output (joint values [rad], limits [N m] or null)."""
+def robot_label(args, robot: RobotModel) -> str:
+    """The robot's name as the user gave it: ``--robot NAME``, else the URDF's robot name."""
+    return getattr(args, "robot", None) or robot.name
+
+
+def robot_dict(robot: RobotModel, traj: Trajectory, name: str | None = None) -> dict:
+    """The ``robot`` object of the JSON output (joint values [rad], limits [N m] or null).
+
+    ``name`` is the name typed (``--robot``); ``urdf_name`` the URDF's own.
+    """
     limits = robot.torque_limits
     return {
-        "name": robot.name,
+        "name": name or robot.name,
+        "urdf_name": robot.name,
         "urdf": str(robot.urdf_path),
         "joints": list(robot.joint_names),
         "locked_joints": list(robot.locked_joints),
@@ -322,24 +385,25 @@ def metrics_dict(m: StepMetrics) -> dict:
     return out
 
 
-def check_output_file(path: Path, suffixes: tuple[str, ...]) -> None:
-    """Fail before any work when an output file cannot be written."""
-    if path.suffix.lower() not in suffixes:
-        raise OutputPathError(
-            path, f"unknown suffix '{path.suffix}': expected {' or '.join(suffixes)}"
-        )
-    check_output_path(path, suffixes=suffixes)
+def output_inputs(args) -> list[Path]:
+    """The command's input files, which ``--save``/``--html`` may not overwrite."""
+    return [args.urdf] if getattr(args, "urdf", None) is not None else []
 
 
 # ----------------------------------------------------------------- printing
 def format_run(
-    robot: RobotModel, report: dict, m: StepMetrics, traj: Trajectory, options: SimulationOptions
+    robot: RobotModel,
+    report: dict,
+    m: StepMetrics,
+    traj: Trajectory,
+    options: SimulationOptions,
+    name: str | None = None,
 ) -> str:
-    """Human-readable summary of one run."""
+    """Human-readable summary of one run (``name``: the robot as typed, default its URDF name)."""
     params = "  ".join(f"{k} = {_fmt_list(v)}" for k, v in report.items() if k != "name")
     rate = "continuous" if options.control_rate is None else f"{options.control_rate:g} Hz (ZOH)"
     lines = [
-        f"robot: {robot.name} ({robot.urdf_path}), {robot.nv} joints, "
+        f"robot: {name or robot.name} ({robot.urdf_path}), {robot.nv} joints, "
         f"gravity {robot.gravity:g} m/s^2, end effector {robot.ee_frame}",
         f"controller: {report['name']}  {params}",
         f"run: {options.duration:g} s, control {rate}, "

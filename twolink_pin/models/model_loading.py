@@ -5,7 +5,11 @@
 - frames the URDF lacks (a tool tip) are added (:class:`ExtraFrame`);
 - joints the user does not control are locked at given values with
   ``pin.buildReducedModel`` (:func:`lock_joints`);
-- the end-effector frame is chosen (:func:`choose_ee_frame`).
+- the end-effector frame is chosen (:func:`choose_ee_frame`);
+- what the controllers cannot drive is refused with the joint or link named:
+  joints of more than one degree of freedom (a floating or planar root joint,
+  :func:`check_joint_types`) and masses or inertias beyond
+  :data:`MAX_LINK_MASS`/:data:`MAX_LINK_INERTIA` (:func:`check_inertias`).
 """
 
 from __future__ import annotations
@@ -27,6 +31,18 @@ Vector = NDArray[np.float64]
 
 #: Frame names tried, in order, when no end-effector frame is given.
 DEFAULT_EE_FRAMES: tuple[str, ...] = ("ee", "tool0", "ee_link", "end_effector", "tcp")
+#: Largest mass of one body [kg] (a thousand tonnes; beyond it M(q) is only rounding).
+MAX_LINK_MASS: float = 1e6
+#: Largest principal moment of inertia of one body about its centre of mass [kg m^2].
+MAX_LINK_INERTIA: float = 1e6
+#: How Pinocchio's joint models read in URDF words.
+_JOINT_KINDS: dict[str, str] = {
+    "JointModelFreeFlyer": "floating",
+    "JointModelPlanar": "planar",
+    "JointModelSpherical": "spherical",
+    "JointModelSphericalZYX": "spherical",
+    "JointModelTranslation": "translation",
+}
 
 
 @dataclass(frozen=True)
@@ -162,3 +178,56 @@ def has_massive_descendant(model: pin.Model, joint: int) -> bool:
 def body_name(model: pin.Model, joint: int) -> str:
     bodies = [f.name for f in model.frames if f.parentJoint == joint and f.type == pin.BODY]
     return bodies[0] if bodies else model.names[joint]
+
+
+def check_joint_types(model: pin.Model, path: Path) -> None:
+    """Refuse joints of more than one degree of freedom (a fixed-base arm is needed).
+
+    A URDF ``floating`` or ``planar`` joint (Pinocchio's free-flyer and planar
+    joints: 6 and 3 degrees of freedom) has no joint angle for the controllers
+    to drive, nor a fixed base for computed torque.
+
+    Raises:
+        UrdfError: naming the joint and its type.
+    """
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        if joint.nv <= 1 and joint.nq <= 2:
+            continue
+        short = joint.shortname()
+        kind = _JOINT_KINDS.get(short, short)
+        raise UrdfError(
+            path,
+            f"joint '{model.names[j]}' is a {kind} joint ({joint.nv} degrees of freedom), "
+            "which is not supported: only revolute, continuous and prismatic joints on a "
+            "fixed base (remove it, or make it fixed)",
+        )
+
+
+def check_inertias(model: pin.Model, path: Path) -> None:
+    """Refuse bodies whose mass or inertia is not finite or beyond the documented bounds.
+
+    A body of ``1e300`` kg beside one of 1 kg makes ``M(q)`` singular to
+    machine precision; the cause is the number in the file, so it is named.
+
+    Raises:
+        UrdfError: naming the link, its mass [kg] or inertia [kg m^2] and the bound.
+    """
+    for j in range(1, model.njoints):
+        inertia = model.inertias[j]
+        mass = float(inertia.mass)
+        moments = np.asarray(inertia.inertia, dtype=float)
+        link = body_name(model, j)
+        if not (np.isfinite(mass) and 0.0 <= mass <= MAX_LINK_MASS):
+            raise UrdfError(
+                path,
+                f"link '{link}' (moved by joint '{model.names[j]}') has mass {mass:g} kg: "
+                f"expected a finite mass in [0, {MAX_LINK_MASS:g}] kg",
+            )
+        if not (np.all(np.isfinite(moments)) and np.abs(moments).max() <= MAX_LINK_INERTIA):
+            raise UrdfError(
+                path,
+                f"link '{link}' (moved by joint '{model.names[j]}') has inertia "
+                f"{np.abs(moments).max():g} kg m^2: expected finite moments of at most "
+                f"{MAX_LINK_INERTIA:g} kg m^2",
+            )

@@ -29,11 +29,14 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import ParameterError, UrdfError, UrdfNotFoundError
+from ..limits import check_urdf_file
 from .model_loading import (
     ExtraFrame,
     add_frame,
     body_name,
     captured_stderr,
+    check_inertias,
+    check_joint_types,
     choose_ee_frame,
     first_line,
     frame_names,
@@ -48,6 +51,8 @@ Matrix = NDArray[np.float64]
 #: busy core spin; on a loaded 2-core machine two threads took 4.1 ms for 5001
 #: states where one took 2.3 ms.
 BATCH_THREADS: int = max(1, (os.cpu_count() or 1) // 2)
+#: Largest gravity accepted [m/s^2] (the Sun's surface has 274).
+MAX_GRAVITY: float = 1000.0
 
 
 @dataclass(frozen=True)
@@ -74,6 +79,12 @@ class RobotModel:
 
     Use :meth:`from_urdf` to build one. The model's gravity vector is
     ``(0, 0, -gravity)`` [m/s^2] in the world frame.
+
+    The public methods check their arguments' sizes and accept lists: a wrong
+    size raises :class:`ParameterError` naming the argument and the expected
+    length. Checking costs nothing on the way through: Pinocchio is called
+    first and the arguments are examined only when it refuses them (the
+    simulator's inner loop calls these methods).
 
     Attributes:
         model: the Pinocchio model (after locking joints, if any).
@@ -129,7 +140,8 @@ class RobotModel:
     ) -> RobotModel:
         """Load a URDF file.
 
-        The file is first checked by
+        The file's size and number of links are bounded before anything parses
+        it (:func:`twolink_pin.limits.check_urdf_file`). It is then checked by
         :func:`twolink_pin.models.urdf_builder.validate_urdf` (lxml and yourdfpy), so
         that a broken file is reported in one line naming the link or joint at
         fault; then Pinocchio builds the model (its parser's own messages on the
@@ -150,10 +162,11 @@ class RobotModel:
 
         Raises:
             UrdfNotFoundError: the file does not exist.
-            UrdfError: the file does not parse, describes no usable robot (no
-                movable joint, a singular mass matrix), or names an unknown
-                joint to lock or an unknown parent frame.
-            ParameterError: ``gravity`` is not a finite non-negative number.
+            UrdfError: the file is too large, does not parse, describes no
+                usable robot (no movable joint, a floating or planar joint, a
+                mass beyond ``MAX_LINK_MASS``, a singular mass matrix), or names
+                an unknown joint to lock or an unknown parent frame.
+            ParameterError: ``gravity`` is not in ``[0, MAX_GRAVITY]``.
         """
         path = Path(path)
         if path.is_dir():
@@ -161,6 +174,7 @@ class RobotModel:
         if not path.is_file():
             raise UrdfNotFoundError(path)
         _check_gravity(gravity)
+        check_urdf_file(path)
         locked = list(dict.fromkeys(locked_joints))
         if validate:
             from .urdf_check import validate_urdf
@@ -177,6 +191,8 @@ class RobotModel:
             raise UrdfError(path, f"Pinocchio cannot parse it ({detail})") from error
         if full.nv == 0:
             raise UrdfError(path, "it has no movable joint")
+        check_joint_types(full, path)
+        check_inertias(full, path)
         for frame in extra_frames:
             add_frame(full, frame, path)
         model, q_lock = lock_joints(full, locked, path, lock_values or {})
@@ -209,7 +225,11 @@ class RobotModel:
                     f"the mass matrix is singular: link '{link}' (moved by joint "
                     f"'{self.model.names[j]}') and the links after it have no mass/inertia",
                 )
-        raise UrdfError(self.urdf_path, f"the mass matrix is singular (eigenvalues {eig})")
+        raise UrdfError(
+            self.urdf_path,
+            f"the mass matrix is singular to machine precision (eigenvalues from "
+            f"{eig.min():.3g} to {eig.max():.3g})",
+        )
 
     # --------------------------------------------------------------- properties
     @property
@@ -291,12 +311,12 @@ class RobotModel:
             )
         return arr
 
-    def joint_values(self, q: Vector) -> Vector:
+    def joint_values(self, q: ArrayLike) -> Vector:
         """One value per joint [rad or m]; the inverse of :meth:`configuration`.
 
         ``pin.difference(neutral, q)``: for a continuous joint its angle in (-pi, pi].
         """
-        return self.difference(self.neutral(), np.asarray(q, dtype=float))
+        return self.difference(self.neutral(), self._arg("q", q, self.nq))
 
     def _expected_values(self) -> str:
         names = ", ".join(self.joint_names)
@@ -306,19 +326,30 @@ class RobotModel:
         return text
 
     # ------------------------------------------------------ dynamics interface
-    def mass_matrix(self, q: Vector) -> Matrix:
+    def mass_matrix(self, q: ArrayLike) -> Matrix:
         """Joint-space inertia matrix ``M(q)`` [kg m^2] (CRBA, full symmetric matrix)."""
-        return pin.crba(self.model, self.data, np.asarray(q, dtype=float)).copy()
+        try:
+            return pin.crba(self.model, self.data, q).copy()
+        except (TypeError, ValueError, RuntimeError):
+            return pin.crba(self.model, self.data, self._arg("q", q, self.nq)).copy()
 
-    def nonlinear_effects(self, q: Vector, v: Vector) -> Vector:
+    def nonlinear_effects(self, q: ArrayLike, v: ArrayLike) -> Vector:
         """``C(q, v) + G(q)`` [N m] (RNEA with zero acceleration)."""
-        return pin.nonLinearEffects(self.model, self.data, q, v).copy()
+        try:
+            return pin.nonLinearEffects(self.model, self.data, q, v).copy()
+        except (TypeError, ValueError, RuntimeError):
+            q, v = self._arg("q", q, self.nq), self._arg("v", v, self.nv)
+            return pin.nonLinearEffects(self.model, self.data, q, v).copy()
 
-    def gravity_torque(self, q: Vector) -> Vector:
+    def gravity_torque(self, q: ArrayLike) -> Vector:
         """``G(q)`` [N m]: the torque that holds the robot still against gravity."""
-        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+        try:
+            return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+        except (TypeError, ValueError, RuntimeError):
+            q = self._arg("q", q, self.nq)
+            return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
 
-    def coriolis(self, q: Vector, v: Vector) -> Vector:
+    def coriolis(self, q: ArrayLike, v: ArrayLike) -> Vector:
         """``C(q, v)`` [N m]: Coriolis and centrifugal torques.
 
         The correct vector, the one derived from the kinetic energy (Eq. 2); the
@@ -327,25 +358,82 @@ class RobotModel:
         """
         return self.nonlinear_effects(q, v) - self.gravity_torque(q)
 
-    def inverse_dynamics(self, q: Vector, v: Vector, a: Vector) -> Vector:
+    def inverse_dynamics(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> Vector:
         """``M(q) a + C(q, v) + G(q)`` [N m] (RNEA)."""
-        return pin.rnea(self.model, self.data, q, v, a)
+        try:
+            return pin.rnea(self.model, self.data, q, v, a)
+        except (TypeError, ValueError, RuntimeError):
+            q, v, a = (
+                self._arg("q", q, self.nq),
+                self._arg("v", v, self.nv),
+                self._arg("a", a, self.nv),
+            )
+            return pin.rnea(self.model, self.data, q, v, a)
 
-    def forward_dynamics(self, q: Vector, v: Vector, tau: Vector) -> Vector:
+    def forward_dynamics(self, q: ArrayLike, v: ArrayLike, tau: ArrayLike) -> Vector:
         """``M(q)^-1 (tau - C(q, v) - G(q))`` [rad/s^2] (ABA)."""
-        return pin.aba(self.model, self.data, q, v, tau)
+        try:
+            return pin.aba(self.model, self.data, q, v, tau)
+        except (TypeError, ValueError, RuntimeError):
+            q, v = self._arg("q", q, self.nq), self._arg("v", v, self.nv)
+            return pin.aba(self.model, self.data, q, v, self._arg("tau", tau, self.nv))
 
-    def difference(self, q0: Vector, q1: Vector) -> Vector:
+    def difference(self, q0: ArrayLike, q1: ArrayLike) -> Vector:
         """Tangent vector from ``q0`` to ``q1`` (``q1 - q0`` for ordinary joints)."""
         if self.is_euclidean:
-            return q1 - q0
-        return pin.difference(self.model, q0, q1)
+            if getattr(q0, "shape", None) == getattr(q1, "shape", None) == self._q_shape:
+                return q1 - q0
+            return self._arg("q1", q1, self.nq) - self._arg("q0", q0, self.nq)
+        try:
+            return pin.difference(self.model, q0, q1)
+        except (TypeError, ValueError, RuntimeError):
+            q0, q1 = self._arg("q0", q0, self.nq), self._arg("q1", q1, self.nq)
+            return pin.difference(self.model, q0, q1)
 
-    def integrate(self, q: Vector, dq: Vector) -> Vector:
+    def integrate(self, q: ArrayLike, dq: ArrayLike) -> Vector:
         """Configuration reached from ``q`` along the tangent vector ``dq``."""
         if self.is_euclidean:
-            return q + dq
-        return pin.integrate(self.model, q, dq)
+            if getattr(q, "shape", None) == getattr(dq, "shape", None) == self._q_shape:
+                return q + dq
+            return self._arg("q", q, self.nq) + self._arg("dq", dq, self.nv)
+        try:
+            return pin.integrate(self.model, q, dq)
+        except (TypeError, ValueError, RuntimeError):
+            q, dq = self._arg("q", q, self.nq), self._arg("dq", dq, self.nv)
+            return pin.integrate(self.model, q, dq)
+
+    @cached_property
+    def _q_shape(self) -> tuple[int]:
+        return (self.nq,)
+
+    def _arg(self, name: str, value: ArrayLike, size: int) -> Vector:
+        """``value`` as a float vector of ``size`` entries, or :class:`ParameterError`."""
+        names = ", ".join(self.joint_names)
+        if size == self.nq and name.startswith("q") and self.nq != self.nv:
+            expected = f"{size} configuration numbers ((cos, sin) for continuous joints; {names})"
+        else:
+            expected = f"{size} numbers, one per joint ({names})"
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError) as error:
+            raise ParameterError(name, value, expected) from error
+        if arr.shape != (size,):
+            shown = arr.tolist() if arr.size <= 12 else f"an array of shape {arr.shape}"
+            raise ParameterError(name, shown, expected + f", got shape {arr.shape}")
+        return arr
+
+    def _rows(self, name: str, value: ArrayLike, size: int, n: int | None = None) -> Matrix:
+        """``value`` as an ``(N, size)`` float array (``N = n`` when given)."""
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError) as error:
+            raise ParameterError(name, value, f"an (N, {size}) array of numbers") from error
+        if arr.ndim != 2 or arr.shape[1] != size or (n is not None and arr.shape[0] != n):
+            rows = "N" if n is None else str(n)
+            raise ParameterError(
+                name, f"an array of shape {arr.shape}", f"shape ({rows}, {size}): one row per state"
+            )
+        return arr
 
     # ------------------------------------------------------------ batch forms
     def _model_pool(self) -> pin.ModelPool:
@@ -358,7 +446,9 @@ class RobotModel:
 
         One C++ call (``pin.rneaInParallel``) instead of ``N`` Python calls.
         """
-        q, v, a = (np.ascontiguousarray(np.asarray(x, dtype=float).T) for x in (q, v, a))
+        q = self._rows("q", q, self.nq)
+        v, a = self._rows("v", v, self.nv, len(q)), self._rows("a", a, self.nv, len(q))
+        q, v, a = (np.ascontiguousarray(x.T) for x in (q, v, a))
         if q.shape[1] == 0:
             return np.zeros((0, self.nv))
         tau = np.asarray(pin.rneaInParallel(BATCH_THREADS, self._model_pool(), q, v, a))
@@ -389,7 +479,8 @@ class RobotModel:
 
     def difference_batch(self, q0: Matrix, q1: Matrix) -> Matrix:
         """Row-wise :meth:`difference` (vectorized for joints of one degree of freedom)."""
-        q0, q1 = np.asarray(q0, dtype=float), np.asarray(q1, dtype=float)
+        q0 = self._rows("q0", q0, self.nq)
+        q1 = self._rows("q1", q1, self.nq, len(q0))
         if self.is_euclidean:
             return q1 - q0
         layout = self._unbounded_joints
@@ -404,7 +495,8 @@ class RobotModel:
 
     def integrate_batch(self, q: Matrix, dq: Matrix) -> Matrix:
         """Row-wise :meth:`integrate` (vectorized for joints of one degree of freedom)."""
-        q, dq = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
+        q = self._rows("q", q, self.nq)
+        dq = self._rows("dq", dq, self.nv, len(q))
         if self.is_euclidean:
             return q + dq
         layout = self._unbounded_joints
@@ -422,7 +514,10 @@ class RobotModel:
     def frame_position(self, q: Vector, frame: str | None = None) -> Vector:
         """World position [m] of a frame (default: the end effector)."""
         fid = self.ee_frame_id if frame is None else self.frame_id(frame)
-        pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
+        try:
+            pin.forwardKinematics(self.model, self.data, q)
+        except (TypeError, ValueError, RuntimeError):
+            pin.forwardKinematics(self.model, self.data, self._arg("q", q, self.nq))
         return pin.updateFramePlacement(self.model, self.data, fid).translation.copy()
 
     def ee_position(self, q: Vector) -> Vector:
@@ -483,5 +578,6 @@ class RobotModel:
 
 
 def _check_gravity(gravity: float) -> None:
-    if not (isinstance(gravity, (int, float)) and math.isfinite(gravity) and gravity >= 0.0):
-        raise ParameterError("gravity", gravity, "a finite number >= 0 [m/s^2]")
+    ok = isinstance(gravity, (int, float)) and not isinstance(gravity, bool)
+    if not (ok and math.isfinite(gravity) and 0.0 <= gravity <= MAX_GRAVITY):
+        raise ParameterError("gravity", gravity, f"a number in [0, {MAX_GRAVITY:g}] [m/s^2]")

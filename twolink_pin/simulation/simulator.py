@@ -45,18 +45,19 @@ from numpy.typing import ArrayLike, NDArray
 from controllers import ConstantReference, Controller, Reference
 
 from ..exceptions import ParameterError, SimulationDiverged
+from ..limits import (  # the resource limits (MAX_SAMPLES re-exported for old imports)
+    MAX_CONTROL_PERIODS,
+    MAX_SAMPLES,  # noqa: F401
+    check_control_periods,
+    check_sample_count,
+    check_sample_memory,
+)
 from ..models.robot_model import RobotModel
 from .integrator import IntegrationCounters, IntegratorSettings, integrate_interval
 from .plant import MeasurementNoise, Plant
 from .trajectory import Trajectory
 
 Vector = NDArray[np.float64]
-
-
-#: Largest number of recorded samples (10 million: 3 GB for a 7-DOF arm).
-MAX_SAMPLES: int = 10_000_000
-#: Largest number of zero-order-hold periods in one run (about 20 s of work).
-MAX_CONTROL_PERIODS: int = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -89,23 +90,10 @@ class SimulationOptions:
             raise ParameterError(
                 "output_dt", self.output_dt, f"at most the duration ({self.duration} s)"
             )
-        if self.duration / self.output_dt > MAX_SAMPLES:
-            raise ParameterError(
-                "duration",
-                self.duration,
-                f"at most {MAX_SAMPLES:.0e} output samples: duration / output_dt "
-                f"= {self.duration / self.output_dt:.3g} (output_dt = {self.output_dt} s)",
-            )
+        check_sample_count(self.duration, self.output_dt)
         if self.control_rate is not None:
             _positive("control_rate", self.control_rate, "Hz")
-            periods = self.duration * self.control_rate
-            if periods > MAX_CONTROL_PERIODS:
-                raise ParameterError(
-                    "control_rate",
-                    self.control_rate,
-                    f"at most {MAX_CONTROL_PERIODS:.0e} control periods in the run: "
-                    f"duration x control_rate = {periods:.3g} (each period costs ~20 us of Python)",
-                )
+            check_control_periods(self.duration, self.control_rate)
         if self.torque_limits is not None:
             lim = np.asarray(self.torque_limits, dtype=float)
             if lim.ndim > 1 or np.any(np.isnan(lim)) or np.any(lim <= 0):
@@ -136,7 +124,8 @@ def simulate(
         q0: initial configuration [rad], ``plant.nq`` values.
         v0: initial velocity [rad/s], ``plant.nv`` values (default zero).
         options: durations, control rate, limits, tolerances.
-        label: stored in the trajectory ("MPC", "LQ").
+        label: stored in the trajectory ("MPC", "LQ"); default the controller's
+            ``label`` (``"MPC (w0 = 3.5, ζ = 0.9)"``).
         counters: filled with the integrator's work, if given.
 
     Raises:
@@ -155,6 +144,8 @@ def simulate(
         noise = None
         forward = plant.forward_dynamics
     nq, nv = plant.nq, plant.nv
+    check_sample_memory(options.duration, options.output_dt, nq, nv)
+    label = label or getattr(controller, "label", "")
     q0 = _vector("q0", q0, nq, plant)
     v0 = np.zeros(nv) if v0 is None else _vector("v0", v0, nv, plant)
     if not isinstance(reference, Reference):

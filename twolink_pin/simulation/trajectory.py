@@ -208,7 +208,7 @@ class Trajectory:
         """
         path = Path(path)
         try:
-            with path.open(newline="") as f:
+            with path.open(newline="", encoding="utf-8-sig") as f:  # a UTF-8 BOM is skipped
                 header = next(csv.reader(f), None)
             if not header:
                 raise TrajectoryFileError(path, "the file is empty")

@@ -177,7 +177,7 @@ def reproduce_table1(
             "k1": float(outer.k1),
             "k2": float(outer.k2),
         }
-        metrics = step_metrics(traj, DEFAULT_BAND)
+        metrics = step_metrics(traj, DEFAULT_BAND, torque_limits=robot.torque_limits)
         out.append(RowResult(params, metrics, row.metrics, traj, {"h": row.h, "rho": row.rho}))
     return out
 
@@ -192,7 +192,8 @@ def reproduce_table2(
         outer = lq_outer_loop(row.R)
         traj = run_scenario(outer, robot, options, label=f"LQ R={row.R_label}")
         params = {"R": row.R, "R_label": row.R_label, "k1": float(outer.k1), "k2": float(outer.k2)}
-        out.append(RowResult(params, step_metrics(traj, DEFAULT_BAND), row.metrics, traj))
+        metrics = step_metrics(traj, DEFAULT_BAND, torque_limits=robot.torque_limits)
+        out.append(RowResult(params, metrics, row.metrics, traj))
     return out
 
 

@@ -208,7 +208,12 @@ class _LoopbackBridge(ZMQWebSocketBridge):
                         candidate, address=LOOPBACK, family=socket.AF_INET
                     )
                 except OSError as error:
-                    if error.errno in (errno.EADDRINUSE, errno.EACCES):
+                    if error.errno == errno.EACCES:  # not busy: this user may not bind it
+                        raise MeshcatServerError(
+                            f"permission denied for port {candidate} on {LOOPBACK} (ports "
+                            "below 1024 need root): choose a port of 1024 or above"
+                        ) from None
+                    if error.errno == errno.EADDRINUSE:
                         continue
                     raise
                 chosen = candidate

@@ -6,8 +6,10 @@ rendered by the Agg canvas), with the trajectories' data drawn unchanged: line
 ``k`` of a panel holds exactly ``traj.t`` and one column of ``traj.q``,
 ``traj.tau``... so tests can read the data back. The first run (MPC) is a full
 blue line, the second (LQ) a dotted red one, as in the paper; references are
-thin black dashes. Line labels are the trajectories' labels (``"MPC"``,
-``"LQ"``; "trajectory k" when empty) and ``"reference"``.
+thin black dashes. Line labels are the trajectories' labels, which
+:func:`twolink_pin.simulate` takes from the controller by default
+(``"MPC (w0 = 3.5, ζ = 0.9)"``, ``"LQ (R = 1/150)"``; "run k" when empty), and
+``"reference"``; each figure's title names the runs it shows, tunings included.
 
 - Fig. 3 (:func:`plot_end_effector`): the tip's path in the vertical plane
   (x against height z) with the arm in its initial and final pose and the
@@ -86,7 +88,12 @@ def _runs(mpc: Trajectory, lq: Trajectory | None) -> list[Trajectory]:
 
 
 def _label(run: Trajectory, index: int) -> str:
-    return run.label or f"trajectory {index + 1}"
+    return run.label or f"run {index + 1}"
+
+
+def _title(title: str, runs: Sequence[Trajectory]) -> str:
+    """``"Fig. 4: joint angles\nMPC (w0 = 3.5, ζ = 0.9) vs LQ (R = 1/150)"``."""
+    return f"{title}\n{' vs '.join(_label(run, i) for i, run in enumerate(runs))}"
 
 
 def _style(index: int) -> dict:
@@ -122,7 +129,7 @@ def _time_series(
             raise ParameterError(
                 "trajectories", [values(r).shape[1] for r in runs], f"the same number of {symbol}"
             )
-    fig, axes = _new_figure(n, title)
+    fig, axes = _new_figure(n, _title(title, runs))
     for j, ax in enumerate(axes):
         for i, run in enumerate(runs):
             ax.plot(run.t, values(run)[:, j], label=_label(run, i), **_style(i))
@@ -231,7 +238,7 @@ def plot_end_effector(
 
     fig = Figure(figsize=(11.0, 5.0), layout="constrained")
     ax_full, ax_zoom = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.4, 1.0]})
-    fig.suptitle("Fig. 3: end-effector path in the vertical plane")
+    fig.suptitle(_title("Fig. 3: end-effector path in the vertical plane", runs))
     for ax in (ax_full, ax_zoom):
         for i, (run, xz) in enumerate(zip(runs, paths, strict=True)):
             ax.plot(xz[:, 0], xz[:, 1], label=_label(run, i), **_style(i))

@@ -27,7 +27,11 @@ per second of *animation* time, the configuration at each key sampled from the
 trajectory by time (``pin.interpolate`` between samples). Animation time runs
 ``speed`` times slower than trajectory time, so with ``speed = 1`` the replay
 lasts exactly as long as the (longest) trajectory; the last key sits exactly at
-the end, not at the next whole frame.
+the end, not at the next whole frame. Sizes are bounded before anything is made
+(:mod:`twolink_pin.limits`): the speed lies in ``SPEED_RANGE``, the animation
+lasts at most ``MAX_REPLAY_SECONDS``, and a long animation gets fewer key frames
+per second so that it has at most ``MAX_ANIMATION_FRAMES`` frames and
+``MAX_ANIMATION_KEYS`` key transforms (``ReplayScene.fps`` says how many it got).
 
 Scene paths (see :class:`ReplayScene`)::
 
@@ -36,7 +40,8 @@ Scene paths (see :class:`ReplayScene`)::
     /meshcat/replay/<slug>/trace
     /meshcat/replay/targets/target<k>
 
-where ``<slug>`` is the trajectory's label in lower case ("mpc", "lq").
+where ``<slug>`` is the trajectory's label before any parenthesis, in lower
+case ("mpc" for "MPC (w0 = 3.5, ζ = 0.9)", "lq"; "mpc_2" for a second MPC).
 """
 
 from __future__ import annotations
@@ -52,6 +57,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..exceptions import ParameterError, TrajectoryFileError
+from ..limits import animation_fps, check_replay_duration, check_speed
 from ..simulation.trajectory import Trajectory
 
 if TYPE_CHECKING:
@@ -101,7 +107,8 @@ class ReplayScene:
         target_paths: scene paths of the target spheres (one per distinct target).
         targets: target positions [m], shape ``(n_targets, 3)``.
         duration: animation length [s] (longest trajectory duration / speed).
-        fps: key frames per second of animation time.
+        fps: key frames per second of animation time (fewer than asked for a
+            replay longer than ``MAX_ANIMATION_FRAMES`` frames).
         speed: trajectory seconds per animation second.
         n_frames: number of key frames.
         camera_target: point the camera looks at (robot world frame) [m]; the
@@ -163,10 +170,7 @@ def _check_against_robot(traj: Trajectory, index: int, robot: RobotModel) -> Non
 
 
 def _check_rates(speed: float, fps: float) -> tuple[float, float]:
-    if isinstance(speed, bool) or not isinstance(speed, (int, float)):
-        raise ParameterError("speed", speed, "a number > 0")
-    if not (math.isfinite(speed) and speed > 0.0):
-        raise ParameterError("speed", speed, "a finite number > 0 (1 = real time)")
+    speed = check_speed(speed)
     if isinstance(fps, bool) or not isinstance(fps, (int, float)):
         raise ParameterError("fps", fps, f"a number in (0, {MAX_FPS:g}] [frames/s]")
     if not (math.isfinite(fps) and 0.0 < fps <= MAX_FPS):
@@ -177,7 +181,8 @@ def _check_rates(speed: float, fps: float) -> tuple[float, float]:
 def _slugs(trajectories: Sequence[Trajectory]) -> list[str]:
     out: list[str] = []
     for i, traj in enumerate(trajectories):
-        base = re.sub(r"[^a-z0-9]+", "_", traj.label.lower()).strip("_") or f"traj{i + 1}"
+        head = traj.label.split("(")[0]
+        base = re.sub(r"[^a-z0-9]+", "_", head.lower()).strip("_") or f"traj{i + 1}"
         if base in ("base", "targets"):
             base = f"{base}_traj"
         slug, k = base, 2
@@ -299,10 +304,15 @@ def check_replay_inputs(
 
     Raises:
         ParameterError: no trajectory, or a bad ``speed``/``fps``.
-        TrajectoryFileError: a trajectory does not fit the robot.
+        TrajectoryFileError: a trajectory does not fit the robot, or the
+            replay would last longer than ``MAX_REPLAY_SECONDS``.
     """
     items = _as_list(trajectories)
     speed, fps = _check_rates(speed, fps)
+    longest = max(range(len(items)), key=lambda i: items[i].duration)
+    check_replay_duration(
+        items[longest].duration, speed, items[longest].label or f"trajectory {longest + 1}"
+    )
     robot = _default_robot(robot)
     for i, traj in enumerate(items):
         _check_against_robot(traj, i, robot)
@@ -363,6 +373,7 @@ def build_replay_scene(
             scene_root[f"base/visuals/{obj.name}"].set_transform(T)
 
     duration = max(traj.duration for traj in items) / speed
+    fps = animation_fps(duration, fps, moving_geom.ngeoms * len(items))  # long: decimated
     frames = _frame_numbers(duration, fps)
     animation = Animation(default_framerate=fps)
     robot_paths, link_paths, trace_paths = [], [], []

@@ -1,0 +1,305 @@
+"""Resource limits: every size that a user's number drives, estimated before it is allocated.
+
+One place for the bounds on memory and time that inputs (durations, sample
+periods, control rates, replay speeds, URDF files) can ask for. Each check
+estimates the cost *before* anything is allocated or parsed and raises the
+project's error naming the parameter, what it would cost and what fits. The
+names in the messages are the caller's (``"duration"`` in the library,
+``"--duration"`` from the CLI), so that a user reads the flag they typed.
+
+Budgets (constants below):
+
+- samples of a simulation: at most :data:`MAX_SAMPLE_BYTES` (2 GB) of arrays,
+  estimated by :func:`sample_bytes` from the joint counts (calibrated with
+  ``tracemalloc`` on the peak of :func:`twolink_pin.simulate` for 2-, 4-, 6-
+  and 7-coordinate robots) and the file being made (CSV text costs about 52
+  bytes per value, NPZ 14);
+- zero-order-hold control: at least one control period in the run and at most
+  :data:`MAX_CONTROL_PERIODS` (:func:`check_control_periods`);
+- replays: speed in :data:`SPEED_RANGE`, an animation of at most
+  :data:`MAX_REPLAY_SECONDS`, and at most :data:`MAX_ANIMATION_FRAMES` key
+  frames and :data:`MAX_ANIMATION_KEYS` key transforms: longer replays get
+  fewer key frames per second (:func:`animation_fps`);
+- URDF files: at most :data:`MAX_URDF_BYTES` and :data:`MAX_URDF_LINKS` links,
+  counted on the raw bytes before any parser runs (:func:`check_urdf_file`):
+  Pinocchio's parser takes time quadratic in the number of links (0.2 s for
+  5000, 3 s for 20000, minutes for 200000) and cannot be interrupted.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from pathlib import Path
+
+from .exceptions import ParameterError, TrajectoryFileError, UrdfError
+
+__all__ = [
+    "CSV_BYTES_PER_VALUE",
+    "MAX_ANIMATION_FRAMES",
+    "MAX_ANIMATION_KEYS",
+    "MAX_CONTROL_PERIODS",
+    "MAX_REPLAY_SECONDS",
+    "MAX_SAMPLES",
+    "MAX_SAMPLE_BYTES",
+    "MAX_URDF_BYTES",
+    "MAX_URDF_LINKS",
+    "NPZ_BYTES_PER_VALUE",
+    "SPEED_RANGE",
+    "animation_fps",
+    "check_control_periods",
+    "check_replay_duration",
+    "check_sample_count",
+    "check_sample_memory",
+    "check_speed",
+    "check_urdf_file",
+    "format_bytes",
+    "sample_bytes",
+]
+
+# ------------------------------------------------------------------ simulation
+#: Largest memory for the samples of one run (arrays of the simulation and of its file) [bytes].
+MAX_SAMPLE_BYTES: int = 2 * 10**9
+#: Largest number of recorded samples, whatever the robot (a first check that needs no model).
+MAX_SAMPLES: int = 10_000_000
+#: Floats per output sample at the simulation's peak: ``a + b nq + c nv``. Measured
+#: with ``tracemalloc`` (peak of ``simulate``, 20 s and 40 s runs): 55.5 floats for
+#: the two-link arm (nq = nv = 2), 68.2 for the continuous double pendulum (4, 2),
+#: 135.5 for UR5 (6, 6), 155.5 for Panda (7, 7); rounded up.
+SIMULATION_FLOATS: tuple[int, int, int] = (16, 7, 14)
+#: Peak bytes per value of the CSV text (``Trajectory.csv_bytes``: text buffer, string, bytes).
+CSV_BYTES_PER_VALUE: int = 52
+#: Peak bytes per value of the NPZ form (``Trajectory.npz_bytes``).
+NPZ_BYTES_PER_VALUE: int = 14
+#: Largest number of zero-order-hold periods in one run (each costs ~20 us of Python: ~20 s).
+MAX_CONTROL_PERIODS: int = 1_000_000
+
+# --------------------------------------------------------------------- replays
+#: Accepted replay speeds (trajectory seconds per animation second).
+SPEED_RANGE: tuple[float, float] = (1e-3, 1e3)
+#: Longest animation of a replay [s] (one day).
+MAX_REPLAY_SECONDS: float = 86_400.0
+#: Most key frames of one replay animation; a longer replay gets fewer frames per
+#: second (Meshcat interpolates between them). 9000 frames are 5 minutes at 30 frames/s.
+MAX_ANIMATION_FRAMES: int = 9000
+#: Most key transforms (frames x moving geometry nodes x robot copies) of one
+#: animation. Meshcat packs each in pure Python (~0.4 ms each here: 24008 keys took
+#: 9 s), so 40000 keys bound the making of a replay to about 15 s.
+MAX_ANIMATION_KEYS: int = 40_000
+
+# ----------------------------------------------------------------------- URDFs
+#: Largest URDF file read [bytes] (example-robot-data's largest, tiago_dual, is 211 kB).
+MAX_URDF_BYTES: int = 10 * 10**6
+#: Most ``<link>`` elements in a URDF (tiago_dual has 130).
+MAX_URDF_LINKS: int = 5000
+_LINK_TAG = re.compile(rb"<link[\s/>]")
+
+
+def format_bytes(n: float) -> str:
+    """``1.3e10`` -> ``"13 GB"`` (decimal units, two significant digits)."""
+    for unit, size in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= size:
+            return f"{n / size:.2g} {unit}"
+    return f"{n:.0f} bytes"
+
+
+def _check_positive(name: str, value: float, unit: str) -> None:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if not (ok and math.isfinite(value) and value > 0):
+        raise ParameterError(name, value, f"a finite number > 0 [{unit}]")
+
+
+def check_sample_count(
+    duration: float, output_dt: float, *, duration_name: str = "duration"
+) -> int:
+    """Number of samples ``floor(duration / output_dt) + 1``, at most :data:`MAX_SAMPLES`.
+
+    Raises:
+        ParameterError: more samples than :data:`MAX_SAMPLES` (named ``duration_name``).
+    """
+    _check_positive(duration_name, duration, "s")
+    _check_positive("output step", output_dt, "s")
+    ratio = duration / output_dt
+    if not math.isfinite(ratio) or ratio > MAX_SAMPLES:
+        raise ParameterError(
+            duration_name,
+            duration,
+            f"at most {MAX_SAMPLES:.0e} output samples: duration / output step "
+            f"= {ratio:.3g} (output step {output_dt:g} s)",
+        )
+    return int(math.floor(ratio + 1e-9)) + 1
+
+
+def sample_bytes(n_samples: int, nq: int, nv: int, file_suffix: str | None = None) -> int:
+    """Estimated peak memory [bytes] of a run of ``n_samples`` samples.
+
+    The simulation's arrays (:data:`SIMULATION_FLOATS`) plus, when a file of
+    suffix ``.csv`` or ``.npz`` is made from it, that file's form in memory.
+    """
+    a, b, c = SIMULATION_FLOATS
+    per_sample = 8 * (a + b * nq + c * nv)
+    values = 1 + 2 * nq + 2 * nv + 3  # t, q, v, tau, q_ref, ee: the file's columns
+    if file_suffix == ".csv":
+        per_sample += CSV_BYTES_PER_VALUE * values
+    elif file_suffix == ".npz":
+        per_sample += NPZ_BYTES_PER_VALUE * (values + 2 * nv)  # + v_cmd, error
+    return int(n_samples) * per_sample
+
+
+def check_sample_memory(
+    duration: float,
+    output_dt: float,
+    nq: int,
+    nv: int,
+    *,
+    file_suffix: str | None = None,
+    duration_name: str = "duration",
+    step_name: str = "output_dt",
+) -> int:
+    """Refuse a run whose samples would need more than :data:`MAX_SAMPLE_BYTES`.
+
+    Returns the estimate [bytes].
+
+    Raises:
+        ParameterError: named ``duration_name``, saying what the run needs, the
+            longest duration that fits, and to raise ``step_name`` instead.
+    """
+    n = check_sample_count(duration, output_dt, duration_name=duration_name)
+    need = sample_bytes(n, nq, nv, file_suffix)
+    if need <= MAX_SAMPLE_BYTES:
+        return need
+    per_sample = need / n
+    longest = (MAX_SAMPLE_BYTES / per_sample - 1) * output_dt
+    joints = f"{nv} joint{'s' if nv != 1 else ''}" + (f" (nq = {nq})" if nq != nv else "")
+    made = f" and its {file_suffix} file need" if file_suffix else " needs"
+    raise ParameterError(
+        duration_name,
+        duration,
+        f"at most {format_bytes(MAX_SAMPLE_BYTES)} of samples: with {joints}, one sample "
+        f"every {output_dt:g} s, the run{made} ~{format_bytes(need)}; "
+        f"lower {duration_name} (at most {longest:.4g} s) or raise {step_name}",
+    )
+
+
+def check_control_periods(
+    duration: float,
+    control_rate: float,
+    *,
+    rate_name: str = "control_rate",
+    duration_name: str = "duration",
+) -> int:
+    """Number of zero-order-hold periods ``ceil(duration x rate)``: at least 1, at most
+    :data:`MAX_CONTROL_PERIODS`.
+
+    Raises:
+        ParameterError: named ``rate_name``, with the accepted range of rates.
+    """
+    _check_positive(duration_name, duration, "s")
+    _check_positive(rate_name, control_rate, "Hz")
+    periods = duration * control_rate
+    lowest = 1.0 / duration
+    highest = MAX_CONTROL_PERIODS / duration
+    accepted = f"{lowest:.3g}..{highest:.3g} Hz for {duration_name} {duration:g} s"
+    if not math.isfinite(periods) or periods > MAX_CONTROL_PERIODS:
+        raise ParameterError(
+            rate_name,
+            control_rate,
+            f"at most {MAX_CONTROL_PERIODS:.0e} control periods in the run "
+            f"(each costs ~20 us of Python): {periods:.3g} periods; rates {accepted}",
+        )
+    n = int(math.ceil(periods - 1e-9))
+    if n < 1:
+        raise ParameterError(
+            rate_name,
+            control_rate,
+            f"at least one control period in the run: the period {1.0 / control_rate:.3g} s "
+            f"is longer than {duration_name} {duration:g} s; rates {accepted}",
+        )
+    return n
+
+
+def check_speed(speed: float, name: str = "speed") -> float:
+    """A replay speed in :data:`SPEED_RANGE`, or :class:`ParameterError` naming ``name``."""
+    lo, hi = SPEED_RANGE
+    ok = isinstance(speed, (int, float)) and not isinstance(speed, bool)
+    if not (ok and math.isfinite(speed) and lo <= speed <= hi):
+        raise ParameterError(
+            name, speed, f"a number in [{lo:g}, {hi:g}] (trajectory seconds per replay second)"
+        )
+    return float(speed)
+
+
+def check_replay_duration(
+    span: float, speed: float, source: object, *, speed_name: str = "speed"
+) -> float:
+    """The animation length ``span / speed`` [s], at most :data:`MAX_REPLAY_SECONDS`.
+
+    Args:
+        span: time covered by the longest trajectory [s].
+        speed: the (checked) replay speed.
+        source: the trajectory (file) named in the error.
+        speed_name: how the speed is named in the error.
+
+    Raises:
+        TrajectoryFileError: the replay would last longer, saying the speed that fits.
+    """
+    seconds = span / speed
+    if math.isfinite(seconds) and seconds <= MAX_REPLAY_SECONDS:
+        return seconds
+    fits = span / MAX_REPLAY_SECONDS
+    advice = (
+        f"raise {speed_name} to at least {fits:.3g}"
+        if fits <= SPEED_RANGE[1]
+        else f"it is too long for any {speed_name} (at most {SPEED_RANGE[1]:g}): cut it"
+    )
+    raise TrajectoryFileError(
+        source,
+        f"it spans {span:.4g} s; at {speed_name} {speed:g} the replay would last "
+        f"{seconds:.3g} s, more than {MAX_REPLAY_SECONDS:g} s: {advice}",
+    )
+
+
+def animation_fps(seconds: float, fps: float, keys_per_frame: int = 1) -> float:
+    """Key frames per second for an animation of ``seconds``: ``fps``, or fewer so that
+    it has at most :data:`MAX_ANIMATION_FRAMES` frames and :data:`MAX_ANIMATION_KEYS`
+    key transforms (``keys_per_frame`` each): a long replay is decimated."""
+    frames = min(MAX_ANIMATION_FRAMES, MAX_ANIMATION_KEYS // max(1, keys_per_frame))
+    if seconds * fps <= frames - 1:
+        return fps
+    return (frames - 1) / seconds
+
+
+def check_urdf_file(path: str | Path) -> int:
+    """Refuse a URDF above :data:`MAX_URDF_BYTES` or :data:`MAX_URDF_LINKS` links, unparsed.
+
+    The size comes from the file system and the links are counted as
+    ``<link`` tags in the raw bytes (comments included: an upper bound), so
+    that nothing of the file reaches a parser. Returns the size [bytes].
+
+    Raises:
+        UrdfError: the file is too large or has too many links.
+    """
+    path = Path(path)
+    try:
+        size = os.stat(path).st_size
+    except OSError as error:
+        raise UrdfError(path, f"cannot read it ({error.strerror or error})") from error
+    if size > MAX_URDF_BYTES:
+        raise UrdfError(
+            path,
+            f"it is {format_bytes(size)}: at most {format_bytes(MAX_URDF_BYTES)} is read "
+            "(URDFs of real robots are below 1 MB; meshes belong in separate files)",
+        )
+    try:
+        data = path.read_bytes()
+    except OSError as error:
+        raise UrdfError(path, f"cannot read it ({error.strerror or error})") from error
+    links = len(_LINK_TAG.findall(data))
+    if links > MAX_URDF_LINKS:
+        raise UrdfError(
+            path,
+            f"it has {links} <link> elements: at most {MAX_URDF_LINKS} are accepted "
+            "(Pinocchio's parser takes time quadratic in the number of links)",
+        )
+    return size
