@@ -192,9 +192,13 @@ def test_inputs_are_refused_through_symlinks_and_hard_links(tmp_path):
 
 
 def test_suffix_missing_folder_and_twice_the_same_file(tmp_path):
-    with pytest.raises(OutputPathError, match=r"--html must end in \.html, got '\.csv'"):
+    with pytest.raises(
+        OutputPathError, match=r"--html must end in \.html \(its suffix is '\.csv'\)"
+    ):
         check_output_path(tmp_path / "x.csv", suffixes=(".html",), what="--html")
-    with pytest.raises(OutputPathError, match="--save must end in .csv or .npz, got no suffix"):
+    with pytest.raises(
+        OutputPathError, match=r"--save must end in .csv or .npz \(it has no suffix\)"
+    ):
         check_output_path(tmp_path / "x", suffixes=(".csv", ".npz"), what="--save")
     assert check_output_path(tmp_path / "X.HTML", suffixes=(".html",)) == tmp_path / "X.HTML"
     with pytest.raises(OutputPathError, match="folder .*nowhere does not exist"):

@@ -157,8 +157,8 @@ def check_output_path(
     """
     path = Path(path)
     if suffixes and path.suffix.lower() not in suffixes:
-        got = f"'{path.suffix}'" if path.suffix else "no suffix"
-        raise OutputPathError(path, f"{what} must end in {' or '.join(suffixes)}, got {got}")
+        got = f"its suffix is '{path.suffix}'" if path.suffix else "it has no suffix"
+        raise OutputPathError(path, f"{what} must end in {' or '.join(suffixes)} ({got})")
     real = _real_target(path, [Path(p) for p in inputs], what)
     _probe(_folder(real), path, what)
     return path

@@ -110,6 +110,21 @@ class _GuardedStdout:
         return getattr(self._stream, name)
 
 
+def say_wrote(paths, folder=None, detail: str = "") -> None:
+    """Tell on stderr what a command wrote: the one convention of every command.
+
+    ``twolink-pin: wrote PATH`` for each file, or ``twolink-pin: wrote N files
+    to FOLDER`` when ``folder`` is given; ``detail`` is appended in parentheses.
+    Called once every file is in place (after :func:`twolink_pin.outputs.write_outputs`).
+    """
+    suffix = f" ({detail})" if detail else ""
+    if folder is not None:
+        _say(f"twolink-pin: wrote {len(paths)} files to {folder}{suffix}")
+        return
+    for path in paths:
+        _say(f"twolink-pin: wrote {path}{suffix}")
+
+
 def _say(line: str) -> None:
     """One line on stderr (ignored if stderr itself cannot be written)."""
     try:

@@ -4,7 +4,7 @@ The comparison of Section 5 is MPC (``w0 = 3.5``, ``zeta = 0.9``) against LQ
 (``R = 1/150``), i.e. the third row of each table. Written files:
 ``fig3_end_effector.png`` ... ``fig7_errors.png``, ``mpc.csv``, ``lq.csv``,
 ``metrics.json`` (both tables, ours and the paper's) and ``replay.html``.
-Each file is written atomically (temporary file, then rename).
+The nine files are written all or nothing (:func:`twolink_pin.outputs.write_outputs`).
 """
 
 from __future__ import annotations
@@ -13,25 +13,9 @@ import json
 import math
 from pathlib import Path
 
-from ..exceptions import OutputPathError, ParameterError
+from ..exceptions import ParameterError
 from ..outputs import write_outputs
 from ..studies.paper import SECTION5_R, SECTION5_W0, RowResult, paper_robot
-
-
-def check_out_dir(out: Path) -> None:
-    """Create ``out`` if needed; fail before any simulation if it cannot be used."""
-    if out.exists() and not out.is_dir():
-        raise OutputPathError(out, "it exists and is not a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise OutputPathError(out, error.strerror or str(error)) from error
-    probe = out / ".twolink-pin-write-test"
-    try:
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as error:
-        raise OutputPathError(out, f"the folder is not writable ({error.strerror})") from error
 
 
 def section5_rows(table1: list[RowResult], table2: list[RowResult]) -> tuple[RowResult, RowResult]:
@@ -46,9 +30,9 @@ def write_paper_outputs(
 ) -> list[Path]:
     """Write the figures, trajectories, metrics and replay; return the paths.
 
-    Every file is made in memory first and only then written (each through a
-    temporary file and a rename), so that a failure while making them leaves
-    nothing in ``out``.
+    Every file is made in memory first and only then written, all or nothing,
+    by :func:`twolink_pin.outputs.write_outputs`: a failure leaves ``out`` as it
+    was (files of an earlier run included).
     """
     from ..visualization.plots import render_paper_figures
     from ..visualization.replay import replay_page

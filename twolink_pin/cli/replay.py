@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 from ..exceptions import TrajectoryFileError
 from ..models.robot_model import RobotModel
 from ..simulation.trajectory import Trajectory
+from . import say_wrote
 from ._args import UsageError, positive
+
+#: Accepted suffixes of ``--html``.
+HTML_SUFFIXES = (".html", ".htm")
 
 
 def add_replay(sub) -> None:
@@ -52,8 +55,13 @@ def load_replay_robot(args) -> RobotModel:
 
 
 def run_replay(args) -> int:
-    from ..visualization.replay import replay_html, serve_live
+    from ..outputs import check_output_path, write_outputs
+    from ..visualization.replay import replay_page, serve_live
 
+    # The page may overwrite none of the command's inputs (a trajectory, the URDF).
+    inputs = [*args.trajectories, *([args.urdf] if args.urdf is not None else [])]
+    if args.html is not None:
+        check_output_path(args.html, suffixes=HTML_SUFFIXES, inputs=inputs, what="--html")
     trajectories = [Trajectory.load(p) for p in args.trajectories]
     robot = load_replay_robot(args)
     for path, traj in zip(args.trajectories, trajectories):
@@ -64,8 +72,8 @@ def run_replay(args) -> int:
                 f"({', '.join(robot.joint_names)}); pass the robot with --urdf or --robot",
             )
     if args.html is not None:
-        path = replay_html(trajectories, args.html, robot=robot, speed=args.speed)
-        print(f"wrote {path}", file=sys.stderr)
+        page = replay_page(trajectories, robot=robot, speed=args.speed)
+        say_wrote(write_outputs({args.html: page.encode("utf-8")}, inputs=inputs))
         return 0
     if not 0 <= args.port <= 65535:
         raise UsageError(f"--port = {args.port} is invalid: expected 0..65535")

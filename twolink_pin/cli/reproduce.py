@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from ..studies.paper import ZETA, RowResult, reproduce_table1, reproduce_table2
+from . import say_wrote
 from ._args import positive
 
 _QUANTITIES = (
@@ -26,7 +27,7 @@ def add_reproduce(sub) -> None:
         description=(
             "Simulate the 8 rows of Tables 1 (analytic MPC, zeta = 0.9) and 2 (LQ, Q = diag(1, 0)) "
             "with g = 10 m/s^2, q0 = (-pi/2, pi/2), q_ref = (pi/2, -pi/2), and print each metric "
-            "beside the paper's value. Overshoots are printed as the paper's D (%%) = 100 x "
+            "beside the paper's value. Overshoots are printed as the paper's D (%) = 100 x "
             "overshoot [rad]; JSON gives them in radians."
         ),
     )
@@ -44,22 +45,30 @@ def add_reproduce(sub) -> None:
 
 
 def run(args) -> int:
-    if args.out is not None:
-        from .paper_outputs import check_out_dir
+    """Simulate both tables; with ``--out``, write every file first, then print.
 
-        check_out_dir(args.out)
+    Nothing is printed before the outputs are in place: an output error leaves
+    no file behind and no tables on the screen.
+    """
+    if args.out is not None:
+        from ..outputs import prepare_output_dir
+
+        prepare_output_dir(args.out, what="--out")
     table1 = reproduce_table1()
     table2 = reproduce_table2()
+    written = []
+    if args.out is not None:
+        from .paper_outputs import write_paper_outputs
+
+        written = write_paper_outputs(args.out, table1, table2, speed=args.speed)
     if args.format == "json":
         doc = {"table1": [r.as_dict() for r in table1], "table2": [r.as_dict() for r in table2]}
         print(json.dumps(doc, indent=2))
     else:
         print(format_tables(table1, table2))
     if args.out is not None:
-        from .paper_outputs import write_paper_outputs
-
-        written = write_paper_outputs(args.out, table1, table2, speed=args.speed)
-        print(f"wrote {len(written)} files to {args.out}", file=sys.stderr)
+        sys.stdout.flush()  # the tables before the note on stderr
+        say_wrote(written, folder=args.out)
     return 0
 
 

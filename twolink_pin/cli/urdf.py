@@ -2,7 +2,8 @@
 
 The file is built with yourdfpy's object model and checked by
 :func:`twolink_pin.models.urdf_builder.validate_urdf`'s rules before it is written
-(atomically, to ``--out``; to stdout without it). Robustness studies use it to
+(all or nothing, to ``--out``, which must end in ``.urdf`` or ``.xml``; to
+stdout without it). Robustness studies use it to
 make a plant that differs from the controller's model::
 
     twolink-pin urdf --m2 1.5 --out heavy.urdf
@@ -14,9 +15,14 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..exceptions import OutputPathError, ParameterError
+from ..exceptions import ParameterError
 from ..models.urdf_builder import TwoLinkParameters, check_urdf_text, two_link_xml, write_two_link
+from ..outputs import check_output_path
+from . import say_wrote
 from ._args import number
+
+#: Accepted suffixes of ``--out``.
+URDF_SUFFIXES = (".urdf", ".xml")
 
 _FLAGS = {
     "m1": "point mass at the tip of link 1 [kg] (default 1)",
@@ -60,11 +66,11 @@ def run_urdf(args) -> int:
         check_urdf_text(text, "<generated two-link URDF>")
         sys.stdout.write(text)
         return 0
-    if args.out.is_dir():
-        raise OutputPathError(args.out, "it is a folder")
+    check_output_path(args.out, suffixes=URDF_SUFFIXES, what="--out")
     path = write_two_link(args.out, params)
-    print(
-        f"wrote {path}: two-link arm m1 = {params.m1:g} kg, m2 = {params.m2:g} kg, "
+    detail = (
+        f"two-link arm m1 = {params.m1:g} kg, m2 = {params.m2:g} kg, "
         f"l1 = {params.l1:g} m, l2 = {params.l2:g} m"
     )
+    say_wrote([path], detail=detail)
     return 0
