@@ -87,3 +87,16 @@ def test_compare_example_prints_the_steady_state_errors(tmp_path):
     lines = [x for x in proc.stdout.splitlines() if "steady-state error" in x]
     assert [x.split(":")[0] for x in lines] == ["MPC", "LQ"]
     assert (tmp_path / "r" / "metrics.json").is_file()
+
+
+def test_pareto_example_prints_fronts_and_the_fastest_tuning_under_the_budget(tmp_path):
+    out = tmp_path / "pareto.png"
+    proc = run_example("pareto.py", "--coarse", "--jobs", "1", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    text = proc.stdout
+    assert "20 runs of the paper's maneuver, 20 ok" in text
+    assert "MPC front" in text and "LQ front" in text
+    # Under 100 N m the LQ law with Q = diag(1, 0) cannot beat R = 1/150 (96.95 N m, 1.77 s).
+    assert re.search(r"LQ\s+R = 0.00666667\s+peak \|tau\|\s+96.95 N m\s+settles in 1.77\d s", text)
+    assert re.search(r"MPC w0 = 3, zeta = 0.8\s+peak \|tau\|\s+76.55 N m", text)
+    assert out.read_bytes().startswith(b"\x89PNG")
