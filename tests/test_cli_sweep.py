@@ -47,7 +47,11 @@ def test_sweep_writes_its_files_and_says_what_it_found(run, tmp_path):
     out = tmp_path / "out"
     status, stdout, err = run(scenario_file(tmp_path, table, 3.0), "--out", out, "--jobs", "1")
     assert status == 0, err
-    assert err == ""  # no progress bar in a pipe
+    # No progress bar in a pipe: stderr only says what was written.
+    assert err.splitlines() == [
+        f"twolink-pin: wrote 5 files to {out} (sweep.json, results.csv, summary.json, "
+        "pareto.png, robustness.png)"
+    ]
     assert "sweep: 8 rows (6 MPC, 2 LQ): 8 ok; 8 computed, 0 reused" in stdout
     assert "MPC: fastest with peak |tau| <= 100 N m" in stdout
     for name in ("pareto.png", "robustness.png"):

@@ -334,5 +334,7 @@ def test_progress_bar_shows_on_a_terminal_and_not_in_a_pipe(tmp_path):
         text=True,
         timeout=60,
     )
-    assert piped.returncode == 0 and piped.stderr == "", piped.stderr
+    assert piped.returncode == 0, piped.stderr
+    assert piped.stderr.startswith("twolink-pin: wrote 3 files to"), piped.stderr
+    assert len(piped.stderr.splitlines()) == 1 and "run/s" not in piped.stderr
     assert "8 rows" in piped.stdout

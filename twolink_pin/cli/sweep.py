@@ -139,7 +139,9 @@ def run_sweep(args) -> int:
         write_outputs({args.out_dir / name: data for name, data in figures.items()})
         written += list(figures)
     print(describe(result))
-    print(f"wrote {', '.join(written)} to {args.out_dir}")
+    from . import say_wrote
+
+    say_wrote(written, folder=args.out_dir, detail=", ".join(written))
     return 0
 
 

@@ -207,8 +207,9 @@ def evaluate_chunk(task: ChunkTask) -> list[SweepRow]:
     values = dict(task.values)
     done: dict[int, SweepRow] = {}
     groups: dict[tuple, list[_Ready]] = {}
+    signatures: dict = {}
     for row in task.rows:
-        ready = _prepare_row(task.scenario, row, values, task.metric_names)
+        ready = _prepare_row(task.scenario, row, values, task.metric_names, signatures)
         if isinstance(ready, SweepRow):
             done[row.id] = ready
         elif ready.group is None or not task.batch:
@@ -243,7 +244,7 @@ class _Ready:
 
 
 def _prepare_row(
-    base: Scenario, row: GridRow, values: Mapping, metric_names: Sequence[str]
+    base: Scenario, row: GridRow, values: Mapping, metric_names: Sequence[str], signatures: dict
 ) -> _Ready | SweepRow:
     from .runner import build_controller, prepare
 
@@ -255,7 +256,7 @@ def _prepare_row(
         prepared = prepare(scenario)
         prepared = dc_replace(prepared, options=dc_replace(prepared.options, record_ee=False))
         controller = build_controller(prepared, scenario.controllers[0])
-        group = _batch_group(prepared, controller)
+        group = _batch_group(prepared, controller, signatures)
     except (ScenarioError, ControllerError) as error:
         return failed_row(row, kind, metric_names, "invalid", str(error))
     except Exception as error:  # noqa: BLE001 - a row's failure is data, not the sweep's end
@@ -263,20 +264,31 @@ def _prepare_row(
     return _Ready(row, kind, scenario, prepared, controller, group)
 
 
-def _batch_group(prepared, controller) -> tuple | None:
-    """What rows must share to run in one batch, or ``None`` for a row that runs alone."""
+def _batch_group(prepared, controller, signatures: dict) -> tuple | None:
+    """What rows must share to run in one batch, or ``None`` for a row that runs alone.
+
+    The models' fingerprints (:func:`~twolink_pin.simulation.batch.batch_key`'s
+    key) are computed once per model object of the chunk (``signatures``).
+    """
     from controllers import ConstantReference
 
-    from ..simulation.batch import batch_key
+    from ..simulation.batch import batch_incompatibility, model_signature
+    from ..simulation.plant import Plant
 
     if type(prepared.reference) is not ConstantReference:
         return None
-    key = batch_key(prepared.plant, controller, prepared.options)
-    if key is None:
+    if batch_incompatibility(prepared.plant, controller, prepared.options) is not None:
         return None
+    plant = prepared.plant.model if isinstance(prepared.plant, Plant) else prepared.plant
+    key = []
+    for robot in (plant, controller.model):
+        if id(robot) not in signatures:
+            signatures[id(robot)] = (robot, model_signature(robot))  # keeps the object alive
+        key.append(signatures[id(robot)][1])
     o = prepared.options
     return (
-        key, o.duration, o.output_dt, o.integrator, prepared.scenario.simulation.settling_band,
+        tuple(key), o.duration, o.output_dt, o.integrator,
+        prepared.scenario.simulation.settling_band,
         prepared.metric_limits is None, prepared.torque_limits is None,
     )  # fmt: skip
 
