@@ -242,7 +242,8 @@ def _mark_never_settled(ax, series: Sequence[RobustnessSeries]) -> None:
     for k, s in enumerate(series):
         never = np.isposinf(s.settling) & np.isfinite(s.x)
         if never.any():
-            ax.plot(s.x[never], np.full(int(never.sum()), top), "x", linestyle="none",
+            row = top * (1.0 + 0.025 * k)  # one row of crosses per series, so none hides another
+            ax.plot(s.x[never], np.full(int(never.sum()), row), "x", linestyle="none",
                     color=COLORS[k % len(COLORS)], label=f"{s.label}: never settles")  # fmt: skip
 
 
