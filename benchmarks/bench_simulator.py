@@ -5,8 +5,9 @@ q0 = (-pi/2, pi/2), q_ref = (pi/2, -pi/2)), 5 s, outputs every 1 ms.
 
 - **ours**: :func:`twolink_pin.simulate` with its default settings (adaptive
   Dormand-Prince 5(4), control law inside every stage, dense output, torques
-  at the samples by one batched RNEA call). The end-effector position is not
-  recorded on either side (it is not part of the metrics).
+  at the samples by one batched RNEA call, the end-effector position at every
+  sample); ``ours_no_ee`` is the same call with ``record_ee=False`` (the
+  end effector is not part of the metrics, and the baseline does not record it).
 - **baseline**: ``scipy.integrate.solve_ivp(method="DOP853", rtol=1e-10,
   atol=1e-12, t_eval=...)`` on the same Pinocchio model, with the control law
   ``v = k1 (q_d - q) - k2 qd``, ``tau = rnea(q, qd, v)``, ``qdd = aba(q, qd, tau)``
@@ -17,8 +18,9 @@ q0 = (-pi/2, pi/2), q_ref = (pi/2, -pi/2)), 5 s, outputs every 1 ms.
 
 All three are timed alternately in the same process (median of ``--repeats``
 runs, at least 5) and every metric of :class:`~twolink_pin.StepMetrics` is
-compared. Prints ``name: value`` lines; ``speedup`` is baseline time / our
-time and ``speedup_batched`` the same against ``baseline_batched``.
+compared. Prints ``name: value`` lines; ``speedup`` is baseline time / our time for
+the default call, ``speedup_no_ee`` the same without the end effector, and
+``speedup_batched`` the default call against ``baseline_batched``.
 
 Run: ``python benchmarks/bench_simulator.py [--repeats 15]``
 """
@@ -43,8 +45,8 @@ Q0 = np.array([-np.pi / 2, np.pi / 2])
 Q_REF = np.array([np.pi / 2, -np.pi / 2])
 
 
-def run_ours(robot, controller) -> Trajectory:
-    options = SimulationOptions(duration=DURATION, output_dt=OUTPUT_DT, record_ee=False)
+def run_ours(robot, controller, record_ee: bool = True) -> Trajectory:
+    options = SimulationOptions(duration=DURATION, output_dt=OUTPUT_DT, record_ee=record_ee)
     return simulate(robot, controller, Q_REF, Q0, options=options)
 
 
@@ -100,6 +102,7 @@ def main() -> None:
     k1, k2 = float(outer.k1), float(outer.k2)
     runs = {
         "ours": lambda: run_ours(robot, controller),
+        "ours_no_ee": lambda: run_ours(robot, controller, record_ee=False),
         "baseline": lambda: run_baseline(robot, k1, k2),
         "baseline_batched": lambda: run_baseline(robot, k1, k2, batched=True),
     }
@@ -117,9 +120,11 @@ def main() -> None:
     med = {name: statistics.median(t) for name, t in times.items()}
     print(
         f"scenario: paper MPC w0=3.5 zeta=0.9, {DURATION:g} s, "
-        f"output every {OUTPUT_DT * 1e3:g} ms, median of {args.repeats}"
+        f"output every {OUTPUT_DT * 1e3:g} ms, median of {args.repeats}; "
+        "ours = the default call (end effector recorded), ours_no_ee = record_ee=False"
     )
     print(f"ours_ms: {med['ours'] * 1e3:.2f}")
+    print(f"ours_no_ee_ms: {med['ours_no_ee'] * 1e3:.2f}")
     print(f"baseline_ms: {med['baseline'] * 1e3:.2f}")
     print(f"baseline_batched_ms: {med['baseline_batched'] * 1e3:.2f}")
     print(f"max_state_difference: {state_err:.3e}")
@@ -127,6 +132,7 @@ def main() -> None:
         print(f"max_{key}_difference: {value:.3e}")
     print(f"max_metric_difference: {max(diffs.values()):.3e}")
     print(f"speedup: {med['baseline'] / med['ours']:.2f}")
+    print(f"speedup_no_ee: {med['baseline'] / med['ours_no_ee']:.2f}")
     print(f"speedup_batched: {med['baseline_batched'] / med['ours']:.2f}")
 
 

@@ -57,7 +57,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from .analytic_mpc import AnalyticMPC
@@ -318,6 +317,8 @@ class ConstrainedMPC(Controller):
             Q = np.diag([self._qw[j], self._vw[j]])
             r = self._aw[j]
             if s.terminal == "lq":
+                import scipy.linalg  # lazy: heavy, and only this terminal cost needs it
+
                 P = scipy.linalg.solve_discrete_are(A, B, Q, np.array([[r]]))
             else:
                 P = Q

@@ -147,6 +147,11 @@ def test_batch_equals_a_loop_of_simulate_on_a_mixed_grid(paper_arm):
         np.testing.assert_allclose(batch_traj.ee, traj.ee, rtol=0, atol=state_atol)
         if smooth:
             np.testing.assert_allclose(batch_traj.tau, traj.tau, rtol=1e-9, atol=1e-7)
+            np.testing.assert_allclose(batch_traj.v_cmd, traj.v_cmd, rtol=1e-9, atol=1e-7)
+        np.testing.assert_allclose(batch_traj.error, traj.error, rtol=0, atol=state_atol)
+        # The full derived arrays hold the same rows.
+        np.testing.assert_array_equal(result.error[i], batch_traj.error)
+        np.testing.assert_array_equal(result.v_cmd[i], batch_traj.v_cmd)
     assert STATUS_DIVERGED in statuses and statuses.count(STATUS_OK) >= 12
     assert np.any(np.isfinite(limits)) and np.any(np.isinf(limits))
     # The saturated rows really saturate.

@@ -1,4 +1,4 @@
-"""The benchmark script runs and its two simulators agree (no timing is asserted)."""
+"""The benchmark scripts run and print their figures (no timing is asserted)."""
 
 from __future__ import annotations
 
@@ -6,18 +6,53 @@ import subprocess
 import sys
 from pathlib import Path
 
-SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_simulator.py"
-# The issue's target for the largest metric difference between ours and the baseline.
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+# The issue's target for the largest metric difference between ours and the reference.
 METRIC_TARGET = 0.01
 
 
-def test_benchmark_prints_its_figures_and_agrees_with_the_baseline():
+def run_script(name: str, *args: str) -> dict[str, str]:
+    """Run a benchmark script; its ``name: value`` lines as a dict (in order)."""
     proc = subprocess.run(
-        [sys.executable, str(SCRIPT), "--repeats", "5"], capture_output=True, text=True, timeout=300
+        [sys.executable, str(BENCHMARKS / name), *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert proc.returncode == 0, proc.stderr
-    values = dict(line.split(": ", 1) for line in proc.stdout.strip().splitlines())
-    for key in ("ours_ms", "baseline_ms", "max_metric_difference", "speedup"):
+    lines = proc.stdout.strip().splitlines()
+    return dict(line.split(": ", 1) for line in lines)
+
+
+def number(text: str) -> float:
+    """The leading number of a value such as ``1.234 [1.1-1.5]``."""
+    return float(text.split()[0])
+
+
+def test_simulator_benchmark_prints_its_figures_and_agrees_with_the_baseline():
+    values = run_script("bench_simulator.py", "--repeats", "5")
+    for key in ("ours_ms", "ours_no_ee_ms", "baseline_ms", "max_metric_difference", "speedup"):
         assert key in values
+    assert number(values["ours_ms"]) > 0 and number(values["ours_no_ee_ms"]) > 0
     assert float(values["max_metric_difference"]) < METRIC_TARGET
     assert float(values["max_state_difference"]) < 1e-4
+
+
+def test_sweep_benchmark_quick_mode_prints_its_figures():
+    values = run_script("bench_sweep.py", "--quick", "--jobs", "2")
+    keys = list(values)
+    assert keys[-1] == "speedup"  # the issue: speedup is the last line
+    for key in ("ms_per_sim", "ms_per_sim_1proc", "baseline_ms_per_sim"):
+        assert number(values[key]) > 0
+    assert values["ok_rows"] == values["rows"] == values["rows_with_finite_torques"]
+    # Batched rows against single simulate() runs: the issue's 0.01.
+    assert float(values["max_metric_difference"]) < METRIC_TARGET
+    assert float(values["max_tau_difference_vs_baseline"]) < METRIC_TARGET
+
+
+def test_startup_benchmark_prints_its_ratios():
+    values = run_script("bench_startup.py", "--repeats", "3")
+    assert list(values)[-1] == "startup_ratio"
+    for key in ("bare_ms", "help_ms", "simulate_ms"):
+        assert number(values[key]) > 0
+    assert float(values["startup_ratio"]) > 0

@@ -34,7 +34,6 @@ import hashlib
 import math
 import pickle
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -46,94 +45,30 @@ from ..exceptions import ParameterError
 from ..models.robot_model import RobotModel
 from .batch_integrator import BatchSteps, dense_output, integrate_lockstep, sample_steps
 from .batch_metrics import BatchMetrics, batch_step_metrics
-from .metrics import DEFAULT_BAND, StepMetrics
+from .batch_result import STATUS_DIVERGED, STATUS_OK, BatchResult, SampleLaw
+from .metrics import DEFAULT_BAND
 from .plant import Plant
 from .simulator import SimulationOptions
-from .trajectory import Trajectory
+
+__all__ = [
+    "CHUNK_VARIANTS",
+    "STATUS_DIVERGED",
+    "STATUS_OK",
+    "BatchResult",
+    "batch_gains",
+    "batch_incompatibility",
+    "batch_key",
+    "model_signature",
+    "simulate_batch",
+    "stack_gains",
+]
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
 
-#: Status of a variant that ran to the end.
-STATUS_OK = "ok"
-#: Status of a variant whose closed loop diverged (see ``BatchResult.reason``).
-STATUS_DIVERGED = "diverged"
 #: Variants post-processed together (dense output, torques, metrics): about
 #: 64 x 5001 samples, a few MB per array.
 CHUNK_VARIANTS = 64
-
-
-@dataclass(frozen=True, eq=False)
-class BatchResult:
-    """The runs of a batch: row ``i`` is variant ``i``.
-
-    Attributes:
-        t: sample times [s], shape ``(N,)``.
-        status: ``"ok"`` or ``"diverged"`` per variant.
-        reason: why a variant diverged (``""`` for ``"ok"``).
-        diverged_at: time of divergence [s], NaN for ``"ok"``.
-        metrics: per-variant, per-joint metrics (NaN rows where diverged).
-        q, v, tau, v_cmd, error, q_ref: samples of shape ``(B, N, nq or nv)``
-            as in :class:`~twolink_pin.simulation.trajectory.Trajectory` (NaN
-            for diverged variants); ``None`` when ``samples=False``.
-        ee: end-effector positions ``(B, N, 3)`` [m], or ``None``.
-        steps, rejected, evaluations: integrator work per variant.
-        joint_names: names of the joints.
-        labels: one label per variant (may be empty strings).
-    """
-
-    t: Vector
-    status: tuple[str, ...]
-    reason: tuple[str, ...]
-    diverged_at: Vector
-    metrics: BatchMetrics
-    q: NDArray[np.float64] | None
-    v: NDArray[np.float64] | None
-    tau: NDArray[np.float64] | None
-    v_cmd: NDArray[np.float64] | None
-    error: NDArray[np.float64] | None
-    q_ref: NDArray[np.float64] | None
-    ee: NDArray[np.float64] | None
-    steps: NDArray[np.int64]
-    rejected: NDArray[np.int64]
-    evaluations: NDArray[np.int64]
-    joint_names: tuple[str, ...]
-    labels: tuple[str, ...]
-
-    def __len__(self) -> int:
-        return len(self.status)
-
-    @property
-    def ok(self) -> NDArray[np.bool_]:
-        """True for the variants that ran to the end."""
-        return np.array([s == STATUS_OK for s in self.status], dtype=bool)
-
-    def message(self, i: int) -> str:
-        """``""``, or the divergence as :class:`~twolink_pin.SimulationDiverged` words it."""
-        if self.status[i] == STATUS_OK:
-            return ""
-        return f"closed loop diverged at t = {self.diverged_at[i]:.4g} s: {self.reason[i]}"
-
-    def step_metrics(self, i: int) -> StepMetrics | None:
-        """The metrics of variant ``i`` (``None`` if it diverged)."""
-        return self.metrics.row(i) if self.status[i] == STATUS_OK else None
-
-    def trajectory(self, i: int) -> Trajectory:
-        """Variant ``i`` as a :class:`Trajectory`.
-
-        Raises:
-            ParameterError: the variant diverged, or the samples were not kept.
-        """
-        if self.q is None:
-            raise ParameterError("samples", False, "samples=True to get trajectories")
-        if self.status[i] != STATUS_OK:
-            raise ParameterError(f"variant {i}", self.status[i], f"'ok' ({self.message(i)})")
-        ee = self.ee[i] if self.ee is not None else np.full((len(self.t), 3), np.nan)
-        return Trajectory(
-            t=self.t, q=self.q[i], v=self.v[i], tau=self.tau[i], v_cmd=self.v_cmd[i],
-            q_ref=self.q_ref[i], ee=ee, error=self.error[i], joint_names=self.joint_names,
-            label=self.labels[i],
-        )  # fmt: skip
 
 
 def model_signature(robot: RobotModel) -> str:
@@ -227,6 +162,7 @@ def simulate_batch(
     samples: bool = True,
     threads: int = 1,
     labels: Sequence[str] = (),
+    shared_step: bool = False,
 ) -> BatchResult:
     """Simulate ``B`` computed-torque closed loops on one robot in lock step.
 
@@ -263,6 +199,9 @@ def simulate_batch(
         threads: OpenMP threads of the Pinocchio calls (1 is the safe default
             on a shared 2-core machine; use processes for more cores).
         labels: one label per variant, for :meth:`BatchResult.trajectory`.
+        shared_step: one step size for the whole batch (largest error norm)
+            instead of one per variant; for comparison only: slower, and the
+            rows no longer reproduce single runs to rounding.
 
     Raises:
         ParameterError: inconsistent shapes or batch sizes, non-finite inputs,
@@ -307,7 +246,7 @@ def simulate_batch(
     loop = _ClosedLoop(robot, model, cols, shared_ref, threads)
     steps = integrate_lockstep(
         loop, cols["q0"], cols["v0"], options.duration, options.integrator,
-        robot.is_euclidean, _columns(robot.integrate_batch),
+        robot.is_euclidean, _columns(robot.integrate_batch), shared_step,
     )  # fmt: skip
     n_out = int(math.floor(options.duration / options.output_dt + 1e-9)) + 1
     t_out = np.arange(n_out) * options.output_dt
@@ -398,7 +337,7 @@ def _outputs(
     nq, nv, N = robot.nq, robot.nv, len(t_out)
     status = [STATUS_OK if math.isnan(d) else STATUS_DIVERGED for d in steps.diverged_at]
     reasons, diverged_at = list(steps.reasons), steps.diverged_at.copy()
-    sizes = {"q": nq, "v": nv, "tau": nv, "v_cmd": nv, "error": nv}
+    sizes = {"q": nq, "v": nv, "tau": nv}
     store = {name: np.empty((B, size, N)) for name, size in sizes.items()} if keep else {}
     ee = np.full((B, N, 3), np.nan) if record_ee else None
     metrics = BatchMetrics.empty(B, nv, band)
@@ -444,7 +383,7 @@ def _outputs(
             status[i], diverged_at[i] = STATUS_DIVERGED, float(t_out[np.argmin(finite[j])])
             reasons[i] = "the controller returned a non-finite torque"
         if keep:
-            arrays = {"q": Q3, "v": V3, "tau": tau, "v_cmd": v_cmd, "error": error}
+            arrays = {"q": Q3, "v": V3, "tau": tau}
             for name, arr in arrays.items():
                 store[name][chunk] = arr.transpose(1, 0, 2)
         if ee is not None:
@@ -453,15 +392,21 @@ def _outputs(
     for arr in (*store.values(), *(() if ee is None else (ee,)), *_fields(metrics)):
         arr[failed] = np.nan
     views = {k: a.transpose(0, 2, 1) for k, a in store.items()}
+    law = None
     if keep:
         targets = loop.cols["q_ref"].T[:, None, :] if ref is None else ref[0][:, 0, :].T[None]
         views["q_ref"] = np.broadcast_to(targets, (B, N, nq))
+        law = SampleLaw(
+            plant=robot, model=model, k1=loop.cols["k1"].T, k2=loop.cols["k2"].T,
+            v_ref=None if ref is None else ref[1][:, 0, :].T,
+            a_ref=None if ref is None else ref[2][:, 0, :].T,
+        )  # fmt: skip
     return BatchResult(
         t=t_out, status=tuple(status), reason=tuple(reasons), diverged_at=diverged_at,
         metrics=metrics, q=views.get("q"), v=views.get("v"), tau=views.get("tau"),
-        v_cmd=views.get("v_cmd"), error=views.get("error"), q_ref=views.get("q_ref"),
-        ee=ee, steps=steps.steps, rejected=steps.rejected, evaluations=steps.evaluations,
-        joint_names=robot.joint_names, labels=tuple(labels) if labels else ("",) * B,
+        q_ref=views.get("q_ref"), ee=ee, steps=steps.steps, rejected=steps.rejected,
+        evaluations=steps.evaluations, joint_names=robot.joint_names,
+        labels=tuple(labels) if labels else ("",) * B, law=law,
     )  # fmt: skip
 
 

@@ -75,6 +75,7 @@ def integrate_lockstep(
     settings: IntegratorSettings,
     euclidean: bool,
     integrate: BatchIntegrate,
+    shared_step: bool = False,
 ) -> BatchSteps:
     """Integrate ``B`` closed loops from ``t = 0`` to ``t1`` in lock step.
 
@@ -86,6 +87,10 @@ def integrate_lockstep(
         settings: tolerances and divergence bound, as for one run.
         euclidean: ``q (+) dq = q + dq`` (no continuous joints).
         integrate: column-wise ``q (+) dq`` (used when not ``euclidean``).
+        shared_step: one step size for the whole batch, from the largest error
+            norm of the variants still running (the alternative to per-variant
+            steps; the variants then take more steps than alone, and differ
+            from their single runs by the integration error).
 
     Returns:
         The accepted steps; a diverged variant keeps the steps it took before
@@ -130,6 +135,8 @@ def integrate_lockstep(
             r = est * h / (atol + rtol * mag)
             total = (r * r).sum(axis=0)
             err = np.where(np.isfinite(total), np.sqrt(total / n2), np.inf)
+            if shared_step:
+                err = np.full_like(err, err.max())
             factor = np.where(err == 0.0, 5.0, np.minimum(5.0, 0.9 * err**-0.2))
             shrink = np.where(np.isfinite(err), h * np.maximum(0.2, 0.9 * err**-0.2), h * 0.2)
         accept = err <= 1.0
