@@ -413,3 +413,60 @@ def test_simulate_says_what_it_wrote(capsys, tmp_path):
     )
     assert status == 0 and out.startswith("robot: ")  # the results on stdout, the notes on stderr
     assert err.strip().splitlines() == [f"twolink-pin: wrote {save}", f"twolink-pin: wrote {page}"]
+
+
+def test_server_ignores_junk_but_forwards_an_image_it_asked_for(caplog):
+    import base64
+    import threading
+
+    import zmq
+
+    from twolink_pin.visualization.meshcat_server import MeshcatServer
+
+    png = b"\x89PNG\r\n\x1a\n-the-image-"
+    got: list[bytes] = []
+
+    def ignored() -> list[str]:
+        messages = [r.getMessage() for r in caplog.records]
+        return [m for m in messages if "ignored a websocket message" in m]
+
+    def ask_for_an_image(zmq_url: str) -> None:
+        context = zmq.Context()
+        req = context.socket(zmq.REQ)
+        req.setsockopt(zmq.RCVTIMEO, 10_000)
+        req.setsockopt(zmq.LINGER, 0)
+        try:
+            req.connect(zmq_url)
+            req.send_multipart([b"capture_image", b"", b"capture-command"])
+            got.append(req.recv())
+        finally:
+            req.close()
+            context.term()
+
+    async def viewer(url: str, zmq_url: str) -> None:
+        from tornado.websocket import websocket_connect
+
+        ws = await websocket_connect(url)
+        await ws.write_message("not json")  # junk: logged and ignored
+        await ws.write_message('{"data": "data:image/png;base64,AAAA"}')  # not asked for
+        for _ in range(500):  # both are handled before an image is asked for
+            if len(ignored()) == 2:
+                break
+            await asyncio.sleep(0.01)
+        asker = threading.Thread(target=ask_for_an_image, args=(zmq_url,))
+        asker.start()
+        while await asyncio.wait_for(ws.read_message(), 10) != b"capture-command":
+            pass  # scene commands sent on connection
+        reply = base64.b64encode(png).decode()
+        await ws.write_message(f'{{"data": "data:image/png;base64,{reply}"}}')
+        await asyncio.get_running_loop().run_in_executor(None, asker.join, 15)
+        ws.close()
+
+    with caplog.at_level("WARNING"), MeshcatServer(port=0) as server:
+        asyncio.run(viewer(f"ws://127.0.0.1:{server.port}/", server.zmq_url))
+        assert server.running
+    assert got == [png]
+    assert ignored() == [
+        "Meshcat server: ignored a websocket message: not JSON (8 str)",
+        "Meshcat server: ignored a websocket message: an image that was not asked for",
+    ]
