@@ -37,27 +37,47 @@ SWALLOWING_IMPORTS = ("pinocchio.visualize", "yourdfpy")
 
 def build_parser():
     """The argument parser with all subcommands."""
-    from importlib.metadata import PackageNotFoundError, version
-
     from ._args import ArgumentParser
     from .reproduce import add_reproduce
     from .simulate import add_simulate
 
-    try:
-        release = version("twolink-pin")
-    except PackageNotFoundError:  # pragma: no cover - run from a source tree
-        release = "unknown"
     parser = ArgumentParser(
         prog="twolink-pin",
         description="Computed-torque control (analytic MPC, LQ, PD) of robot arms with Pinocchio.",
     )
-    parser.add_argument("--version", action="version", version=f"twolink-pin {release}")
+    parser.add_argument("--version", action=_version_action(), help="show the version and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=ArgumentParser)
     sub.required = True
     add_reproduce(sub)
     add_simulate(sub)
     _add_optional_commands(sub)
     return parser
+
+
+def _version_action():
+    """``--version``: the installed release, read only when asked.
+
+    ``importlib.metadata`` (and the email parser it loads) costs 20-30 ms of
+    every command's start-up; only ``--version`` needs it.
+    """
+    import argparse
+
+    class Version(argparse.Action):
+        def __init__(self, option_strings, dest, **kwargs) -> None:
+            kwargs.update(nargs=0, default=argparse.SUPPRESS)
+            super().__init__(option_strings, argparse.SUPPRESS, **kwargs)
+
+        def __call__(self, parser, namespace, values, option_string=None) -> None:
+            from importlib.metadata import PackageNotFoundError, version
+
+            try:
+                release = version("twolink-pin")
+            except PackageNotFoundError:  # pragma: no cover - run from a source tree
+                release = "unknown"
+            print(f"twolink-pin {release}")
+            parser.exit()
+
+    return Version
 
 
 def _add_optional_commands(sub) -> None:
