@@ -46,6 +46,9 @@ MAX_K2: float = 2e4
 W0_RANGE: tuple[float, float] = (1e-4, 1e4)
 #: Largest damping ratio ``zeta`` [-] accepted by the tunings.
 MAX_DAMPING: float = 1e4
+#: Relative slack of the range checks: a gain computed at a bound (``R = 1e16`` gives
+#: ``k1 = 1e-8`` to rounding) is inside it.
+RANGE_RTOL: float = 1e-9
 
 
 class OuterLoop(ABC):
@@ -148,9 +151,9 @@ def positive_array(
     with np.errstate(invalid="ignore"):
         bad = ~np.isfinite(arr) | ((arr < 0.0) if allow_zero else (arr <= 0.0))
         if low is not None:
-            bad |= arr < low
+            bad |= arr < low * (1.0 - RANGE_RTOL)
         if high is not None:
-            bad |= arr > high
+            bad |= arr > high * (1.0 + RANGE_RTOL)
     if np.any(bad):
         raise InvalidParameterError(
             name, value, f"finite numbers {_range(allow_zero, low, high)} [{unit}]"
@@ -170,8 +173,9 @@ def check_gains(k1: Vector, k2: Vector, names: str, values: object) -> None:
     """Raise :class:`InvalidParameterError` naming the tuning ``names`` when the gains it
     gives are outside ``[MIN_K1, MAX_K1]`` x ``(0, MAX_K2]``."""
     with np.errstate(all="ignore"):
-        k1_ok = np.all(np.isfinite(k1) & (k1 >= MIN_K1) & (k1 <= MAX_K1))
-        k2_ok = np.all(np.isfinite(k2) & (k2 > 0.0) & (k2 <= MAX_K2))
+        lo, hi = 1.0 - RANGE_RTOL, 1.0 + RANGE_RTOL
+        k1_ok = np.all(np.isfinite(k1) & (k1 >= MIN_K1 * lo) & (k1 <= MAX_K1 * hi))
+        k2_ok = np.all(np.isfinite(k2) & (k2 > 0.0) & (k2 <= MAX_K2 * hi))
     if k1_ok and k2_ok:
         return
     raise InvalidParameterError(

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import signal
+import tracemalloc
+from contextlib import contextmanager
+
 from twolink_pin.cli import main
 
 
@@ -21,3 +25,36 @@ def assert_user_error(status, err, *fragments):
     assert "Traceback" not in err
     for fragment in fragments:
         assert fragment in lines[0], (fragment, lines[0])
+
+
+@contextmanager
+def deadline(seconds: float):
+    """Fail the test (instead of hanging) when the block runs longer than ``seconds``.
+
+    SIGALRM on the main thread: a check that should refuse before any work
+    proves it by finishing well inside the bound.
+    """
+
+    def expired(signum, frame):
+        raise TimeoutError(f"still running after {seconds} s")
+
+    previous = signal.signal(signal.SIGALRM, expired)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+@contextmanager
+def peak_traced_bytes():
+    """Measure the peak of Python/numpy allocations in the block: ``with ... as peak: ...``;
+    then ``peak()`` is the peak [bytes] (numpy arrays are traced by ``tracemalloc``)."""
+    tracemalloc.start()
+    result = {"peak": 0}
+    try:
+        yield lambda: result["peak"]
+    finally:
+        result["peak"] = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()

@@ -91,3 +91,58 @@ def test_bad_horizon_or_weight(kwargs, name):
 def test_bad_natural_frequency(w0):
     with pytest.raises(InvalidParameterError, match="w0"):
         AnalyticMPC.from_damping(zeta=0.9, w0=w0)
+
+
+@pytest.mark.parametrize("zeta", [0.75, 0.9, 3.0, 1e2, 1e4])
+def test_tuning_root_and_gains_stay_exact_for_large_damping(zeta):
+    """lambda = w0 h solves lambda^2 - 4 zeta lambda + 2 = 0 (Eqs. 24-26) to rounding,
+    and the MPC gains are w0^2 and 2 zeta w0 (Eq. 21), also where the textbook form
+    2 zeta - sqrt(4 zeta^2 - 2) loses every digit to cancellation."""
+    w0 = 1.0
+    h, rho = mpc_tuning(zeta=zeta, w0=w0)
+    lam = float(h * w0)
+    np.testing.assert_allclose(lam**2 - 4 * zeta * lam + 2.0, 0.0, atol=1e-12 * 4 * zeta * lam)
+    mpc = AnalyticMPC.from_damping(zeta=zeta, w0=w0)
+    np.testing.assert_allclose([mpc.k1, mpc.k2], [w0**2, 2 * zeta * w0], rtol=1e-10)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"zeta": 0.9, "w0": 1e300}, "w0"),
+        ({"zeta": 0.9, "w0": 1e-300}, "w0"),
+        ({"zeta": 1e200, "w0": 3.5}, "zeta"),
+        ({"zeta": 100.0, "w0": 1e3}, "zeta, w0"),
+    ],
+)
+def test_out_of_range_tunings_are_named_without_warnings(kwargs, name):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(InvalidParameterError) as caught:
+            AnalyticMPC.from_damping(**kwargs)
+    assert caught.value.name == name
+
+
+@pytest.mark.parametrize(
+    ("h", "rho", "name"),
+    [(1e200, 1e200, "h"), (0.1, 1e200, "rho"), (1e-300, 1e-300, "h"), (1e-5, 1e-12, "h, rho")],
+)
+def test_out_of_range_horizons_are_named_without_warnings(h, rho, name):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(InvalidParameterError) as caught:
+            AnalyticMPC(h, rho)
+    assert caught.value.name == name
+
+
+def test_labels_name_the_tuning():
+    assert AnalyticMPC.from_damping(zeta=0.9, w0=3.5).label == "MPC (w0 = 3.5, \u03b6 = 0.9)"
+    assert AnalyticMPC(0.1961, 0.0312).label == "MPC (h = 0.1961, \u03c1 = 0.0312)"
+    assert (
+        AnalyticMPC.from_damping(zeta=0.9, w0=[3.5, 2.0]).label
+        == "MPC (w0 = [3.5, 2], \u03b6 = 0.9)"
+    )

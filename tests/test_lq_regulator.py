@@ -81,3 +81,40 @@ def test_bad_r(R):
 def test_bad_q(Q):
     with pytest.raises(InvalidParameterError, match="Q"):
         LQRegulator(1.0, Q)
+
+
+# Over the whole accepted range of R, the scaled CARE solve meets Eq. (36) to rounding.
+SCALED_CARE_RTOL = 1e-12
+
+
+@pytest.mark.parametrize("R", [1e-16, 1e-12, 1e-8, 1e8, 1e12, 1e16])
+def test_care_is_accurate_over_the_whole_range_of_r(R):
+    """Unscaled, scipy's solver returns P = 0 at R = 1e-16 and is 8 % off at 1e16."""
+    np.testing.assert_allclose(riccati_solution(R), closed_form_solution(R), rtol=SCALED_CARE_RTOL)
+    lq = LQRegulator(R)
+    np.testing.assert_allclose([lq.k1, lq.k2], LQRegulator.closed_form_gains(R), rtol=1e-12)
+
+
+@pytest.mark.parametrize("R", [1e-300, 1e-17, 1e17, 1e300])
+def test_r_outside_its_range_is_named_without_warnings(R):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(InvalidParameterError, match=r"^R = .*\[1e-16, 1e\+16\] \[s\^4\]"):
+            LQRegulator(R)
+
+
+def test_a_general_q_whose_gains_leave_the_range_names_r_and_q():
+    """k1 = sqrt(Q[0, 0] / R) for Q = diag(q, 0): 3.2e8, above the largest gain 1e8."""
+    with pytest.raises(InvalidParameterError, match=r"^R, Q = .*k1 = 3.162e\+08"):
+        LQRegulator(1e-15, np.diag([100.0, 0.0]))
+
+
+@pytest.mark.parametrize(
+    ("R", "label"),
+    [(1 / 150, "LQ (R = 1/150)"), (1.0, "LQ (R = 1)"), (0.3, "LQ (R = 0.3)"),
+     ([1.0, 1 / 100], "LQ (R = [1, 1/100])")],
+)  # fmt: skip
+def test_label_names_the_weight(R, label):
+    assert LQRegulator(R).label == label

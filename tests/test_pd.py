@@ -37,3 +37,12 @@ def test_per_joint_size_must_match():
 def test_bad_gains(kp):
     with pytest.raises(InvalidParameterError, match="kp"):
         PD(kp=kp, kd=1.0)
+
+
+def test_labels_and_gain_ranges():
+    assert PD(kp=12.25, kd=6.3).label == "PD (kp = 12.25, kd = 6.3)"
+    assert PD.from_natural_frequency(3.5).label == "PD (w0 = 3.5, \u03b6 = 1)"
+    with pytest.raises(InvalidParameterError, match=r"^kd = .*\(0, 20000\]"):
+        PD(kp=1.0, kd=1e5)
+    with pytest.raises(InvalidParameterError, match=r"^zeta, w0 = .*k2 = 2e\+05"):
+        PD.from_natural_frequency(1e4, zeta=10.0)

@@ -153,3 +153,63 @@ def test_save_into_a_file_is_an_output_path_error(tmp_path, runs):
         save_paper_figures(*runs, blocker)
     with pytest.raises(OutputPathError):
         save_paper_figures(*runs, blocker / "sub")
+
+
+# ------------------------------------------------ labels from the controllers
+@pytest.fixture(scope="module")
+def api_runs(robot):
+    """Runs made from the Python API with no label given: the labels are the controllers'."""
+    from controllers import AnalyticMPC, ComputedTorque, LQRegulator
+    from twolink_pin import SimulationOptions, simulate
+
+    options = SimulationOptions(duration=1.0)
+    q0, q_ref = [-np.pi / 2, np.pi / 2], [np.pi / 2, -np.pi / 2]
+    mpc = ComputedTorque(robot, AnalyticMPC.from_damping(zeta=0.9, w0=3.5))
+    lq = ComputedTorque(robot, LQRegulator(1 / 150))
+    return (
+        simulate(robot, mpc, q_ref, q0, options=options),
+        simulate(robot, lq, q_ref, q0, options=options),
+    )
+
+
+MPC_LABEL = "MPC (w0 = 3.5, \u03b6 = 0.9)"
+LQ_LABEL = "LQ (R = 1/150)"
+
+
+def test_api_runs_are_labelled_with_their_tunings(api_runs):
+    assert [run.label for run in api_runs] == [MPC_LABEL, LQ_LABEL]
+
+
+@pytest.mark.parametrize(
+    "plot", [plot_joint_angles, plot_torques, plot_synthetic_controls, plot_errors]
+)
+def test_time_series_legends_and_titles_name_the_tunings(api_runs, plot):
+    mpc, lq = api_runs
+    fig = plot(mpc, lq)
+    title = fig.get_suptitle()
+    assert f"{MPC_LABEL} vs {LQ_LABEL}" in title, title
+    for j, ax in enumerate(fig.axes):
+        _assert_line(
+            ax, MPC_LABEL, mpc.t, mpc.tau[:, j] if plot is plot_torques else _col(plot, mpc, j)
+        )
+        legend = [t.get_text() for t in ax.get_legend().get_texts()]
+        assert MPC_LABEL in legend and LQ_LABEL in legend
+        assert not any(text.startswith("trajectory") for text in legend)
+
+
+def _col(plot, run, j):
+    column = {plot_joint_angles: "q", plot_synthetic_controls: "v_cmd", plot_errors: "error"}
+    return getattr(run, column[plot])[:, j]
+
+
+def test_end_effector_figure_names_the_tunings(api_runs, robot):
+    fig = plot_end_effector(*api_runs, robot=robot)
+    assert f"{MPC_LABEL} vs {LQ_LABEL}" in fig.get_suptitle()
+    labels = {line.get_label() for line in fig.axes[0].get_lines()}
+    assert {MPC_LABEL, LQ_LABEL} <= labels
+
+
+def test_an_unlabelled_trajectory_is_numbered(runs):
+    mpc, lq = runs
+    fig = plot_torques(mpc.with_label(""), lq.with_label(""))
+    assert "run 1 vs run 2" in fig.get_suptitle()

@@ -189,3 +189,130 @@ def test_batch_forms_fall_back_for_multi_dof_joints():
     q1 = np.array([pin.randomConfiguration(model) for _ in range(5)])
     expected = np.array([pin.difference(model, a, b) for a, b in zip(q0, q1)])
     np.testing.assert_allclose(robot.difference_batch(q0, q1), expected, atol=1e-12)
+
+
+# ------------------------------------------------- checks at the public boundary
+PUBLIC_CALLS = {
+    "mass_matrix": lambda r, q, v: r.mass_matrix(q),
+    "nonlinear_effects": lambda r, q, v: r.nonlinear_effects(q, v),
+    "gravity_torque": lambda r, q, v: r.gravity_torque(q),
+    "coriolis": lambda r, q, v: r.coriolis(q, v),
+    "inverse_dynamics": lambda r, q, v: r.inverse_dynamics(q, v, v),
+    "forward_dynamics": lambda r, q, v: r.forward_dynamics(q, v, v),
+    "difference": lambda r, q, v: r.difference(q, q),
+    "integrate": lambda r, q, v: r.integrate(q, v),
+    "ee_position": lambda r, q, v: r.ee_position(q),
+    "frame_position": lambda r, q, v: r.frame_position(q, "ee"),
+    "joint_values": lambda r, q, v: r.joint_values(q),
+}
+
+
+@pytest.mark.parametrize("method", sorted(PUBLIC_CALLS))
+def test_public_methods_accept_lists_and_give_the_array_result(paper_arm, method):
+    call = PUBLIC_CALLS[method]
+    q, v = [0.3, -0.7], [0.5, 1.5]
+    np.testing.assert_array_equal(call(paper_arm, q, v), call(paper_arm, np.array(q), np.array(v)))
+
+
+#: The methods of PUBLIC_CALLS that take a velocity-sized argument.
+VELOCITY_CALLS = (
+    "nonlinear_effects",
+    "coriolis",
+    "inverse_dynamics",
+    "forward_dynamics",
+    "integrate",
+)
+
+
+@pytest.mark.parametrize("method", sorted(PUBLIC_CALLS))
+@pytest.mark.parametrize(
+    "bad", [[0.1], [0.1, 0.2, 0.3], 0.5, "ab", [[0.1, 0.2], [0.3, 0.4]]], ids=repr
+)
+def test_public_methods_name_a_wrong_size(paper_arm, method, bad):
+    call = PUBLIC_CALLS[method]
+    with pytest.raises(ParameterError, match=r"2 numbers, one per joint \(joint1, joint2\)") as e:
+        call(paper_arm, bad, [0.0, 0.0])
+    assert e.value.name in ("q", "q0", "q1")
+    if method in VELOCITY_CALLS:
+        with pytest.raises(ParameterError, match=r"2 numbers, one per joint") as e:
+            call(paper_arm, [0.0, 0.0], bad)
+        assert e.value.name in ("v", "dq", "a", "tau")
+
+
+def test_continuous_joints_are_checked_on_the_manifold_path():
+    from twolink_pin import load_robot
+
+    robot = load_robot("double_pendulum_continuous")  # nq = 4, nv = 2
+    q = robot.configuration([0.3, -0.2])
+    with pytest.raises(ParameterError, match="4 configuration numbers"):
+        robot.difference(q, q[:2])
+    with pytest.raises(ParameterError, match="2 numbers, one per joint"):
+        robot.integrate(q, [0.1, 0.2, 0.3])
+    np.testing.assert_allclose(robot.integrate(list(q), [0.1, 0.2]), robot.integrate(q, [0.1, 0.2]))
+
+
+@pytest.mark.parametrize(
+    ("method", "args"),
+    [
+        ("inverse_dynamics_batch", (np.zeros((5, 2)), np.zeros((5, 2)), np.zeros((4, 2)))),
+        ("inverse_dynamics_batch", (np.zeros((5, 3)), np.zeros((5, 2)), np.zeros((5, 2)))),
+        ("difference_batch", (np.zeros((5, 2)), np.zeros(2))),
+        ("integrate_batch", (np.zeros((5, 2)), np.zeros((5, 1)))),
+    ],
+)
+def test_batch_forms_check_their_shapes(paper_arm, method, args):
+    with pytest.raises(ParameterError, match=r"shape \("):
+        getattr(paper_arm, method)(*args)
+
+
+# ----------------------------------------------------------- what cannot be driven
+def _arm_urdf(tmp_path, *, root="", mass="1", inertia="1e-9"):
+    body = (
+        '<inertial><origin xyz="0 0 1"/><mass value="{m}"/><inertia ixx="{i}" iyy="{i}" '
+        'izz="{i}" ixy="0" ixz="0" iyz="0"/></inertial>'
+    )
+    text = (
+        f'<robot name="r">{root}<link name="base"/>'
+        f'<link name="l1">{body.format(m=mass, i=inertia)}</link>'
+        '<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>'
+        '<axis xyz="0 1 0"/><limit effort="10" velocity="1" lower="-3" upper="3"/></joint>'
+        "</robot>"
+    )
+    path = tmp_path / "arm.urdf"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize(("kind", "dof"), [("floating", 6), ("planar", 3)])
+def test_a_root_joint_of_several_dof_is_named(tmp_path, kind, dof):
+    root = (
+        f'<link name="world"/><joint name="root" type="{kind}"><parent link="world"/>'
+        '<child link="base"/><axis xyz="0 0 1"/></joint>'
+    )
+    with pytest.raises(UrdfError, match=f"joint 'root' is a {kind} joint \\({dof} degrees"):
+        RobotModel.from_urdf(_arm_urdf(tmp_path, root=root))
+
+
+@pytest.mark.parametrize(
+    ("mass", "inertia", "message"),
+    [
+        ("1e300", "1e-9", "has mass 1e\\+300 kg"),
+        ("2e6", "1e-9", "has mass 2e\\+06 kg"),
+        ("1", "1e9", "has inertia 1e\\+09 kg m\\^2"),
+    ],
+)
+def test_absurd_masses_and_inertias_are_named(tmp_path, mass, inertia, message):
+    with pytest.raises(UrdfError, match=f"link 'l1' .*{message}"):
+        RobotModel.from_urdf(_arm_urdf(tmp_path, mass=mass, inertia=inertia))
+
+
+def test_a_heavy_but_plausible_link_loads(tmp_path):
+    """1000 kg at 1 m: M = 1000 kg m^2 (plus the 1e-9 rotational inertia)."""
+    robot = RobotModel.from_urdf(_arm_urdf(tmp_path, mass="1000"))
+    np.testing.assert_allclose(robot.mass_matrix([0.3]), [[1000.0]], rtol=1e-9)
+
+
+@pytest.mark.parametrize("gravity", [-1.0, 1e300, 1001.0, float("nan"), True])
+def test_gravity_outside_its_range_is_refused(gravity):
+    with pytest.raises(ParameterError, match=r"\[0, 1000\] \[m/s\^2\]"):
+        load_two_link(gravity=gravity)

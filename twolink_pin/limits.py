@@ -170,7 +170,7 @@ def check_sample_memory(
     if need <= MAX_SAMPLE_BYTES:
         return need
     per_sample = need / n
-    longest = (MAX_SAMPLE_BYTES / per_sample - 1) * output_dt
+    longest = _round_down((MAX_SAMPLE_BYTES / per_sample - 1) * output_dt)
     joints = f"{nv} joint{'s' if nv != 1 else ''}" + (f" (nq = {nq})" if nq != nv else "")
     made = f" and its {file_suffix} file need" if file_suffix else " needs"
     raise ParameterError(
@@ -178,8 +178,16 @@ def check_sample_memory(
         duration,
         f"at most {format_bytes(MAX_SAMPLE_BYTES)} of samples: with {joints}, one sample "
         f"every {output_dt:g} s, the run{made} ~{format_bytes(need)}; "
-        f"lower {duration_name} (at most {longest:.4g} s) or raise {step_name}",
+        f"lower {duration_name} (at most {longest:g} s) or raise {step_name}",
     )
+
+
+def _round_down(x: float, digits: int = 4) -> float:
+    """``x`` rounded down to ``digits`` significant digits (a bound quoted must hold)."""
+    if x <= 0:
+        return 0.0
+    scale = 10.0 ** (math.floor(math.log10(x)) - digits + 1)
+    return math.floor(x / scale) * scale
 
 
 def check_control_periods(

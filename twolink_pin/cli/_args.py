@@ -24,7 +24,7 @@ from contextlib import contextmanager
 from controllers.exceptions import InvalidParameterError
 
 from ..exceptions import ParameterError
-from ..numbers import NumberSyntaxError, parse_number
+from ..numbers import MAX_TEXT_LENGTH, NumberSyntaxError, parse_number
 
 
 class UsageError(Exception):
@@ -55,6 +55,10 @@ class ArgumentParser(argparse.ArgumentParser):
 
 def number(text: str) -> float:
     """A finite float; fractions such as ``1/150`` and ``-1/2`` are accepted."""
+    if len(text.strip()) > MAX_TEXT_LENGTH:  # not quoted whole: one short line
+        raise argparse.ArgumentTypeError(
+            f"expected a number of at most {MAX_TEXT_LENGTH} characters, got {_short(text)}"
+        )
     try:
         return parse_number(text)
     except NumberSyntaxError as error:
@@ -82,8 +86,8 @@ def number_in(
 
     def parse(text: str) -> float:
         try:
-            value = parse_number(text)
-        except NumberSyntaxError:
+            value = number(text)
+        except argparse.ArgumentTypeError:
             value = math.nan
         inside = (low < value if open_low else low <= value) and value <= high
         if not inside:

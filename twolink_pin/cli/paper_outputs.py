@@ -10,12 +10,18 @@ The nine files are written all or nothing (:func:`twolink_pin.outputs.write_outp
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
-from ..exceptions import ParameterError
+from ..limits import check_speed
 from ..outputs import write_outputs
-from ..studies.paper import SECTION5_R, SECTION5_W0, RowResult, paper_robot
+from ..studies.paper import (
+    SECTION5_R,
+    SECTION5_W0,
+    RowResult,
+    lq_outer_loop,
+    mpc_outer_loop,
+    paper_robot,
+)
 
 
 def section5_rows(table1: list[RowResult], table2: list[RowResult]) -> tuple[RowResult, RowResult]:
@@ -37,11 +43,12 @@ def write_paper_outputs(
     from ..visualization.plots import render_paper_figures
     from ..visualization.replay import replay_page
 
-    if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
-        raise ParameterError("--speed", speed, "a finite number > 0")
+    check_speed(speed, "--speed")
     mpc_row, lq_row = section5_rows(table1, table2)
-    mpc = mpc_row.trajectory.with_label("MPC")
-    lq = lq_row.trajectory.with_label("LQ")
+    # Labels with the tunings ("MPC (w0 = 3.5, ζ = 0.9)", "LQ (R = 1/150)"): the
+    # figures and the replay say which runs they show.
+    mpc = mpc_row.trajectory.with_label(mpc_outer_loop(SECTION5_W0).label)
+    lq = lq_row.trajectory.with_label(lq_outer_loop(SECTION5_R).label)
     robot = paper_robot()
     doc = {
         "scenario": {

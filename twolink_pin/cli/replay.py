@@ -5,10 +5,11 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..exceptions import TrajectoryFileError
+from ..limits import check_replay_duration
 from ..models.robot_model import RobotModel
 from ..simulation.trajectory import Trajectory
 from . import say_wrote
-from ._args import UsageError, positive
+from ._args import UsageError, replay_speed
 
 #: Accepted suffixes of ``--html``.
 HTML_SUFFIXES = (".html", ".htm")
@@ -41,7 +42,9 @@ def add_replay(sub) -> None:
     mode = parser.add_mutually_exclusive_group(required=True)
     mode.add_argument("--html", type=Path, metavar="OUT", help="write a self-contained HTML file")
     mode.add_argument("--live", action="store_true", help="serve on 127.0.0.1 until Ctrl-C")
-    parser.add_argument("--speed", type=positive, default=1.0, help="replay speed (default 1)")
+    parser.add_argument(
+        "--speed", type=replay_speed, default=1.0, help="replay speed in [0.001, 1000] (default 1)"
+    )
     parser.add_argument("--port", type=int, default=7000, help="first web port tried (--live)")
     parser.set_defaults(run=run_replay)
 
@@ -63,6 +66,8 @@ def run_replay(args) -> int:
     if args.html is not None:
         check_output_path(args.html, suffixes=HTML_SUFFIXES, inputs=inputs, what="--html")
     trajectories = [Trajectory.load(p) for p in args.trajectories]
+    for path, traj in zip(args.trajectories, trajectories):  # before any robot or scene
+        check_replay_duration(traj.duration, args.speed, path, speed_name="--speed")
     robot = load_replay_robot(args)
     for path, traj in zip(args.trajectories, trajectories):
         if traj.nq != robot.nq:

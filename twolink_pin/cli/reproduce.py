@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ..studies.paper import ZETA, RowResult, reproduce_table1, reproduce_table2
 from . import say_wrote
-from ._args import positive
+from ._args import replay_speed
 
 _QUANTITIES = (
     # (metric key, row label, factor to the paper's printed unit)
@@ -39,7 +39,10 @@ def add_reproduce(sub) -> None:
         help="also write Figures 3-7, mpc.csv, lq.csv, metrics.json and replay.html to DIR",
     )
     parser.add_argument(
-        "--speed", type=positive, default=1.0, help="replay speed of replay.html (default 1)"
+        "--speed",
+        type=replay_speed,
+        default=1.0,
+        help="replay speed of replay.html, in [0.001, 1000] (default 1)",
     )
     parser.set_defaults(run=run)
 
