@@ -78,6 +78,14 @@ def test_a_coarser_output_step_makes_a_long_run_fit(capsys):
     assert json.loads(out)["metrics"]["settling_time"][0] == pytest.approx(1.3855, abs=0.5)
 
 
+def test_a_stiff_tuning_for_a_long_run_is_refused_before_integrating(capsys, tmp_path):
+    """w0 = 1e4 rad/s for 1000 s: ~3e6 stable steps (an hour), refused at once."""
+    _refused(
+        capsys, tmp_path, "simulate", "--w0", "1e4", "--duration", "1000",
+        fragments=["--duration", "integrator steps", "at most 330 s", "--w0"],
+    )  # fmt: skip
+
+
 def test_control_rate_with_no_whole_period_is_an_error(capsys, tmp_path):
     _refused(
         capsys, tmp_path, "simulate", "--control-rate", "1e-10", "--duration", "1",

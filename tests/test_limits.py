@@ -227,3 +227,36 @@ def test_every_registry_robot_is_within_the_urdf_limits():
     for name in robots.robot_names():
         path = robots.robot_files(name).urdf
         assert limits.check_urdf_file(path) < limits.MAX_URDF_BYTES / 10, name
+
+
+# --------------------------------------------------------- integration steps
+@pytest.mark.parametrize(
+    ("k1", "k2"), [(12.25, 6.3), (1e8, 1.8e4), (1.0, 2e4), ([4.0, 9.0], [1.0, 30.0])]
+)
+def test_fastest_pole_is_the_largest_root_of_the_closed_loops(k1, k2):
+    k1s, k2s = np.broadcast_arrays(np.asarray(k1, float), np.asarray(k2, float))
+    roots = [np.abs(np.roots([1.0, b, a])).max() for a, b in zip(k1s.ravel(), k2s.ravel())]
+    np.testing.assert_allclose(limits.fastest_pole(k1, k2), max(roots), rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("w0", "zeta", "duration"), [(1e4, 0.9, 0.2), (1e3, 0.9, 2.0), (1.0, 1e4, 0.5)]
+)
+def test_step_estimate_is_within_a_factor_two_of_the_integrator(paper_arm, w0, zeta, duration):
+    """For stiff tunings the stable step sets the count: the estimate is that count, roughly."""
+    from controllers import PD
+    from twolink_pin import IntegrationCounters
+
+    outer = PD.from_natural_frequency(w0, zeta)
+    counters = IntegrationCounters()
+    ct = ComputedTorque(paper_arm, outer)
+    options = SimulationOptions(duration=duration)
+    simulate(paper_arm, ct, [0.01, 0.0], [0.0, 0.0], options=options, counters=counters)
+    estimate = limits.check_integration_steps(duration, limits.fastest_pole(outer.k1, outer.k2))
+    assert 0.5 <= counters.steps / estimate <= 2.0, (counters.steps, estimate)
+
+
+def test_a_run_of_too_many_steps_is_refused_with_what_fits():
+    with pytest.raises(ParameterError, match=r"lower --duration \(at most 330 s\) or soften --w0"):
+        limits.check_integration_steps(1000.0, 1e4, duration_name="--duration", tuning="--w0")
+    assert limits.check_integration_steps(330.0, 1e4) <= limits.MAX_INTEGRATION_STEPS

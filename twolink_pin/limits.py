@@ -16,6 +16,9 @@ Budgets (constants below):
   bytes per value, NPZ 14);
 - zero-order-hold control: at least one control period in the run and at most
   :data:`MAX_CONTROL_PERIODS` (:func:`check_control_periods`);
+- continuous control: at most :data:`MAX_INTEGRATION_STEPS`, estimated from the
+  fastest closed-loop pole, which bounds the integrator's stable step
+  (:func:`check_integration_steps`);
 - replays: speed in :data:`SPEED_RANGE`, an animation of at most
   :data:`MAX_REPLAY_SECONDS`, and at most :data:`MAX_ANIMATION_FRAMES` key
   frames and :data:`MAX_ANIMATION_KEYS` key transforms: longer replays get
@@ -40,6 +43,7 @@ __all__ = [
     "MAX_ANIMATION_FRAMES",
     "MAX_ANIMATION_KEYS",
     "MAX_CONTROL_PERIODS",
+    "MAX_INTEGRATION_STEPS",
     "MAX_REPLAY_SECONDS",
     "MAX_SAMPLES",
     "MAX_SAMPLE_BYTES",
@@ -48,7 +52,9 @@ __all__ = [
     "NPZ_BYTES_PER_VALUE",
     "SPEED_RANGE",
     "animation_fps",
+    "fastest_pole",
     "check_control_periods",
+    "check_integration_steps",
     "check_replay_duration",
     "check_sample_count",
     "check_sample_memory",
@@ -74,6 +80,13 @@ CSV_BYTES_PER_VALUE: int = 52
 NPZ_BYTES_PER_VALUE: int = 14
 #: Largest number of zero-order-hold periods in one run (each costs ~20 us of Python: ~20 s).
 MAX_CONTROL_PERIODS: int = 1_000_000
+
+#: Most integrator steps a run may be expected to take (about 100 us each here: ~2 minutes).
+MAX_INTEGRATION_STEPS: int = 1_000_000
+#: Steps per unit of ``duration x fastest pole`` [1/rad]: an explicit Dormand-Prince 5(4)
+#: step is stable up to ``h |s| ~ 3.3`` on the negative real axis; measured 1 step per 3.3
+#: (overdamped, zeta = 1e4) to 5.6 (w0 = 1e4) rad of the fastest pole.
+STEPS_PER_RADIAN: float = 1.0 / 3.3
 
 # --------------------------------------------------------------------- replays
 #: Accepted replay speeds (trajectory seconds per animation second).
@@ -225,6 +238,43 @@ def check_control_periods(
             f"is longer than {duration_name} {duration:g} s; rates {accepted}",
         )
     return n
+
+
+def fastest_pole(k1, k2) -> float:
+    """Largest ``|s|`` [rad/s] over the joints' closed loops ``s^2 + k2 s + k1`` (Eq. 19)."""
+    import numpy as np
+
+    k1, k2 = np.asarray(k1, dtype=float), np.asarray(k2, dtype=float)
+    disc = k2**2 - 4.0 * k1
+    over = (k2 + np.sqrt(np.maximum(disc, 0.0))) / 2.0
+    return float(np.max(np.where(disc > 0.0, over, np.sqrt(k1))))
+
+
+def check_integration_steps(
+    duration: float, pole: float, *, duration_name: str = "duration", tuning: str = "the gains"
+) -> float:
+    """Refuse a continuous-control run expected to take more than :data:`MAX_INTEGRATION_STEPS`.
+
+    The adaptive integrator's step is bounded by stability: about ``3.3 / |s|``
+    for the fastest closed-loop pole ``s`` (:func:`fastest_pole`), so a run needs
+    ``~ duration |s| / 3.3`` steps whatever the tolerances. Returns that estimate.
+
+    Raises:
+        ParameterError: named ``duration_name``, with the longest duration that
+            fits and the advice to soften ``tuning``.
+    """
+    steps = duration * pole * STEPS_PER_RADIAN
+    if steps <= MAX_INTEGRATION_STEPS:
+        return steps
+    longest = _round_down(MAX_INTEGRATION_STEPS / (pole * STEPS_PER_RADIAN))
+    raise ParameterError(
+        duration_name,
+        duration,
+        f"at most {MAX_INTEGRATION_STEPS:.0e} integrator steps: the fastest closed-loop pole, "
+        f"{pole:.3g} rad/s, limits each step to ~{1.0 / (pole * STEPS_PER_RADIAN):.2g} s, so the "
+        f"run needs ~{steps:.2g} steps; lower {duration_name} (at most {longest:g} s) or "
+        f"soften {tuning}",
+    )
 
 
 def check_speed(speed: float, name: str = "speed") -> float:

@@ -10,7 +10,12 @@ import numpy as np
 
 from controllers import PD, AnalyticMPC, ComputedTorque, LinearOuterLoop, LQRegulator
 
-from ..limits import check_control_periods, check_sample_memory
+from ..limits import (
+    check_control_periods,
+    check_integration_steps,
+    check_sample_memory,
+    fastest_pole,
+)
 from ..models import robots
 from ..models.assets import TWO_LINK_URDF
 from ..models.robot_model import MAX_GRAVITY, RobotModel
@@ -172,6 +177,12 @@ def _run_simulate(args) -> int:
         check_control_periods(
             args.duration, args.control_rate, rate_name="--control-rate", duration_name="--duration"
         )
+    elif args.duration > 0:  # continuous control: the integrator's steps
+        tuning = [f"--{n}" for n in ("w0", "zeta", "h", "rho", "R", "kp", "kd") if getattr(args, n)]
+        check_integration_steps(
+            args.duration, fastest_pole(*outer.gains(robot.nv)), duration_name="--duration",
+            tuning=", ".join(tuning) or "the tuning",
+        )  # fmt: skip
     options = SimulationOptions(
         duration=args.duration,
         output_dt=output_dt,
