@@ -31,6 +31,7 @@ from twolink_pin.simulation.batch import (
     STATUS_OK,
     batch_incompatibility,
     batch_key,
+    can_batch,
     simulate_batch,
     stack_gains,
 )
@@ -271,6 +272,9 @@ def test_batch_key_and_incompatibilities(paper_arm):
         reason = batch_incompatibility(plant, controller, opts)
         assert reason is not None and (words.split()[0].lower() in reason.lower()), reason
     assert batch_incompatibility(Plant(paper_arm, Friction(viscous=0.3)), mpc, options) is None
+    assert can_batch([paper_arm] * 3, [mpc, lq, pd], options)
+    assert not can_batch([paper_arm, other], [mpc, lq], options)
+    assert not can_batch([paper_arm, paper_arm], [mpc, raw], options)
 
 
 def test_bad_inputs_are_refused_naming_the_input(paper_arm):

@@ -58,6 +58,7 @@ __all__ = [
     "batch_gains",
     "batch_incompatibility",
     "batch_key",
+    "can_batch",
     "model_signature",
     "simulate_batch",
     "stack_gains",
@@ -107,6 +108,23 @@ def batch_key(
         return None
     model = getattr(controller, "model", None)
     return model_signature(robot), model_signature(model)
+
+
+def can_batch(
+    plants: Sequence[RobotModel | Plant],
+    controllers: Sequence[Controller],
+    options: SimulationOptions,
+) -> bool:
+    """True when these variants (``plants[i]`` under ``controllers[i]``) fit one batch.
+
+    Every variant must be batchable and all must share the same two models
+    (equal :func:`batch_key`); otherwise group them by key, and run the rows
+    whose key is ``None`` with :func:`~twolink_pin.simulation.simulator.simulate`.
+    """
+    if len(plants) != len(controllers) or not plants:
+        return False
+    keys = {batch_key(p, c, options) for p, c in zip(plants, controllers)}
+    return len(keys) == 1 and None not in keys
 
 
 def batch_incompatibility(
