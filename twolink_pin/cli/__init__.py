@@ -81,18 +81,14 @@ def _version_action():
 
 
 def _add_optional_commands(sub) -> None:
-    """Commands that live in modules of their own (replay, urdf, compare)."""
-    import importlib
+    """Commands that live in modules of their own (their heavy imports wait for their run)."""
+    from .compare import add_compare
+    from .min_time import add_min_time
+    from .replay import add_replay
+    from .sweep import add_sweep
+    from .urdf import add_urdf
 
-    for module, function in (
-        ("replay", "add_replay"),
-        ("urdf", "add_urdf"),
-        ("compare", "add_compare"),
-    ):
-        try:
-            add = getattr(importlib.import_module(f".{module}", __name__), function)
-        except (ImportError, AttributeError):  # pragma: no cover - module not present
-            continue
+    for add in (add_replay, add_urdf, add_compare, add_min_time, add_sweep):
         add(sub)
 
 
