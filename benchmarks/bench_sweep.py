@@ -13,8 +13,8 @@ variants by default.
   ``ms_per_sim`` is the wall time of the whole grid over the number of
   variants. The pool's start-up (imports, loading the arm) is printed apart.
 - **ours_1proc**: the same grid in this process, one batch, one core.
-- **shared_step**: one batch with one step size for all (the largest error
-  norm): the alternative to per-variant steps.
+- **shared_step**: the same single batch with one step size for all (the
+  largest error norm): the alternative to per-variant steps.
 - **baseline**: Pinocchio + ``scipy.integrate.solve_ivp(method="DOP853",
   rtol=1e-10, atol=1e-12)`` with the control law in the right-hand side and
   one ``rnea`` per sample for the torques, as in ``bench_simulator.py``, on
@@ -173,9 +173,7 @@ def main() -> None:
             single_batch = simulate_batch(robot, (k1, k2), Q_REF, Q0, options=OPTIONS)
             times["ours_1proc"].append((time.perf_counter() - start) / n)
             start = time.perf_counter()
-            shared = simulate_batch(
-                robot, (k1, k2), Q_REF, Q0, options=OPTIONS, shared_step=True, samples=False
-            )
+            shared = simulate_batch(robot, (k1, k2), Q_REF, Q0, options=OPTIONS, shared_step=True)
             times["shared"].append((time.perf_counter() - start) / n)
             start = time.perf_counter()
             base_tau = [run_baseline(robot, k1[i, 0], k2[i, 0]) for i in base_rows]
@@ -212,7 +210,7 @@ def main() -> None:
     for name, label in (
         ("ours", "ms_per_sim"),
         ("ours_1proc", "ms_per_sim_1proc"),
-        ("shared", "ms_per_sim_shared_step_1proc_no_samples"),
+        ("shared", "ms_per_sim_shared_step_1proc"),
         ("baseline", "baseline_ms_per_sim"),
     ):
         print(f"{label}: {med[name]:.3f} [{rng[name][0]:.3f}-{rng[name][1]:.3f}]")
