@@ -74,8 +74,8 @@ __all__ = [
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
 
-#: Variants post-processed together (dense output, torques, metrics): about
-#: 64 x 5001 samples, a few MB per array.
+#: Variants post-processed together (dense output, torques, metrics): for the
+#: paper's 5001 samples, 2.6 MB per joint and quantity.
 CHUNK_VARIANTS = 64
 
 
@@ -132,9 +132,11 @@ def simulate_batch(
         threads: OpenMP threads of the Pinocchio calls (1 is the safe default
             on a shared 2-core machine; use processes for more cores).
         labels: one label per variant, for :meth:`BatchResult.trajectory`.
-        shared_step: one step size for the whole batch (largest error norm)
-            instead of one per variant; for comparison only: slower, and the
-            rows no longer reproduce single runs to rounding.
+        shared_step: one step size for the whole batch (the largest error
+            norm) instead of one per variant; for comparison only: every
+            variant then takes the steps of the hardest one (67 against 41 on
+            average in ``benchmarks/bench_sweep.py``) and the rows differ from
+            single runs by the integration error instead of rounding.
 
     Raises:
         ParameterError: inconsistent shapes or batch sizes, non-finite inputs,
@@ -156,6 +158,8 @@ def simulate_batch(
         )
     if not (isinstance(threads, int) and threads >= 1):
         raise ParameterError("threads", threads, "an integer >= 1")
+    if not (isinstance(band, (int, float)) and math.isfinite(band) and band > 0):
+        raise ParameterError("settling_band", band, "a finite number > 0 [rad]")
     shared_ref, reference = _reference(reference)
     inputs = {
         "k1": _per_variant("k1", gains[0], nv),
@@ -186,9 +190,11 @@ def simulate_batch(
     if metric_limits is None and limits is not None:
         metric_limits = cols["torque_limits"].T
     elif metric_limits is not None:
-        metric_limits = np.broadcast_to(_per_variant("metric_limits", metric_limits, nv), (B, nv))
+        metric_limits = np.broadcast_to(
+            _per_variant("metric_limits", metric_limits, nv, positive=True), (B, nv)
+        )
     return _outputs(
-        steps, loop, robot, model, t_out, B, band, metric_limits, samples and True,
+        steps, loop, robot, model, t_out, B, band, metric_limits, samples,
         options.record_ee and samples, labels,
     )  # fmt: skip
 
