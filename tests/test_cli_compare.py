@@ -21,9 +21,9 @@ def test_table_has_one_column_per_controller(capsys):
     status, out, err = run(capsys, "compare", str(EXAMPLES / "paper.toml"))
     assert status == 0, err
     header = out.splitlines()[3]
-    assert header.split() == ["MPC", "LQ"]
+    assert header.split()[:2] == ["MPC", "LQ"] and header.split()[2] == "CMPC"
     line = next(x for x in out.splitlines() if x.startswith("t_settle joint1"))
-    assert [float(x) for x in line.split()[-2:]] == pytest.approx([1.3855, 1.7702], abs=1e-4)
+    assert [float(x) for x in line.split()[-3:-1]] == pytest.approx([1.3855, 1.7702], abs=1e-4)
 
 
 def test_json_holds_the_resolved_scenario(capsys):
@@ -32,7 +32,7 @@ def test_json_holds_the_resolved_scenario(capsys):
     doc = json.loads(out)
     assert doc["scenario"]["robot"]["gravity"] == 10.0
     assert doc["scenario"]["controllers"][1]["R"] == pytest.approx(1 / 150)
-    assert [r["label"] for r in doc["runs"]] == ["MPC", "LQ"]
+    assert [r["label"] for r in doc["runs"]][:2] == ["MPC", "LQ"]
     assert doc["runs"][0]["controller"]["k1"] == pytest.approx(12.25)
 
 
@@ -40,10 +40,11 @@ def test_out_writes_the_whole_report(tmp_path, capsys):
     out_dir = tmp_path / "report"
     status, out, err = run(capsys, "compare", str(EXAMPLES / "paper.toml"), "--out", str(out_dir))
     assert status == 0, err
-    assert {p.name for p in out_dir.iterdir()} == REPORT | {"mpc.csv", "lq.csv"}
-    assert "wrote 9 files" in err
+    csvs = {"mpc.csv", "lq.csv", "cmpc_n_30_tau_100.csv"}
+    assert {p.name for p in out_dir.iterdir()} == REPORT | csvs
+    assert "wrote 10 files" in err
     rows = list(csv.DictReader(io.StringIO((out_dir / "metrics.csv").read_text())))
-    assert [r["controller"] for r in rows] == ["MPC", "MPC", "LQ", "LQ"]
+    assert [r["controller"] for r in rows][:4] == ["MPC", "MPC", "LQ", "LQ"]
     html = (out_dir / "replay.html").read_text()
     assert "MPC" in html and "LQ" in html
     assert (out_dir / "mpc.csv").read_text().startswith("t,q1,q2,v1,v2,tau1,tau2")

@@ -316,15 +316,15 @@ def test_reproduce_metrics_give_the_peak_torque_fraction(tmp_path):
 
     limits_nm = _effort_limits(TWO_LINK_URDF.read_text())
     assert limits_nm == [100.0, 100.0]
+    from twolink_pin.cli.reproduce import section5_minimum_time
+    from twolink_pin.studies.paper import section5_comparison
+
     table1, table2 = reproduce_table1(), reproduce_table2()
-    write_paper_outputs(tmp_path, table1, table2)
+    write_paper_outputs(tmp_path, table1, table2, section5_comparison(), section5_minimum_time())
     doc = json.loads((tmp_path / "metrics.json").read_text())
-    for key, row in (("mpc", table1[2]), ("lq", table2[2])):
+    runs = {r["label"]: r for r in doc["section5"]["runs"]}
+    for key, row in (("MPC", table1[2]), ("LQ", table2[2])):
         peak = np.max(np.abs(row.trajectory.tau), axis=0) / np.array(limits_nm)
-        np.testing.assert_allclose(
-            doc["section5"][key]["metrics"]["peak_torque_fraction"], peak, rtol=1e-12
-        )
+        np.testing.assert_allclose(runs[key]["metrics"]["peak_torque_fraction"], peak, rtol=1e-12)
     # MPC w0 = 3.5: the peak is tau1 at t = 0, 96.97 N m of 100 (the 0.970 simulate prints).
-    assert doc["section5"]["mpc"]["metrics"]["peak_torque_fraction"][0] == pytest.approx(
-        0.9697, abs=1e-4
-    )
+    assert runs["MPC"]["metrics"]["peak_torque_fraction"][0] == pytest.approx(0.9697, abs=1e-4)

@@ -45,7 +45,9 @@ FIGURES = (
     "fig6_synthetic_controls.png",
     "fig7_errors.png",
 )
-EXPECTED_FILES = (*FIGURES, "mpc.csv", "lq.csv", "metrics.json", "replay.html")
+EXPECTED_FILES = (*FIGURES, "mpc.csv", "lq.csv", "cmpc.csv", "metrics.json", "replay.html")
+#: Section 5's runs in metrics.json and their trajectory files.
+SECTION5_FILES = {"MPC": "mpc.csv", "LQ": "lq.csv", "CMPC (N = 30, |tau| <= 100)": "cmpc.csv"}
 CSV_HEADER = "t,q1,q2,v1,v2,tau1,tau2,qref1,qref2,ee_x,ee_y,ee_z"
 #: Duration of the paper's simulated maneuver [s].
 PAPER_DURATION = 10.0
@@ -132,7 +134,7 @@ def test_reproduce_writes_every_file_and_nothing_else(reproduced):
 
 
 def test_reproduce_csvs_load_with_the_trajectory_header(reproduced):
-    for name in ("mpc.csv", "lq.csv"):
+    for name in SECTION5_FILES.values():
         with (reproduced / name).open() as f:
             assert f.readline().rstrip("\r\n") == CSV_HEADER
         traj = Trajectory.load(reproduced / name)
@@ -156,16 +158,19 @@ def _settling_bracket(t: np.ndarray, error: np.ndarray, band: float) -> tuple[fl
 def test_reproduce_metrics_agree_with_the_csvs(reproduced):
     doc = json.loads((reproduced / "metrics.json").read_text())
     scenario = doc["scenario"]
-    assert scenario["gravity"] == 10.0
-    assert scenario["duration"] == pytest.approx(PAPER_DURATION)
-    band = scenario["settling_band"]
+    assert scenario["robot"]["gravity"] == 10.0
+    assert scenario["simulation"]["duration"] == pytest.approx(PAPER_DURATION)
+    band = scenario["simulation"]["settling_band"]
     assert band == 0.05
-    section5 = doc["section5"]
-    assert section5["mpc"]["w0"] == 3.5
-    assert section5["lq"]["R"] == pytest.approx(1 / 150)
+    runs = {r["label"]: r for r in doc["section5"]["runs"]}
+    assert list(runs) == list(SECTION5_FILES)
+    assert runs["MPC"]["controller"]["k1"] == pytest.approx(12.25)
+    assert runs["LQ"]["controller"]["R"] == pytest.approx(1 / 150)
+    t_min = doc["section5"]["minimum_time"]["time"]
+    assert 0.40 < t_min < 0.48  # the paper's maneuver under 100 N m (issue 9: about 0.44 s)
 
-    for key, name in (("mpc", "mpc.csv"), ("lq", "lq.csv")):
-        m = section5[key]["metrics"]
+    for label, name in SECTION5_FILES.items():
+        m = runs[label]["metrics"]
         table = np.loadtxt(reproduced / name, delimiter=",", skiprows=1)
         t, q, v = table[:, 0], table[:, 1:3], table[:, 3:5]
         tau, q_ref = table[:, 5:7], table[:, 7:9]
@@ -178,7 +183,10 @@ def test_reproduce_metrics_agree_with_the_csvs(reproduced):
         )
         for j in range(2):
             lo, hi = _settling_bracket(t, e[:, j], band)
-            assert lo <= m["settling_time"][j] <= hi, (key, j)
+            assert lo <= m["settling_time"][j] <= hi, (label, j)
+        assert runs[label]["settling_over_minimum_time"] == pytest.approx(
+            max(m["settling_time"]) / t_min, rel=1e-12
+        )
         for metric, integrand in (
             ("iae", np.abs(e)),
             ("ise", e**2),
@@ -187,14 +195,18 @@ def test_reproduce_metrics_agree_with_the_csvs(reproduced):
         ):
             dt = np.diff(t)[:, None]
             integral = (0.5 * (integrand[1:] + integrand[:-1]) * dt).sum(axis=0)
-            np.testing.assert_allclose(m[metric], integral, rtol=1e-9, err_msg=f"{key} {metric}")
+            np.testing.assert_allclose(m[metric], integral, rtol=1e-9, err_msg=f"{label} {metric}")
+    # Issue 9's bar, measured on the saved trajectory of the constrained MPC.
+    cmpc = np.loadtxt(reproduced / "cmpc.csv", delimiter=",", skiprows=1)
+    assert np.max(np.abs(cmpc[:, 5:7])) <= 100.0 + 1e-9
+    assert max(runs["CMPC (N = 30, |tau| <= 100)"]["metrics"]["settling_time"]) <= 0.6
 
     # Section 5's rows are those of the tables (w0 = 3.5 in Table 1, R = 1/150 in Table 2).
     (mpc_row,) = [r for r in doc["table1"] if r["w0"] == 3.5]
     (lq_row,) = [r for r in doc["table2"] if r["R"] == pytest.approx(1 / 150)]
-    for row, key in ((mpc_row, "mpc"), (lq_row, "lq")):
+    for row, key in ((mpc_row, "MPC"), (lq_row, "LQ")):
         for metric in ("tau_min", "tau_max", "settling_time", "overshoot"):
-            assert row[metric] == section5[key]["metrics"][metric], (key, metric)
+            assert row[metric] == runs[key]["metrics"][metric], (key, metric)
 
 
 def test_reproduce_replay_html_is_self_contained(reproduced):
@@ -310,7 +322,7 @@ def test_reproduce_bad_speed_writes_nothing(tmp_path, speed):
     on replay.html; the speed is now checked before any file is written. (Checked on
     write_paper_outputs directly: through the CLI it costs the 5 s simulation.)"""
     with pytest.raises(ParameterError, match="speed"):
-        write_paper_outputs(tmp_path, [], [], speed=speed)
+        write_paper_outputs(tmp_path, [], [], None, None, speed=speed)
     assert _listing(tmp_path) == []
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import math
 from pathlib import Path
@@ -44,6 +46,22 @@ def test_paper_file_gives_the_metrics_of_reproduce():
             np.testing.assert_allclose(
                 getattr(ours, key), getattr(row.metrics, key), rtol=SAME_PATH_RTOL, err_msg=key
             )
+
+
+def test_paper_file_is_the_scenario_reproduce_runs():
+    from twolink_pin.studies.paper import paper_scenario
+
+    assert load_scenario(EXAMPLES / "paper.toml").to_dict() == paper_scenario().to_dict()
+
+
+def test_constrained_mpc_of_section5_settles_within_the_issue_bar():
+    """Issue 9: both joints settle in <= 0.6 s, overshoot <= 0.05 rad, |tau| <= 100 N m."""
+    comparison = run_scenario(load_scenario(EXAMPLES / "paper.toml"))
+    run = comparison.run("cmpc")
+    assert max(run.metrics.settling_time) <= 0.6
+    assert max(run.metrics.overshoot) <= 0.05
+    assert np.max(np.abs(run.trajectory.tau)) <= 100.0 + 1e-9
+    assert run.report["stats"]["fallbacks"] == 0
 
 
 def test_mass_scale_equals_a_urdf_with_scaled_masses(tmp_path):
@@ -143,11 +161,12 @@ def test_feedforward_per_controller_overrides_the_reference():
 
 def test_metrics_csv_has_a_row_per_controller_and_joint():
     comparison = run_scenario(load_scenario(EXAMPLES / "paper.toml"))
-    lines = comparison.metrics_csv().decode().splitlines()
-    assert lines[0].startswith("controller,kind,status,joint,tau_min,tau_max")
-    assert [line.split(",")[0] for line in lines[1:]] == ["MPC", "MPC", "LQ", "LQ"]
-    tau_max = float(lines[1].split(",")[5])
-    assert tau_max == comparison.run("MPC").metrics.tau_max[0]
+    rows = list(csv.reader(io.StringIO(comparison.metrics_csv().decode())))
+    assert rows[0][:6] == ["controller", "kind", "status", "joint", "tau_min", "tau_max"]
+    cmpc = "CMPC (N = 30, |tau| <= 100)"
+    assert [r[0] for r in rows[1:]] == ["MPC", "MPC", "LQ", "LQ", cmpc, cmpc]
+    assert float(rows[1][5]) == comparison.run("MPC").metrics.tau_max[0]
+    assert float(rows[6][5]) == comparison.run("cmpc").metrics.tau_max[1]
 
 
 def test_per_joint_tuning_of_the_wrong_size_names_the_controller():

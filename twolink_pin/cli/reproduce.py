@@ -7,7 +7,7 @@ import math
 import sys
 from pathlib import Path
 
-from ..studies.paper import ZETA, RowResult, reproduce_table1, reproduce_table2
+from ..studies.paper import SECTION5_TAU_MAX, ZETA, RowResult
 from . import say_wrote
 from ._args import replay_speed
 
@@ -28,7 +28,9 @@ def add_reproduce(sub) -> None:
             "Simulate the 8 rows of Tables 1 (analytic MPC, zeta = 0.9) and 2 (LQ, Q = diag(1, 0)) "
             "with g = 10 m/s^2, q0 = (-pi/2, pi/2), q_ref = (pi/2, -pi/2), and print each metric "
             "beside the paper's value. Overshoots are printed as the paper's D (%) = 100 x "
-            "overshoot [rad]; JSON gives them in radians."
+            "overshoot [rad]; JSON gives them in radians. Then Section 5's MPC and LQ beside a "
+            "constrained receding-horizon MPC with |tau| <= 100 N m, and each one's settling "
+            "time as a ratio to the minimum-time maneuver under the same limit."
         ),
     )
     parser.add_argument("--format", choices=("table", "json"), default="table")
@@ -36,7 +38,8 @@ def add_reproduce(sub) -> None:
         "--out",
         type=Path,
         metavar="DIR",
-        help="also write Figures 3-7, mpc.csv, lq.csv, metrics.json and replay.html to DIR",
+        help="also write Figures 3-7, mpc.csv, lq.csv, cmpc.csv, metrics.json and replay.html "
+        "to DIR",
     )
     parser.add_argument(
         "--speed",
@@ -48,7 +51,7 @@ def add_reproduce(sub) -> None:
 
 
 def run(args) -> int:
-    """Simulate both tables; with ``--out``, write every file first, then print.
+    """Simulate both tables and Section 5; with ``--out``, write every file first, then print.
 
     Nothing is printed before the outputs are in place: an output error leaves
     no file behind and no tables on the screen.
@@ -57,22 +60,83 @@ def run(args) -> int:
         from ..outputs import prepare_output_dir
 
         prepare_output_dir(args.out, what="--out")
-    table1 = reproduce_table1()
-    table2 = reproduce_table2()
+    from ..studies.paper import reproduce_tables, section5_comparison
+
+    table1, table2 = reproduce_tables()
+    section5 = section5_comparison()
+    bound = section5_minimum_time()
     written = []
     if args.out is not None:
         from .paper_outputs import write_paper_outputs
 
-        written = write_paper_outputs(args.out, table1, table2, speed=args.speed)
+        written = write_paper_outputs(args.out, table1, table2, section5, bound, speed=args.speed)
     if args.format == "json":
-        doc = {"table1": [r.as_dict() for r in table1], "table2": [r.as_dict() for r in table2]}
+        doc = {
+            "table1": [r.as_dict() for r in table1],
+            "table2": [r.as_dict() for r in table2],
+            "section5": section5_dict(section5, bound),
+        }
         print(json.dumps(doc, indent=2))
     else:
         print(format_tables(table1, table2))
+        print()
+        print(format_section5(section5, bound))
     if args.out is not None:
         sys.stdout.flush()  # the tables before the note on stderr
         say_wrote(written, folder=args.out)
     return 0
+
+
+def section5_minimum_time():
+    """The minimum-time maneuver of Section 5 under the constrained MPC's budget."""
+    from ..studies.min_time import minimum_time
+    from ..studies.paper import Q0, Q_REF, paper_robot
+
+    return minimum_time(paper_robot(), Q0, Q_REF, SECTION5_TAU_MAX)
+
+
+def _settling(run) -> float | None:
+    """When both joints have settled [s] (``None`` if one never does)."""
+    times = run.metrics.settling_time
+    return None if any(t is None for t in times) else max(times)
+
+
+def section5_dict(section5, bound) -> dict:
+    """The JSON of Section 5: each run's metrics, the minimum time and each run's ratio to it."""
+    runs = []
+    for run in section5.runs:
+        doc = run.to_dict()
+        settle = _settling(run) if run.ok else None
+        doc["settling_over_minimum_time"] = None if settle is None else settle / bound.time
+        runs.append(doc)
+    return {
+        "tau_max": SECTION5_TAU_MAX,
+        "minimum_time": {"time": bound.time, "status": bound.status, "success": bound.success},
+        "runs": runs,
+    }
+
+
+def format_section5(section5, bound) -> str:
+    """Section 5's two laws beside a constrained MPC, and the minimum-time bound."""
+    lines = [
+        f"Section 5 - the paper's two laws and a constrained MPC (|tau| <= "
+        f"{SECTION5_TAU_MAX:g} N m, not in the paper)",
+        f"  minimum time under |tau| <= {SECTION5_TAU_MAX:g} N m (multiple shooting, IPOPT "
+        f"{bound.status}): {bound.time:.4f} s",
+        f"    {'controller':<30}{'t_5% [s]':>10}{'/ t_min':>9}{'D q1, q2 [rad]':>18}"
+        f"{'max|tau| [N m]':>16}",
+    ]
+    for run in section5.runs:
+        if not run.ok:
+            lines.append(f"    {run.label:<30}{run.status}: {run.reason}")
+            continue
+        settle = _settling(run)
+        over = ", ".join(f"{x:.4f}" for x in run.metrics.overshoot)
+        peak = max(abs(x) for x in (*run.metrics.tau_min, *run.metrics.tau_max))
+        ratio = "-" if settle is None else f"{settle / bound.time:.2f}"
+        shown = "never" if settle is None else f"{settle:.3f}"
+        lines.append(f"    {run.label:<30}{shown:>10}{ratio:>9}{over:>18}{peak:>16.2f}")
+    return "\n".join(lines)
 
 
 def format_tables(table1: list[RowResult], table2: list[RowResult]) -> str:

@@ -17,13 +17,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers import AnalyticMPC, ComputedTorque, LinearOuterLoop, LQRegulator
+from controllers import AnalyticMPC, LQRegulator
 
+from ..exceptions import SimulationDiverged
 from ..models.assets import PAPER_GRAVITY, load_two_link
 from ..models.robot_model import RobotModel
-from ..simulation.metrics import DEFAULT_BAND, StepMetrics, step_metrics
-from ..simulation.simulator import SimulationOptions, simulate
+from ..simulation.metrics import DEFAULT_BAND, StepMetrics
 from ..simulation.trajectory import Trajectory
+from .comparison import Comparison, Run
+from .controller_specs import CMPCSpec, ControllerSpec, LQSpec, MPCSpec
+from .runner import run_scenario
+from .scenario import ReferenceSection, RobotSection, Scenario, SimulationSection
 
 #: Initial configuration [rad] (Section 5).
 Q0: np.ndarray = np.array([-np.pi / 2, np.pi / 2])
@@ -148,60 +152,96 @@ def lq_outer_loop(R: float) -> LQRegulator:
     return LQRegulator(R)
 
 
-def run_scenario(
-    outer_loop: LinearOuterLoop,
-    robot: RobotModel | None = None,
-    options: SimulationOptions | None = None,
-    label: str = "",
-) -> Trajectory:
-    """The Section 5 maneuver under computed torque with ``outer_loop``."""
-    robot = robot or paper_robot()
-    options = options or SimulationOptions(duration=DURATION)
-    controller = ComputedTorque(robot, outer_loop)
-    return simulate(robot, controller, Q_REF, Q0, options=options, label=label)
+#: The constrained receding-horizon MPC shown beside the paper's two laws in
+#: ``reproduce``: what a real MPC does with the same 100 N m. Tuning measured on
+#: this maneuver (30 steps of 10 ms, LQ terminal cost, light velocity weights).
+SECTION5_CMPC = CMPCSpec(
+    label="CMPC (N = 30, |tau| <= 100)",
+    horizon=30,
+    dt=0.01,
+    q_weight=1.0,
+    v_weight=(0.006, 0.01),
+    a_weight=1e-6,
+    terminal="lq",
+    tau_max=100.0,
+)
+#: Section 5's comparison: MPC (w0 = 3.5) against LQ (R = 1/150), and the constrained MPC.
+SECTION5_CONTROLLERS: tuple[ControllerSpec, ...] = (
+    MPCSpec(label="MPC", w0=SECTION5_W0, zeta=ZETA),
+    LQSpec(label="LQ", R=SECTION5_R),
+    SECTION5_CMPC,
+)
+#: Torque budget of the constrained MPC and of the minimum-time bound [N m].
+SECTION5_TAU_MAX: float = 100.0
 
 
-def reproduce_table1(
-    robot: RobotModel | None = None, options: SimulationOptions | None = None
-) -> list[RowResult]:
+def paper_scenario(controllers: tuple[ControllerSpec, ...] = SECTION5_CONTROLLERS) -> Scenario:
+    """Section 5 as a scenario (``examples/scenarios/paper.toml`` loads to the same one)."""
+    return Scenario(
+        robot=RobotSection(name="two_link", gravity=PAPER_GRAVITY),
+        reference=ReferenceSection(
+            kind="step", q0=tuple(Q0.tolist()), target=tuple(Q_REF.tolist())
+        ),
+        simulation=SimulationSection(duration=DURATION, settling_band=DEFAULT_BAND),
+        controllers=tuple(controllers),
+    )
+
+
+def table1_specs() -> tuple[MPCSpec, ...]:
+    """One analytic MPC per row of Table 1 (``zeta = 0.9``)."""
+    return tuple(MPCSpec(label=f"MPC w0={row.w0:g}", w0=row.w0, zeta=ZETA) for row in TABLE1)
+
+
+def table2_specs() -> tuple[LQSpec, ...]:
+    """One LQ regulator per row of Table 2 (``Q = diag(1, 0)``)."""
+    return tuple(LQSpec(label=f"LQ R={row.R_label}", R=row.R) for row in TABLE2)
+
+
+def _row_result(
+    run: Run, paper: PaperMetrics, parameters: dict, paper_parameters: dict
+) -> RowResult:
+    if not run.ok:  # pragma: no cover - the paper's rows are stable
+        raise SimulationDiverged(float("nan"), f"{run.label}: {run.reason}")
+    k1, k2 = run.report.get("k1"), run.report.get("k2")
+    return RowResult(
+        {**parameters, "k1": float(np.mean(k1)), "k2": float(np.mean(k2))},
+        run.metrics,
+        paper,
+        run.trajectory,
+        paper_parameters,
+    )
+
+
+def reproduce_tables() -> tuple[list[RowResult], list[RowResult]]:
+    """Tables 1 and 2: the eight rows as one scenario through the common runner."""
+    comparison = run_scenario(paper_scenario(table1_specs() + table2_specs()))
+    table1 = []
+    for row, run in zip(TABLE1, comparison.runs[: len(TABLE1)], strict=True):
+        outer = run.spec.outer_loop()
+        params = {"w0": row.w0, "h": float(outer.h), "rho": float(outer.rho)}
+        table1.append(_row_result(run, row.metrics, params, {"h": row.h, "rho": row.rho}))
+    table2 = []
+    for row, run in zip(TABLE2, comparison.runs[len(TABLE1) :], strict=True):
+        table2.append(_row_result(run, row.metrics, {"R": row.R, "R_label": row.R_label}, {}))
+    return table1, table2
+
+
+def reproduce_table1() -> list[RowResult]:
     """Simulate every row of Table 1."""
-    robot = robot or paper_robot()
-    out = []
-    for row in TABLE1:
-        outer = mpc_outer_loop(row.w0)
-        traj = run_scenario(outer, robot, options, label=f"MPC w0={row.w0:g}")
-        params = {
-            "w0": row.w0,
-            "h": float(outer.h),
-            "rho": float(outer.rho),
-            "k1": float(outer.k1),
-            "k2": float(outer.k2),
-        }
-        metrics = step_metrics(traj, DEFAULT_BAND, torque_limits=robot.torque_limits)
-        out.append(RowResult(params, metrics, row.metrics, traj, {"h": row.h, "rho": row.rho}))
-    return out
+    return reproduce_tables()[0]
 
 
-def reproduce_table2(
-    robot: RobotModel | None = None, options: SimulationOptions | None = None
-) -> list[RowResult]:
+def reproduce_table2() -> list[RowResult]:
     """Simulate every row of Table 2."""
-    robot = robot or paper_robot()
-    out = []
-    for row in TABLE2:
-        outer = lq_outer_loop(row.R)
-        traj = run_scenario(outer, robot, options, label=f"LQ R={row.R_label}")
-        params = {"R": row.R, "R_label": row.R_label, "k1": float(outer.k1), "k2": float(outer.k2)}
-        metrics = step_metrics(traj, DEFAULT_BAND, torque_limits=robot.torque_limits)
-        out.append(RowResult(params, metrics, row.metrics, traj))
-    return out
+    return reproduce_tables()[1]
 
 
-def section5_trajectories(
-    robot: RobotModel | None = None, options: SimulationOptions | None = None
-) -> tuple[Trajectory, Trajectory]:
-    """The comparison of Section 5 (Figures 3-7): MPC ``w0 = 3.5`` and LQ ``R = 1/150``."""
-    robot = robot or paper_robot()
-    mpc = run_scenario(mpc_outer_loop(SECTION5_W0), robot, options, label="MPC")
-    lq = run_scenario(lq_outer_loop(SECTION5_R), robot, options, label="LQ")
-    return mpc, lq
+def section5_comparison() -> Comparison:
+    """Section 5 (Figures 3-7): MPC ``w0 = 3.5``, LQ ``R = 1/150`` and the constrained MPC."""
+    return run_scenario(paper_scenario())
+
+
+def section5_trajectories() -> tuple[Trajectory, Trajectory]:
+    """The two trajectories of the paper's Section 5: MPC ``w0 = 3.5`` and LQ ``R = 1/150``."""
+    comparison = run_scenario(paper_scenario(SECTION5_CONTROLLERS[:2]))
+    return comparison.runs[0].trajectory, comparison.runs[1].trajectory

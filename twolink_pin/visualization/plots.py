@@ -77,9 +77,12 @@ DPI: int = 120
 MIN_ZOOM_HALF_WIDTH: float = 0.01
 
 
-def _runs(mpc: Trajectory, lq: Trajectory | None) -> list[Trajectory]:
-    runs = [mpc] if lq is None else [mpc, lq]
-    for name, run in zip(("mpc", "lq"), runs, strict=False):
+def _runs(
+    mpc: Trajectory, lq: Trajectory | None, extra: Sequence[Trajectory] = ()
+) -> list[Trajectory]:
+    runs = ([mpc] if lq is None else [mpc, lq]) + list(extra)
+    names = ["mpc", "lq"][: len(runs) - len(extra)] + [f"extra[{i}]" for i in range(len(extra))]
+    for name, run in zip(names, runs, strict=True):
         if not isinstance(run, Trajectory):
             raise ParameterError(name, type(run).__name__, "a Trajectory")
         if run.n_samples == 0:
@@ -148,10 +151,12 @@ def _time_series(
     return fig
 
 
-def plot_joint_angles(mpc: Trajectory, lq: Trajectory | None = None) -> Figure:
+def plot_joint_angles(
+    mpc: Trajectory, lq: Trajectory | None = None, *, extra: Sequence[Trajectory] = ()
+) -> Figure:
     """Fig. 4: joint angles ``q_i(t)`` [rad] of both runs and the reference ``q_id``."""
     return _time_series(
-        _runs(mpc, lq),
+        _runs(mpc, lq, extra),
         lambda r: r.q,
         r"\theta",
         "rad",
@@ -160,15 +165,21 @@ def plot_joint_angles(mpc: Trajectory, lq: Trajectory | None = None) -> Figure:
     )
 
 
-def plot_torques(mpc: Trajectory, lq: Trajectory | None = None) -> Figure:
+def plot_torques(
+    mpc: Trajectory, lq: Trajectory | None = None, *, extra: Sequence[Trajectory] = ()
+) -> Figure:
     """Fig. 5: applied torques ``tau_i(t)`` [N m] of both runs."""
-    return _time_series(_runs(mpc, lq), lambda r: r.tau, r"\tau", "N m", "Fig. 5: joint torques")
+    return _time_series(
+        _runs(mpc, lq, extra), lambda r: r.tau, r"\tau", "N m", "Fig. 5: joint torques"
+    )
 
 
-def plot_synthetic_controls(mpc: Trajectory, lq: Trajectory | None = None) -> Figure:
+def plot_synthetic_controls(
+    mpc: Trajectory, lq: Trajectory | None = None, *, extra: Sequence[Trajectory] = ()
+) -> Figure:
     """Fig. 6: synthetic controls ``v_i(t)`` [rad/s^2] (Eq. 7: ``qdd = v``) of both runs."""
     return _time_series(
-        _runs(mpc, lq),
+        _runs(mpc, lq, extra),
         lambda r: r.v_cmd,
         "v",
         "rad/s$^2$",
@@ -176,9 +187,13 @@ def plot_synthetic_controls(mpc: Trajectory, lq: Trajectory | None = None) -> Fi
     )
 
 
-def plot_errors(mpc: Trajectory, lq: Trajectory | None = None) -> Figure:
+def plot_errors(
+    mpc: Trajectory, lq: Trajectory | None = None, *, extra: Sequence[Trajectory] = ()
+) -> Figure:
     """Fig. 7: tracking errors ``e_i(t) = q_id - q_i`` [rad] of both runs."""
-    return _time_series(_runs(mpc, lq), lambda r: r.error, "e", "rad", "Fig. 7: tracking errors")
+    return _time_series(
+        _runs(mpc, lq, extra), lambda r: r.error, "e", "rad", "Fig. 7: tracking errors"
+    )
 
 
 # -------------------------------------------------------------- end effector
@@ -206,7 +221,11 @@ def _zoom_half_width(points: Sequence[Array], target: Array, start: Array) -> fl
 
 
 def plot_end_effector(
-    mpc: Trajectory, lq: Trajectory | None = None, *, robot: RobotModel | None = None
+    mpc: Trajectory,
+    lq: Trajectory | None = None,
+    *,
+    robot: RobotModel | None = None,
+    extra: Sequence[Trajectory] = (),
 ) -> Figure:
     """Fig. 3: the end effector's path in the vertical x-z plane [m].
 
@@ -222,10 +241,11 @@ def plot_end_effector(
         lq: the second run (dotted), or ``None``.
         robot: the robot, for the arm poses and the target; default the bundled
             two-link arm.
+        extra: further runs drawn beside them (the constrained MPC of ``reproduce``).
     """
     from matplotlib.figure import Figure
 
-    runs = _runs(mpc, lq)
+    runs = _runs(mpc, lq, extra)
     if robot is None:
         from ..models.assets import load_two_link
 
@@ -278,14 +298,18 @@ def render_paper_figures(
     *,
     robot: RobotModel | None = None,
     dpi: int = DPI,
+    extra: Sequence[Trajectory] = (),
 ) -> dict[str, bytes]:
-    """Figures 3-7 rendered in memory: ``{file name: PNG bytes}`` (:data:`FIGURE_FILES`)."""
+    """Figures 3-7 rendered in memory: ``{file name: PNG bytes}`` (:data:`FIGURE_FILES`).
+
+    ``extra`` runs are drawn beside MPC and LQ in every figure.
+    """
     figures = (
-        lambda: plot_end_effector(mpc, lq, robot=robot),
-        lambda: plot_joint_angles(mpc, lq),
-        lambda: plot_torques(mpc, lq),
-        lambda: plot_synthetic_controls(mpc, lq),
-        lambda: plot_errors(mpc, lq),
+        lambda: plot_end_effector(mpc, lq, robot=robot, extra=extra),
+        lambda: plot_joint_angles(mpc, lq, extra=extra),
+        lambda: plot_torques(mpc, lq, extra=extra),
+        lambda: plot_synthetic_controls(mpc, lq, extra=extra),
+        lambda: plot_errors(mpc, lq, extra=extra),
     )
     out = {}
     for name, make in zip(FIGURE_FILES, figures, strict=True):
