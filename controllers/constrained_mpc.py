@@ -85,7 +85,8 @@ class ConstrainedMPCSettings:
         horizon: number of prediction steps ``N`` (integer >= 1).
         dt: prediction sample time [s] (> 0); normally the control period.
         q_weight: weight ``q_w`` of the position error [1/rad^2] (> 0).
-        v_weight: weight ``v_w`` of the velocity error [s^2/rad^2] (>= 0).
+        v_weight: weight ``v_w`` of the velocity error [s^2/rad^2] (>= 0); the default
+            0.01 damps the approach as a velocity error of 0.1 s would.
         a_weight: weight ``a_w`` of the feedback acceleration [s^4/rad^2] (> 0).
         terminal: ``"lq"`` (discrete Riccati cost-to-go) or ``None`` (``P = Q``).
         tau_max: torque limits [N m] (> 0, ``inf`` allowed), or ``None``: none.
@@ -113,7 +114,7 @@ class ConstrainedMPCSettings:
     horizon: int = 30
     dt: float = 0.01
     q_weight: PerJoint = 1.0
-    v_weight: PerJoint = 0.0
+    v_weight: PerJoint = 0.01
     a_weight: PerJoint = 1e-6
     terminal: str | None = "lq"
     tau_max: PerJoint | None = None

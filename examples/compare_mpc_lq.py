@@ -28,7 +28,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--headless", action="store_true", help="never open a window (default)")
     args = parser.parse_args(argv)
 
-    scenario = load_scenario(PAPER).replace("plant.payload", args.payload)
+    paper = load_scenario(PAPER)  # MPC, LQ and a constrained MPC: keep the paper's two
+    scenario = paper.with_controllers(paper.controllers[:2]).replace("plant.payload", args.payload)
     comparison = run_scenario(scenario)
     print(comparison.describe(), comparison.table(), sep="\n\n")
     for run in comparison.runs:

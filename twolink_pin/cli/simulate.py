@@ -8,8 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from controllers import PD, AnalyticMPC, ComputedTorque, LinearOuterLoop, LQRegulator
+from controllers import PD, AnalyticMPC, LinearOuterLoop, LQRegulator
 
+from ..exceptions import ScenarioError, TwoLinkPinError
 from ..limits import (
     check_control_periods,
     check_integration_steps,
@@ -20,12 +21,19 @@ from ..models import robots
 from ..models.assets import TWO_LINK_URDF
 from ..models.robot_model import MAX_GRAVITY, RobotModel
 from ..outputs import check_output_path, write_outputs
-from ..simulation.metrics import DEFAULT_BAND, StepMetrics, metrics_table, step_metrics
-from ..simulation.simulator import SimulationOptions, simulate
+from ..simulation.metrics import DEFAULT_BAND, StepMetrics, metrics_table
+from ..simulation.simulator import SimulationOptions
 from ..simulation.trajectory import Trajectory
 from ..studies.paper import SECTION5_R, SECTION5_W0, ZETA
+from ..studies.runner import build_controller, options_for, prepare, run_controller
 from . import say_wrote
 from ._args import UsageError, flags, number, number_in, one_or_list, positive
+from .scenario_args import (
+    add_plant_arguments,
+    add_reference_arguments,
+    as_usage_error,
+    scenario_from_args,
+)
 
 #: Default duration of ``simulate`` [s].
 DEFAULT_DURATION = 10.0
@@ -60,7 +68,9 @@ def add_simulate(sub) -> None:
         help="simulate one closed-loop run and print its metrics",
         description=(
             "Computed torque tau = M(q) v + C(q, qd) + G(q) around an outer loop: "
-            "mpc (analytic MPC, Eqs. 15-26), lq (LQ regulator, Eqs. 29-37) or pd (Eq. 11). "
+            "mpc (analytic MPC, Eqs. 15-26), lq (LQ regulator, Eqs. 29-37) or pd (Eq. 11); "
+            "or cmpc, a receding-horizon MPC that keeps |tau| within --tau-max through a QP. "
+            "The plant flags make the simulated robot differ from the controller's model. "
             "Gains and tunings take one value for all joints or one per joint. "
             "Defaults: the bundled two-link arm, the paper's q0 and q_ref, mpc with "
             f"w0 = {SECTION5_W0:g}, zeta = {ZETA:g}; lq with R = 1/150; "
@@ -71,7 +81,7 @@ def add_simulate(sub) -> None:
             "for a continuous joint) or, for continuous joints, the whole configuration vector."
         ),
     )
-    parser.add_argument("--controller", choices=("mpc", "lq", "pd"), default="mpc")
+    parser.add_argument("--controller", choices=("mpc", "lq", "pd", "cmpc"), default="mpc")
     tune = parser.add_argument_group("tuning")
     tune.add_argument("--w0", type=number, nargs="+", help="natural frequency [rad/s] (mpc, pd)")
     tune.add_argument("--zeta", type=number, nargs="+", help="damping [-] (mpc: > sqrt(2)/2; pd)")
@@ -80,6 +90,19 @@ def add_simulate(sub) -> None:
     tune.add_argument("--R", type=number, nargs="+", help="LQ control weight (e.g. 1/150)")
     tune.add_argument("--kp", type=number, nargs="+", help="PD position gain k1 [1/s^2]")
     tune.add_argument("--kd", type=number, nargs="+", help="PD velocity gain k2 [1/s]")
+    cmpc = parser.add_argument_group("constrained MPC (--controller cmpc)")
+    cmpc.add_argument(
+        "--tau-max", type=positive, nargs="+", metavar="NM",
+        help="torque limits of the QP [N m] (default: the URDF's effort limits)",
+    )  # fmt: skip
+    cmpc.add_argument("--horizon", type=int, metavar="N", help="prediction steps (default 30)")
+    cmpc.add_argument(
+        "--mpc-dt", type=positive, metavar="S", help="prediction step [s] (default 0.01)"
+    )
+    cmpc.add_argument("--q-weight", type=positive, nargs="+", metavar="W", help="[1/rad^2]")
+    cmpc.add_argument("--v-weight", type=number, nargs="+", metavar="W", help="[s^2/rad^2]")
+    cmpc.add_argument("--a-weight", type=positive, nargs="+", metavar="W", help="[s^4/rad^2]")
+    cmpc.add_argument("--solver", choices=("proxsuite", "osqp"), help="QP solver")
     robot = parser.add_argument_group("robot")
     robot.add_argument(
         "--robot",
@@ -128,6 +151,9 @@ def add_simulate(sub) -> None:
     run.add_argument(
         "--settling-band", type=number, default=DEFAULT_BAND, help="[rad] (default 0.05)"
     )
+    add_plant_arguments(parser)
+    add_reference_arguments(parser)
+    run = parser.add_argument_group("output")
     run.add_argument("--format", choices=("table", "json"), default="table")
     run.add_argument(
         "--save", type=Path, metavar="FILE", help="write the trajectory (.csv or .npz)"
@@ -150,49 +176,52 @@ def _run_simulate(args) -> int:
     if args.html is not None:
         check_output_path(args.html, suffixes=(".html", ".htm"), inputs=inputs, what="--html")
     robot = load_robot(args)
-    outer = build_outer_loop(args)
+    outer = None if args.controller == "cmpc" else build_outer_loop(args)
     check_tuning(args, robot)
     spec = robot_spec_of(args)
     if args.q0 is not None:
-        q0 = robot.configuration(args.q0, "q0")
-    else:
-        q0 = robots.default_q0(spec, robot) if spec is not None else default_q0(robot)
+        robot.configuration(args.q0, "q0")
     if args.qref is not None:
-        q_ref = robot.configuration(args.qref, "q_ref")
-    else:
-        q_ref = (
-            robots.default_qref(spec, robot, q0) if spec is not None else default_qref(robot, q0)
-        )
+        robot.configuration(args.qref, "q_ref")
     if args.output_step is not None:
         output_dt = args.output_step
     else:  # one sample per millisecond, or two samples for runs shorter than that
         output_dt = min(DEFAULT_OUTPUT_DT, args.duration) if args.duration > 0 else 1.0
+    args.output_step = output_dt
     # Refuse before allocating: the samples and the --save file in memory, the ZOH periods.
     suffix = args.save.suffix.lower() if args.save is not None else None
     check_sample_memory(
         args.duration, output_dt, robot.nq, robot.nv, file_suffix=suffix,
         duration_name="--duration", step_name="--output-step",
     )  # fmt: skip
-    if args.control_rate is not None and args.duration > 0:
+    rate = args.control_rate
+    if rate is None and outer is None:  # the constrained MPC runs at 1 / --mpc-dt
+        rate = 1.0 / (args.mpc_dt or 0.01)
+    if rate is not None and args.duration > 0:
         check_control_periods(
-            args.duration, args.control_rate, rate_name="--control-rate", duration_name="--duration"
+            args.duration, rate, rate_name="--control-rate", duration_name="--duration"
         )
-    elif args.duration > 0:  # continuous control: the integrator's steps
+    elif args.duration > 0 and outer is not None:  # continuous control: the integrator's steps
         tuning = [f"--{n}" for n in ("w0", "zeta", "h", "rho", "R", "kp", "kd") if getattr(args, n)]
         check_integration_steps(
             args.duration, fastest_pole(*outer.gains(robot.nv)), duration_name="--duration",
             tuning=", ".join(tuning) or "the tuning",
         )  # fmt: skip
-    options = SimulationOptions(
-        duration=args.duration,
-        output_dt=output_dt,
-        control_rate=args.control_rate,
-        torque_limits=saturation_limits(args, robot),
-    )
-    controller = ComputedTorque(robot, outer)
-    traj = simulate(robot, controller, q_ref, q0, options=options)
-    metrics = step_metrics(traj, band=args.settling_band, torque_limits=robot.torque_limits)
-    report = controller_report(args.controller, outer, robot.nv)
+    saturation_limits(args, robot)  # --saturate on a robot without effort limits
+    del spec
+    # The same scenario a TOML file would give, through the same runner as compare,
+    # reproduce and sweep.
+    scenario = scenario_from_args(args, controller_entry(args, outer))
+    try:
+        prepared = prepare(scenario)
+        run = run_controller(prepared, scenario.controllers[0])
+    except ScenarioError as error:
+        raise as_usage_error(error) from None
+    if not run.ok:
+        raise SimulationFailed(run.reason)
+    traj, metrics = run.trajectory, run.metrics
+    options = options_for(prepared, build_controller(prepared, scenario.controllers[0]))
+    report = controller_report(args.controller, outer, robot.nv) if outer else run.report
     # Every output is made in memory first, then written all or nothing
     # (outputs.write_outputs), and only then is anything printed.
     outputs: list[tuple[Path, bytes]] = []
@@ -211,7 +240,8 @@ def _run_simulate(args) -> int:
         }
         print(json.dumps(doc, indent=2))
     else:
-        print(format_run(robot, report, metrics, traj, options, robot_label(args, robot)))
+        plant = _plant_line(prepared)
+        print(format_run(robot, report, metrics, traj, options, robot_label(args, robot), plant))
     if written:
         sys.stdout.flush()  # the results before the note on stderr
         say_wrote(written)
@@ -219,6 +249,30 @@ def _run_simulate(args) -> int:
 
 
 # ----------------------------------------------------------------- building
+class SimulationFailed(TwoLinkPinError):
+    """The closed loop diverged (the message says when and why)."""
+
+
+def controller_entry(args, outer: LinearOuterLoop | None) -> dict:
+    """The ``[[controllers]]`` entry of the flags (label: the controller's own)."""
+    entry: dict = {"kind": args.controller}
+    if outer is None:
+        names = (
+            ("tau_max", "tau_max"), ("horizon", "horizon"), ("mpc_dt", "dt"),
+            ("q_weight", "q_weight"), ("v_weight", "v_weight"), ("a_weight", "a_weight"),
+            ("solver", "solver"),
+        )  # fmt: skip
+    else:
+        names = tuple((n, n) for n in ("w0", "zeta", "h", "rho", "R", "kp", "kd"))
+    for flag, key in names:
+        value = getattr(args, flag, None)
+        if value is not None:
+            entry[key] = value[0] if isinstance(value, list) and len(value) == 1 else value
+    if outer is not None:
+        entry["label"] = outer.label
+    return entry
+
+
 def load_robot(args) -> RobotModel:
     """The robot of ``--robot`` or ``--urdf`` (default: the bundled arm).
 
@@ -409,9 +463,17 @@ def format_run(
     traj: Trajectory,
     options: SimulationOptions,
     name: str | None = None,
+    comparison_line: str = "",
 ) -> str:
-    """Human-readable summary of one run (``name``: the robot as typed, default its URDF name)."""
-    params = "  ".join(f"{k} = {_fmt_list(v)}" for k, v in report.items() if k != "name")
+    """Human-readable summary of one run (``name``: the robot as typed, default its URDF name).
+
+    ``comparison_line``: the plant and reference, when they are not the model and a step.
+    """
+    shown = {
+        k: v for k, v in report.items()
+        if k not in ("name", "stats") and _is_number_or_list(v)
+    }  # fmt: skip
+    params = "  ".join(f"{k} = {_fmt_list(v)}" for k, v in shown.items())
     rate = "continuous" if options.control_rate is None else f"{options.control_rate:g} Hz (ZOH)"
     lines = [
         f"robot: {name or robot.name} ({robot.urdf_path}), {robot.nv} joints, "
@@ -420,12 +482,42 @@ def format_run(
         f"run: {options.duration:g} s, control {rate}, "
         f"q0 = {_fmt_list(robot.joint_values(traj.q[0]).tolist())}, "
         f"q_ref = {_fmt_list(robot.joint_values(traj.q_ref[0]).tolist())}",
-        "",
     ]
+    if comparison_line:
+        lines.append(comparison_line)
+    stats = report.get("stats")
+    if isinstance(stats, dict):
+        lines.append(
+            f"QP: {stats.get('steps')} steps, {stats.get('fallbacks')} fallbacks to the saturated "
+            f"analytic law, median solve {1e3 * (stats.get('median_solve_time') or 0):.3f} ms"
+        )
+    lines.append("")
     lines += metrics_table(m, traj.joint_names).splitlines()
     if options.torque_limits is not None:
         lines.append("applied torques clipped to the URDF effort limits (--saturate)")
     return "\n".join(lines)
+
+
+def _plant_line(prepared) -> str:
+    """``plant: payload 0.5 kg, ...; reference: sine ...`` when not the model and a step."""
+    from ..studies.comparison import Comparison
+
+    first, second = Comparison(prepared.scenario, prepared, ()).describe().splitlines()
+    plant = first.split("; plant: ", 1)[1]
+    if plant == "the model" and prepared.scenario.reference.kind == "step":
+        if prepared.scenario.reference.feedforward:
+            return ""
+    return f"plant: {plant}; reference: {second.split(',', 1)[0].removeprefix('reference ')}"
+
+
+def _is_number_or_list(value) -> bool:
+    if isinstance(value, bool):
+        return False
+    if isinstance(value, (int, float)):
+        return True
+    return isinstance(value, (list, tuple)) and all(
+        isinstance(x, (int, float)) and not isinstance(x, bool) for x in value
+    )
 
 
 def _fmt_list(values) -> str:

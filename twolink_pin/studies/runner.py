@@ -316,7 +316,7 @@ def prepare(scenario: Scenario) -> Prepared:
     sim = scenario.simulation
     options = SimulationOptions(
         duration=sim.duration,
-        output_dt=min(sim.output_dt, sim.duration),
+        output_dt=sim.output_dt,
         control_rate=sim.control_rate if sim.control_rate > 0 else None,
         torque_limits=limits,
         integrator=IntegratorSettings(rtol=sim.rtol, atol=sim.atol),

@@ -425,11 +425,19 @@ def _reference(t: dict, w: Where) -> ReferenceSection:
 
 def _simulation(t: dict, w: Where) -> SimulationSection:
     f.check_keys(t, ("duration", "control_rate", "settling_band", "output_dt", "rtol", "atol"), w)
+    duration = f.number(t, "duration", w, 10.0, above=0.0, maximum=1e5)
+    output_dt = f.number(t, "output_dt", w, None, above=0.0, maximum=1e3)
+    if output_dt is None:  # 1 ms, or two samples for runs shorter than that
+        output_dt = min(1e-3, duration)
+    elif output_dt > duration:
+        raise w.child("output_dt").error(
+            f"expected at most the duration ({duration:g} s), got {output_dt:g}"
+        )
     return SimulationSection(
-        duration=f.number(t, "duration", w, 10.0, above=0.0, maximum=1e5),
+        duration=duration,
         control_rate=f.number(t, "control_rate", w, 0.0, minimum=0.0, maximum=1e6),
         settling_band=f.number(t, "settling_band", w, 0.05, above=0.0, maximum=1e3),
-        output_dt=f.number(t, "output_dt", w, 1e-3, above=0.0, maximum=1e3),
+        output_dt=output_dt,
         rtol=f.number(t, "rtol", w, 1e-6, above=0.0, maximum=1.0),
         atol=f.number(t, "atol", w, 1e-6, above=0.0, maximum=1.0),
     )

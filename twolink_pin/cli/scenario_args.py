@@ -1,0 +1,179 @@
+"""``simulate``'s flags as a scenario: one code path for the command line and scenario files.
+
+:func:`add_plant_arguments` and :func:`add_reference_arguments` add the flags of
+a plant that differs from the model and of moving references;
+:func:`scenario_from_args` turns all of ``simulate``'s flags into the same
+:class:`~twolink_pin.studies.scenario.Scenario` a TOML file would give, so that
+the run goes through :func:`twolink_pin.studies.runner.run_scenario`. Errors
+on a key of the scenario are reported with the flag the user typed
+(``controllers[0].R`` -> ``--R``).
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from ..exceptions import ScenarioError
+from ..studies.scenario import REFERENCE_KINDS, Scenario, scenario_from_dict
+from ._args import UsageError, number, positive
+
+#: Scenario keys as ``simulate``'s flags (for error messages).
+KEY_FLAGS: dict[str, str] = {
+    "robot.gravity": "--gravity",
+    "robot.ee_frame": "--ee-frame",
+    "plant.urdf": "--plant-urdf",
+    "plant.payload": "--payload",
+    "plant.mass_scale": "--mass-scale",
+    "plant.friction.viscous": "--friction-viscous",
+    "plant.friction.coulomb": "--friction-coulomb",
+    "plant.noise.q_std": "--noise-q-std",
+    "plant.noise.v_std": "--noise-v-std",
+    "plant.noise.seed": "--seed",
+    "plant.noise.rate": "--noise-rate",
+    "plant.torque_limit": "--saturate",
+    "reference.kind": "--reference",
+    "reference.q0": "--q0",
+    "reference.target": "--qref",
+    "reference.velocity": "--ref-velocity",
+    "reference.amplitude": "--ref-amplitude",
+    "reference.frequency": "--ref-frequency",
+    "reference.duration": "--ref-duration",
+    "simulation.duration": "--duration",
+    "simulation.control_rate": "--control-rate",
+    "simulation.settling_band": "--settling-band",
+    "simulation.output_dt": "--output-step",
+}
+#: Controller keys as flags (``controllers[0].w0`` -> ``--w0``).
+CONTROLLER_FLAGS: dict[str, str] = {
+    "w0": "--w0", "zeta": "--zeta", "h": "--h", "rho": "--rho", "R": "--R", "kp": "--kp",
+    "kd": "--kd", "horizon": "--horizon", "dt": "--mpc-dt", "tau_max": "--tau-max",
+    "q_weight": "--q-weight", "v_weight": "--v-weight", "a_weight": "--a-weight",
+    "solver": "--solver",
+}  # fmt: skip
+
+
+def add_plant_arguments(parser) -> None:
+    """Flags of a plant that differs from the controller's model (never seen by the controller)."""
+    plant = parser.add_argument_group("plant (what is simulated, unknown to the controller)")
+    plant.add_argument(
+        "--plant-urdf", type=Path, metavar="PATH",
+        help="integrate this URDF (same joints) instead of the controller's model",
+    )  # fmt: skip
+    plant.add_argument("--payload", type=number, metavar="KG", help="kg at the end effector")
+    plant.add_argument(
+        "--mass-scale", type=positive, metavar="S", help="every body's mass and inertia x S"
+    )
+    plant.add_argument(
+        "--friction-viscous", type=number, nargs="+", metavar="B",
+        help="viscous friction [N m s/rad], one value or one per joint",
+    )  # fmt: skip
+    plant.add_argument(
+        "--friction-coulomb", type=number, nargs="+", metavar="TC",
+        help="Coulomb (stick-slip) friction [N m], one value or one per joint",
+    )  # fmt: skip
+    plant.add_argument("--noise-q-std", type=number, metavar="S", help="position noise [rad]")
+    plant.add_argument("--noise-v-std", type=number, metavar="S", help="velocity noise [rad/s]")
+    plant.add_argument("--seed", type=int, metavar="N", help="seed of the noise (default 0)")
+
+
+def add_reference_arguments(parser) -> None:
+    """Flags of the reference: a step (default), a ramp, a sine or a quintic."""
+    ref = parser.add_argument_group("reference")
+    ref.add_argument(
+        "--reference", choices=REFERENCE_KINDS, default="step",
+        help="step: q_d = qref; ramp: qref + V t; sine: qref + A sin(2 pi F t); "
+        "quintic: q0 -> qref in T s",
+    )  # fmt: skip
+    ref.add_argument("--ref-velocity", type=number, nargs="+", metavar="V", help="ramp [rad/s]")
+    ref.add_argument("--ref-amplitude", type=number, nargs="+", metavar="A", help="sine [rad]")
+    ref.add_argument("--ref-frequency", type=number, metavar="F", help="sine [Hz]")
+    ref.add_argument("--ref-duration", type=number, metavar="T", help="quintic [s]")
+    ref.add_argument(
+        "--no-feedforward", action="store_true",
+        help="ignore the reference's velocity and acceleration (v = k1 e - k2 qd)",
+    )  # fmt: skip
+
+
+def _value(values):
+    """A scalar for one value, else the list."""
+    if values is None:
+        return None
+    if isinstance(values, list):
+        return values[0] if len(values) == 1 else list(values)
+    return values
+
+
+def _put(table: dict, key: str, value) -> None:
+    if value is not None:
+        table[key] = value
+
+
+def scenario_dict(args, controller: dict) -> dict:
+    """The scenario tables of ``simulate``'s flags (``controller``: one controllers entry)."""
+    robot: dict = {"gravity": args.gravity}
+    if getattr(args, "robot", None) is not None:
+        robot["name"] = args.robot
+    if getattr(args, "urdf", None) is not None:
+        robot["urdf"] = str(args.urdf)
+    _put(robot, "package_dirs", [str(p) for p in args.package_dir] if args.package_dir else None)
+    _put(robot, "lock", list(args.lock) if args.lock else None)
+    _put(robot, "ee_frame", args.ee_frame)
+    plant: dict = {}
+    _put(plant, "urdf", str(args.plant_urdf) if args.plant_urdf is not None else None)
+    _put(plant, "payload", args.payload)
+    _put(plant, "mass_scale", args.mass_scale)
+    friction: dict = {}
+    _put(friction, "viscous", _value(args.friction_viscous))
+    _put(friction, "coulomb", _value(args.friction_coulomb))
+    _put(plant, "friction", friction or None)
+    noise: dict = {}
+    _put(noise, "q_std", args.noise_q_std)
+    _put(noise, "v_std", args.noise_v_std)
+    _put(noise, "seed", args.seed)
+    _put(plant, "noise", noise or None)
+    if getattr(args, "saturate", False):
+        plant["torque_limit"] = "urdf"
+    reference: dict = {"kind": args.reference, "feedforward": not args.no_feedforward}
+    _put(reference, "q0", list(args.q0) if args.q0 is not None else None)
+    _put(reference, "target", list(args.qref) if args.qref is not None else None)
+    _put(reference, "velocity", _value(args.ref_velocity))
+    _put(reference, "amplitude", _value(args.ref_amplitude))
+    _put(reference, "frequency", args.ref_frequency)
+    _put(reference, "duration", args.ref_duration)
+    simulation: dict = {"duration": args.duration, "settling_band": args.settling_band}
+    _put(simulation, "control_rate", args.control_rate)
+    _put(simulation, "output_dt", getattr(args, "output_step", None))
+    return {
+        "robot": robot,
+        "plant": plant,
+        "reference": reference,
+        "simulation": simulation,
+        "controllers": [controller],
+    }
+
+
+def flag_of(key: str) -> str:
+    """The flag of a scenario key (``controllers[0].R`` -> ``--R``), else the key itself."""
+    if key in KEY_FLAGS:
+        return KEY_FLAGS[key]
+    match = re.fullmatch(r"controllers\[\d+\]\.(\w+)(\[\d+\])?", key)
+    if match and match.group(1) in CONTROLLER_FLAGS:
+        return CONTROLLER_FLAGS[match.group(1)]
+    head = re.sub(r"\[\d+\]$", "", key)
+    return KEY_FLAGS.get(head, key)
+
+
+def as_usage_error(error: ScenarioError) -> UsageError:
+    """A scenario error, reworded with the flag the user typed."""
+    flag = flag_of(error.key) if error.key else ""
+    where = f"{flag}: " if flag else ""
+    return UsageError(f"{where}{error.reason}")
+
+
+def scenario_from_args(args, controller: dict) -> Scenario:
+    """``simulate``'s flags as a validated scenario (errors name the flags)."""
+    try:
+        return scenario_from_dict(scenario_dict(args, controller))
+    except ScenarioError as error:
+        raise as_usage_error(error) from None
