@@ -80,3 +80,13 @@ def test_imports_only_go_down(path):
 def test_controllers_never_import_pinocchio_or_twolink_pin(path):
     for target in imported(path):
         assert not target.startswith(("pinocchio", "twolink_pin")), (path.name, target)
+
+
+@pytest.mark.parametrize("package", ["twolink_pin", "controllers"])
+def test_public_names_resolve_once(package):
+    import importlib
+
+    module = importlib.import_module(package)
+    assert len(set(module.__all__)) == len(module.__all__)
+    for name in module.__all__:
+        assert getattr(module, name) is not None, name
