@@ -143,8 +143,9 @@ def integrate_interval(
     """
     nv = v0.shape[0]
     rtol, atol, bound = settings.rtol, settings.atol, settings.bound
+    max_step = settings.max_step
     h = settings.first_step if h is None else h
-    h = min(h, settings.max_step, t1 - t0)
+    h = min(h, max_step, t1 - t0)
     counters = counters if counters is not None else IntegrationCounters()
     t, q, v = float(t0), np.asarray(q0, dtype=float), np.asarray(v0, dtype=float)
     # Accepted steps, kept for the dense output evaluated once at the end.
@@ -155,64 +156,100 @@ def integrate_interval(
     stages: list[Matrix] = []
     # K holds the 7 stage derivatives (v, a) and, in row 7, the step's start x0,
     # so that every stage value is one product: x_i = [h a_i1 .. h a_ii, 1] @ K.
+    # The row views below are made once: writing through them is the cheapest
+    # numpy assignment (a numpy call on a 4-vector costs about as much as a
+    # Pinocchio call, so the loop keeps them few).
     K = np.zeros((8, 2 * nv))
+    K_dq = [K[j, :nv] for j in range(8)]
+    K_a = [K[j, nv:] for j in range(8)]
+    K0, K6, K7 = K[0], K[6], K[7]
+    # The step's coefficients h _STEP + _START, written in place: rows 0-4 give
+    # the stage values x_2..x_6, row 5 the 5th-order solution x1.
+    M = _START.copy()
+    m1, m2, m3, m4, m5, m6 = M
+    M_step = M[:, :7]
+    A_step = _STEP[:, :7]
     # Ordinary joints: x = (q, v). Manifold: x = (dq, v) around the step's start q.
     x0 = np.concatenate([q if euclidean else np.zeros(nv), v])
-    K[0, :nv], K[0, nv:] = v, accel(t, q, v)
-    K[7] = x0
+    K_dq[0][...] = v
+    K_a[0][...] = accel(t, q, v)
+    K7[...] = x0
     counters.evaluations += 1
+    evaluations = steps = rejected = 0
     eps = 1e-12 * max(1.0, abs(t1))
     h_min = eps
-    C = _C.tolist()
+    c1, c2, c3, c4, c5 = _C[1:].tolist()
     n2 = 2 * nv
     # Error scale per component: positions on a manifold are scaled by 1 rad.
     scaled = [euclidean or k >= nv for k in range(n2)]
-    while t1 - t > eps:
-        if t + h > t1 - eps:
-            h = t1 - t
-        M = h * _STEP + _START  # (6, 8): stages 2..6 and the 5th-order solution
-        for i in range(5):
-            xi = M[i] @ K
-            K[i + 1, :nv] = vi = xi[nv:]
-            qi = xi[:nv] if euclidean else integrate(q, xi[:nv])
-            K[i + 1, nv:] = accel(t + C[i + 1] * h, qi, vi)
-        x1 = M[5] @ K
-        K[6, :nv] = v1 = x1[nv:]
-        q1 = x1[:nv] if euclidean else integrate(q, x1[:nv])
-        K[6, nv:] = accel(t + h, q1, v1)
-        counters.evaluations += 6
-        # Scaled RMS of the error estimate, in plain floats (n2 is small).
-        est, a0, a1 = (_E8 @ K).tolist(), x0.tolist(), x1.tolist()
-        total = 0.0
-        for k in range(n2):
-            mag = max(abs(a0[k]), abs(a1[k])) if scaled[k] else 1.0
-            r = est[k] * h / (atol + rtol * mag)
-            total += r * r
-        err = math.sqrt(total / n2) if math.isfinite(total) else math.inf
-        if err <= 1.0:
-            # NaN fails every comparison, so this also catches a non-finite state.
-            if not all(abs(x) <= bound for x in a1):
-                raise SimulationDiverged(t + h, _divergence_reason(x1, nv, bound, euclidean))
-            starts.append(t)
-            sizes.append(h)
-            configs.append(q)
-            states.append(x0)
-            stages.append(K[:7].copy())
-            t, q = t + h, q1
-            if euclidean:
-                x0 = x1
+    all_scaled = all(scaled)
+    error_row = _E8
+    try:
+        while t1 - t > eps:
+            if t + h > t1 - eps:
+                h = t1 - t
+            np.multiply(A_step, h, out=M_step)
+            x = m1.dot(K)
+            K_dq[1][...] = vi = x[nv:]
+            K_a[1][...] = accel(t + c1 * h, x[:nv] if euclidean else integrate(q, x[:nv]), vi)
+            x = m2.dot(K)
+            K_dq[2][...] = vi = x[nv:]
+            K_a[2][...] = accel(t + c2 * h, x[:nv] if euclidean else integrate(q, x[:nv]), vi)
+            x = m3.dot(K)
+            K_dq[3][...] = vi = x[nv:]
+            K_a[3][...] = accel(t + c3 * h, x[:nv] if euclidean else integrate(q, x[:nv]), vi)
+            x = m4.dot(K)
+            K_dq[4][...] = vi = x[nv:]
+            K_a[4][...] = accel(t + c4 * h, x[:nv] if euclidean else integrate(q, x[:nv]), vi)
+            x = m5.dot(K)
+            K_dq[5][...] = vi = x[nv:]
+            K_a[5][...] = accel(t + c5 * h, x[:nv] if euclidean else integrate(q, x[:nv]), vi)
+            x1 = m6.dot(K)
+            K_dq[6][...] = v1 = x1[nv:]
+            q1 = x1[:nv] if euclidean else integrate(q, x1[:nv])
+            K_a[6][...] = accel(t + h, q1, v1)
+            evaluations += 6
+            # Scaled RMS of the error estimate, in plain floats (n2 is small).
+            est, a0, a1 = error_row.dot(K).tolist(), x0.tolist(), x1.tolist()
+            total = 0.0
+            if all_scaled:
+                for e_k, p_k, r_k in zip(est, a0, a1):
+                    r = e_k * h / (atol + rtol * max(abs(p_k), abs(r_k)))
+                    total += r * r
             else:
-                x0 = np.zeros(n2)
-                x0[nv:] = v1
-            K[0] = K[6]
-            K[7] = x0
-            counters.steps += 1
-            h = min(h * (5.0 if err == 0.0 else min(5.0, 0.9 * err**-0.2)), settings.max_step)
-        else:
-            counters.rejected += 1
-            h = h * max(0.2, 0.9 * err**-0.2) if math.isfinite(err) else h * 0.2
-            if h < h_min:
-                raise SimulationDiverged(t, f"the step size fell below {h_min:.1e} s")
+                for k in range(n2):
+                    mag = max(abs(a0[k]), abs(a1[k])) if scaled[k] else 1.0
+                    r = est[k] * h / (atol + rtol * mag)
+                    total += r * r
+            err = math.sqrt(total / n2) if math.isfinite(total) else math.inf
+            if err <= 1.0:
+                # NaN fails every comparison, so this also catches a non-finite state.
+                if not all(abs(x) <= bound for x in a1):
+                    raise SimulationDiverged(t + h, _divergence_reason(x1, nv, bound, euclidean))
+                starts.append(t)
+                sizes.append(h)
+                configs.append(q)
+                states.append(x0)
+                stages.append(K[:7].copy())
+                t, q = t + h, q1
+                if euclidean:
+                    x0 = x1
+                else:
+                    x0 = np.zeros(n2)
+                    x0[nv:] = v1
+                K0[...] = K6
+                K7[...] = x0
+                steps += 1
+                h = min(h * (5.0 if err == 0.0 else min(5.0, 0.9 * err**-0.2)), max_step)
+            else:
+                rejected += 1
+                h = h * max(0.2, 0.9 * err**-0.2) if math.isfinite(err) else h * 0.2
+                if h < h_min:
+                    raise SimulationDiverged(t, f"the step size fell below {h_min:.1e} s")
+    finally:
+        counters.steps += steps
+        counters.rejected += rejected
+        counters.evaluations += evaluations
     Q, V = _dense_output(
         np.asarray(t_out, dtype=float), starts, sizes, configs, states, stages,
         q, x0, integrate, euclidean, integrate_many,
@@ -233,19 +270,35 @@ def _dense_output(
     euclidean: bool,
     integrate_many: Callable[[Matrix, Matrix], Matrix] | None = None,
 ) -> tuple[Matrix, Matrix]:
-    """Evaluate the continuous extension of the accepted steps at ``t_out`` (vectorized)."""
+    """Evaluate the continuous extension of the accepted steps at ``t_out``.
+
+    ``t_out`` is increasing, so the samples of each step are one slice: the
+    weights of the extension are computed for all samples at once and each
+    step's slice is one product with its stages.
+    """
     nv = x_end.shape[0] // 2
-    if not starts or len(t_out) == 0:
-        n = len(t_out)
+    n = len(t_out)
+    if not starts or n == 0:
         return np.tile(q_end, (n, 1)), np.tile(x_end[nv:], (n, 1))
     T = np.asarray(starts)
-    H = np.asarray(sizes)
-    idx = np.clip(np.searchsorted(T, t_out, side="right") - 1, 0, len(T) - 1)
-    s = np.clip((t_out - T[idx]) / H[idx], 0.0, 1.0)
+    # Sample k belongs to the last step that starts at or before it (the first
+    # step for earlier samples): the steps' samples are the slices between cuts.
+    cuts = np.zeros(len(T) + 1, dtype=np.intp)
+    cuts[1:-1] = np.searchsorted(t_out, T[1:], side="left")
+    cuts[-1] = n
+    idx = np.repeat(np.arange(len(T)), np.diff(cuts))
+    s = (t_out - T[idx]) / np.asarray(sizes)[idx]
+    np.clip(s, 0.0, 1.0, out=s)
     powers = np.stack([s, s**2, s**3, s**4], axis=1)  # (N, 4)
     weights = powers @ _P.T  # (N, 7)
-    Ks = np.asarray(stages)[idx]  # (N, 7, 2 nv)
-    xs = np.asarray(states)[idx] + H[idx, None] * np.einsum("nk,nkd->nd", weights, Ks)
+    xs = np.empty((n, x_end.shape[0]))
+    bounds = cuts.tolist()
+    for j, (a, b) in enumerate(zip(bounds[:-1], bounds[1:])):
+        if b > a:  # x = x_j + h_j (w @ K_j), in place
+            block = xs[a:b]
+            np.dot(weights[a:b], stages[j], out=block)
+            block *= sizes[j]
+            block += states[j]
     if euclidean:
         Q = xs[:, :nv].copy()
     else:
