@@ -7,7 +7,7 @@ from numpy.typing import NDArray
 
 from .controller import Controller, ControlOutput
 from .dynamics import RobotDynamics, difference_batch, inverse_dynamics_batch
-from .outer_loop import OuterLoop
+from .outer_loop import LinearOuterLoop, OuterLoop
 from .reference import ReferenceSample
 
 Vector = NDArray[np.float64]
@@ -45,6 +45,29 @@ class ComputedTorque(Controller):
         model = self.model
         v_cmd = self.outer_loop.synthetic_control(model.difference(q, ref.q), ref.v - v, ref.a)
         return model.inverse_dynamics(q, v, v_cmd)
+
+    def pd_gains(self, nv: int) -> tuple[Vector, Vector] | None:
+        """``(k1, k2)`` [1/s^2, 1/s] for ``nv`` joints when the law is exactly
+        ``tau = ID(q, qd, a_d + k1 e + k2 de)`` (Eqs. 8 and 11), else ``None``.
+
+        That is the case for a :class:`~controllers.outer_loop.LinearOuterLoop`
+        (MPC, LQ, PD) whose synthetic control is not overridden, under this
+        class's own :meth:`torque`. A simulator may then evaluate the whole law
+        in one expression with the same arithmetic, without the calls between.
+
+        Raises:
+            DimensionError: per-joint gains of another size than ``nv``.
+        """
+        outer = type(self.outer_loop)
+        if not (
+            type(self).torque is ComputedTorque.torque
+            and isinstance(self.outer_loop, LinearOuterLoop)
+            and outer.synthetic_control is LinearOuterLoop.synthetic_control
+            and outer.gains is LinearOuterLoop.gains
+            and self.outer_loop.stateless
+        ):
+            return None
+        return self.outer_loop.gains(nv)
 
     def compute_batch(
         self,

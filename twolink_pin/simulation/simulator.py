@@ -53,6 +53,7 @@ from ..limits import (  # the resource limits (MAX_SAMPLES re-exported for old i
     check_sample_memory,
 )
 from ..models.robot_model import RobotModel
+from .closed_loop import closed_loop_acceleration
 from .integrator import IntegrationCounters, IntegratorSettings, integrate_interval
 from .plant import MeasurementNoise, Plant
 from .trajectory import Trajectory
@@ -187,15 +188,7 @@ def simulate(
             noise, noise_q, noise_v,
         )  # fmt: skip
     elif options.control_rate is None:
-        sample_ref = reference.sample
-        compute = controller.torque
-
-        def accel(t: float, q: Vector, v: Vector) -> Vector:
-            tau = compute(t, q, v, sample_ref(t))
-            if limits is not None:
-                tau = np.clip(tau, -limits, limits)
-            return forward(q, v, tau)
-
+        accel = closed_loop_acceleration(plant, forward, controller, reference, limits)
         _, _, Q, V, _ = integrate_interval(
             accel, integrate, 0.0, q0, v0, options.duration, t_out,
             options.integrator, counters, euclidean=plant.is_euclidean,

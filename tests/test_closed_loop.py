@@ -1,0 +1,137 @@
+"""The fused closed-loop acceleration against the layered calls it replaces."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controllers import (
+    PD,
+    AnalyticMPC,
+    ComputedTorque,
+    ConstantReference,
+    LinearOuterLoop,
+    LQRegulator,
+    OuterLoop,
+    SineReference,
+)
+from twolink_pin import SimulationOptions, load_robot, load_two_link, simulate
+from twolink_pin.simulation.closed_loop import _fused_computed_torque, closed_loop_acceleration
+from twolink_pin.simulation.plant import Friction, Plant
+
+
+class LayeredComputedTorque(ComputedTorque):
+    """The same law through its own ``torque`` (so the simulator cannot fuse it)."""
+
+    def torque(self, t, q, v, ref):
+        return super().torque(t, q, v, ref)
+
+
+class Doubled(LinearOuterLoop):
+    """A linear outer loop whose synthetic control is not Eq. (11)'s."""
+
+    def synthetic_control(self, e, de, a_ref):
+        return 2.0 * super().synthetic_control(e, de, a_ref)
+
+
+class Zero(OuterLoop):
+    def synthetic_control(self, e, de, a_ref):
+        return np.zeros_like(e)
+
+
+def layered(plant, forward, controller, reference, limits):
+    """What the simulator evaluated before: reference, law, clipping, forward dynamics."""
+
+    def accel(t, q, v):
+        tau = controller.torque(t, q, v, reference.sample(t))
+        if limits is not None:
+            tau = np.clip(tau, -limits, limits)
+        return forward(q, v, tau)
+
+    return accel
+
+
+def states(robot, n=50, seed=0):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        q = robot.integrate(robot.neutral(), 2.0 * rng.standard_normal(robot.nv))
+        yield float(rng.uniform(0, 5)), q, 3.0 * rng.standard_normal(robot.nv)
+
+
+@pytest.mark.parametrize(
+    "outer",
+    [AnalyticMPC.from_damping(0.9, 3.5), LQRegulator(1 / 150), PD([20.0, 30.0], [5.0, 9.0])],
+)
+@pytest.mark.parametrize("moving", [False, True])
+@pytest.mark.parametrize("limits", [None, np.array([15.0, 40.0])])
+@pytest.mark.parametrize("friction", [False, True])
+def test_fused_law_equals_the_layered_calls_bit_for_bit(outer, moving, limits, friction):
+    robot = load_two_link(gravity=10.0)
+    model = load_two_link(gravity=9.0)  # the controller's model differs from the plant
+    controller = ComputedTorque(model, outer)
+    q_ref = np.array([np.pi / 2, -np.pi / 2])
+    reference = (
+        SineReference(q_ref, amplitude=0.3, frequency=0.5) if moving else ConstantReference(q_ref)
+    )
+    forward = (
+        Plant(robot, friction=Friction(viscous=0.2)).forward_dynamics_function()
+        if friction
+        else robot.forward_dynamics
+    )
+    fused = _fused_computed_torque(robot, forward, controller, reference, limits)
+    assert fused is not None
+    want = layered(robot, forward, controller, reference, limits)
+    for t, q, v in states(robot):
+        np.testing.assert_array_equal(fused(t, q, v), want(t, q, v))
+
+
+def test_continuous_joints_use_the_tangent_error():
+    robot = load_robot("double_pendulum_continuous")
+    controller = ComputedTorque(robot, AnalyticMPC.from_damping(0.9, 3.5))
+    reference = ConstantReference(robot.configuration([2.0, -1.0]), nv=robot.nv)
+    fused = _fused_computed_torque(robot, robot.forward_dynamics, controller, reference, None)
+    assert fused is not None
+    want = layered(robot, robot.forward_dynamics, controller, reference, None)
+    for t, q, v in states(robot):
+        np.testing.assert_array_equal(fused(t, q, v), want(t, q, v))
+
+
+@pytest.mark.parametrize(
+    "controller",
+    [
+        LayeredComputedTorque(load_two_link(), AnalyticMPC.from_damping(0.9, 3.5)),
+        ComputedTorque(load_two_link(), Doubled(4.0, 3.0)),
+        ComputedTorque(load_two_link(), Zero()),
+    ],
+    ids=["own torque", "other synthetic control", "not linear"],
+)
+def test_other_laws_are_not_fused_but_evaluated_through_torque(controller):
+    robot = load_two_link()
+    reference = ConstantReference(np.array([1.0, 0.5]))
+    assert controller.pd_gains(2) is None
+    assert (
+        _fused_computed_torque(robot, robot.forward_dynamics, controller, reference, None) is None
+    )
+    accel = closed_loop_acceleration(robot, robot.forward_dynamics, controller, reference, None)
+    want = layered(robot, robot.forward_dynamics, controller, reference, None)
+    for t, q, v in states(robot, 10):
+        np.testing.assert_array_equal(accel(t, q, v), want(t, q, v))
+
+
+def test_pd_gains_are_the_outer_loops_per_joint():
+    outer = PD([20.0, 30.0], [5.0, 9.0])
+    k1, k2 = ComputedTorque(load_two_link(), outer).pd_gains(2)
+    np.testing.assert_array_equal(k1, [20.0, 30.0])
+    np.testing.assert_array_equal(k2, [5.0, 9.0])
+
+
+def test_a_fused_simulation_equals_the_layered_one():
+    """The whole run (steps, samples, torques) is the same as through the layered calls."""
+    robot = load_two_link(gravity=10.0)
+    outer = AnalyticMPC.from_damping(0.9, 3.5)
+    q0, q_ref = [-np.pi / 2, np.pi / 2], [np.pi / 2, -np.pi / 2]
+    options = SimulationOptions(duration=2.0)
+    fused = simulate(robot, ComputedTorque(robot, outer), q_ref, q0, options=options)
+    plain = simulate(robot, LayeredComputedTorque(robot, outer), q_ref, q0, options=options)
+    for name in ("q", "v", "tau", "v_cmd", "ee", "error"):
+        np.testing.assert_array_equal(getattr(fused, name), getattr(plain, name), err_msg=name)

@@ -1,0 +1,176 @@
+"""The closed-loop acceleration that the integrator evaluates at every stage.
+
+In continuous mode the simulator integrates
+
+.. math::
+
+    \\ddot q = \\mathrm{FD}_{plant}\\big(q, \\dot q,
+        \\mathrm{sat}(\\tau(t, q, \\dot q))\\big),
+
+with ``tau`` the controller's law at the reference sampled at ``t`` and
+``sat`` the optional clipping to ``[-limit, limit]`` [N m]. About 250
+evaluations make a 5-s run of the paper's maneuver, and for a two-joint arm a
+Pinocchio call costs about as much as a numpy call on a 2-vector, so the layers
+between the integrator and Pinocchio (reference sample, outer loop, argument
+checks) cost more than the dynamics.
+
+For the common case -- :class:`controllers.ComputedTorque` around a linear outer
+loop (MPC, LQ, PD: ``v = a_d + k1 e + k2 de``, Guechi et al., Eqs. 8 and 11) on
+a :class:`~twolink_pin.models.robot_model.RobotModel` -- :func:`closed_loop_acceleration`
+returns one function that calls ``pin.rnea`` (the controller's model) and
+``pin.aba`` (the plant) directly, with the arithmetic of the layered calls:
+
+- constant reference ``q_d``: ``v = k1 (q_d - q) - k2 qd`` (what
+  ``0 + k1 e + k2 (0 - qd)`` is in floating point, up to the sign of a zero);
+- moving reference: ``v = a_d + k1 (q_d (-) q) + k2 (qd_d - qd)``;
+- ``tau = RNEA(q, qd, v)``, then ``qdd = ABA(q, qd, tau)``, or the plant's own
+  forward dynamics when it has friction.
+
+Any other controller is evaluated through its :meth:`~controllers.Controller.torque`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from controllers import ConstantReference, Controller, Reference
+
+from ..models.robot_model import RobotModel
+
+Vector = NDArray[np.float64]
+Accel = Callable[[float, Vector, Vector], Vector]
+Forward = Callable[[Vector, Vector, Vector], Vector]
+
+
+def closed_loop_acceleration(
+    plant: RobotModel,
+    forward: Forward,
+    controller: Controller,
+    reference: Reference,
+    limits: Vector | None,
+) -> Accel:
+    """``a(t, q, v)`` [rad/s^2] of the plant under the controller's continuous law.
+
+    Args:
+        plant: the simulated model.
+        forward: the plant's forward dynamics ``(q, qd, tau) -> qdd`` (its ABA,
+            or the friction model's).
+        controller: a stateless controller.
+        reference: the reference, sampled at ``t``.
+        limits: actuator limits [N m] per joint, or ``None``.
+    """
+    fused = _fused_computed_torque(plant, forward, controller, reference, limits)
+    if fused is not None:
+        return fused
+    sample_ref = reference.sample
+    compute = controller.torque
+
+    def accel(t: float, q: Vector, v: Vector) -> Vector:
+        tau = compute(t, q, v, sample_ref(t))
+        if limits is not None:
+            tau = np.clip(tau, -limits, limits)
+        return forward(q, v, tau)
+
+    return accel
+
+
+def _fused_computed_torque(
+    plant: RobotModel,
+    forward: Forward,
+    controller: Controller,
+    reference: Reference,
+    limits: Vector | None,
+) -> Accel | None:
+    """The fused law of the module docstring, or ``None`` when it does not apply."""
+    model = getattr(controller, "model", None)
+    pd_gains = getattr(controller, "pd_gains", None)
+    if not (callable(pd_gains) and _plain(model)):
+        return None
+    gains = pd_gains(model.nv)
+    if gains is None:
+        return None
+    k1, k2 = gains
+    rnea, aba = pin.rnea, pin.aba
+    cm, cd = model.model, model.data
+    pm, pd = plant.model, plant.data
+    plant_aba = _plain(plant) and forward == plant.forward_dynamics
+    constant = type(reference) is ConstantReference and model.is_euclidean
+
+    if constant and limits is None and plant_aba:
+        q_ref = reference.q
+
+        def accel(t: float, q: Vector, v: Vector) -> Vector:
+            return aba(pm, pd, q, v, rnea(cm, cd, q, v, k1 * (q_ref - q) - k2 * v))
+
+        return accel
+
+    law = _law(model, reference, k1, k2, constant)
+    if limits is not None:
+        low, high = -limits, limits
+    if plant_aba and limits is None:
+
+        def accel(t: float, q: Vector, v: Vector) -> Vector:
+            return aba(pm, pd, q, v, law(t, q, v))
+
+    elif plant_aba:
+
+        def accel(t: float, q: Vector, v: Vector) -> Vector:
+            # np.clip(tau, low, high), which is this for floats (NaN included).
+            return aba(pm, pd, q, v, np.minimum(np.maximum(law(t, q, v), low), high))
+
+    elif limits is None:
+
+        def accel(t: float, q: Vector, v: Vector) -> Vector:
+            return forward(q, v, law(t, q, v))
+
+    else:
+
+        def accel(t: float, q: Vector, v: Vector) -> Vector:
+            return forward(q, v, np.minimum(np.maximum(law(t, q, v), low), high))
+
+    return accel
+
+
+def _law(
+    model: RobotModel, reference: Reference, k1: Vector, k2: Vector, constant: bool
+) -> Callable[[float, Vector, Vector], Vector]:
+    """``tau(t, q, qd)`` [N m] of computed torque around ``v = a_d + k1 e + k2 de``."""
+    rnea, cm, cd = pin.rnea, model.model, model.data
+    if constant:
+        q_ref = reference.q  # type: ignore[attr-defined]
+
+        def law(t: float, q: Vector, v: Vector) -> Vector:
+            return rnea(cm, cd, q, v, k1 * (q_ref - q) - k2 * v)
+
+        return law
+    sample_ref = reference.sample
+    if model.is_euclidean:
+
+        def law(t: float, q: Vector, v: Vector) -> Vector:
+            ref = sample_ref(t)
+            return rnea(cm, cd, q, v, ref.a + k1 * (ref.q - q) + k2 * (ref.v - v))
+
+        return law
+    difference = pin.difference
+
+    def law(t: float, q: Vector, v: Vector) -> Vector:
+        ref = sample_ref(t)
+        e = difference(cm, q, ref.q)
+        return rnea(cm, cd, q, v, ref.a + k1 * e + k2 * (ref.v - v))
+
+    return law
+
+
+def _plain(model: object) -> bool:
+    """A :class:`RobotModel` whose dynamics methods are the class's own (Pinocchio's)."""
+    cls = type(model)
+    return (
+        isinstance(model, RobotModel)
+        and cls.inverse_dynamics is RobotModel.inverse_dynamics
+        and cls.forward_dynamics is RobotModel.forward_dynamics
+        and cls.difference is RobotModel.difference
+    )
