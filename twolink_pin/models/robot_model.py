@@ -30,6 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import ParameterError, UrdfError, UrdfNotFoundError
 from ..limits import check_urdf_file
+from .batch_dynamics import BatchInverseDynamics
 from .model_loading import (
     ExtraFrame,
     add_frame,
@@ -51,6 +52,9 @@ Matrix = NDArray[np.float64]
 #: busy core spin; on a loaded 2-core machine two threads took 4.1 ms for 5001
 #: states where one took 2.3 ms.
 BATCH_THREADS: int = max(1, (os.cpu_count() or 1) // 2)
+#: Fewest states for which the vectorized RNEA is considered (below, a numpy
+#: operation costs more than Pinocchio's whole batch).
+MIN_VECTORIZED_STATES: int = 64
 #: Largest gravity accepted [m/s^2] (the Sun's surface has 274).
 MAX_GRAVITY: float = 1000.0
 
@@ -444,16 +448,39 @@ class RobotModel:
     def inverse_dynamics_batch(self, q: Matrix, v: Matrix, a: Matrix) -> Matrix:
         """Row-wise :meth:`inverse_dynamics` for ``N`` states (shape ``(N, nv)``).
 
-        One C++ call (``pin.rneaInParallel``) instead of ``N`` Python calls.
+        The same RNEA vectorized over the states
+        (:class:`~twolink_pin.models.batch_dynamics.BatchInverseDynamics`, for
+        chains of 1-DOF joints when it is expected to be faster: 5001 states of
+        the paper's arm in about 0.25 ms instead of 1.4 ms), else one C++ call
+        (``pin.rneaInParallel``) instead of ``N`` Python calls.
         """
         q = self._rows("q", q, self.nq)
         v, a = self._rows("v", v, self.nv, len(q)), self._rows("a", a, self.nv, len(q))
+        vectorized = self._vectorized_rnea(len(q))
+        if vectorized is not None:
+            return vectorized(q, v, a)
         q, v, a = (np.ascontiguousarray(x.T) for x in (q, v, a))
         if q.shape[1] == 0:
             return np.zeros((0, self.nv))
         tau = np.asarray(pin.rneaInParallel(BATCH_THREADS, self._model_pool(), q, v, a))
         # A one-joint model comes back as a vector: shape it (nv, N) before transposing.
         return tau.reshape(self.nv, q.shape[1]).T.copy()
+
+    def _vectorized_rnea(self, n: int) -> BatchInverseDynamics | None:
+        """The vectorized RNEA of this model when it pays off for ``n`` states, else ``None``.
+
+        Built on first use for the current ``self.model`` (like the model pool,
+        it reads the model's numbers then).
+        """
+        if n < MIN_VECTORIZED_STATES:
+            return None
+        cached = self.__dict__.get("_vectorized_rnea_cache")
+        if cached is None or cached[0] is not self.model:
+            model = self.model
+            impl = BatchInverseDynamics(model) if BatchInverseDynamics.supports(model) else None
+            cached = self.__dict__["_vectorized_rnea_cache"] = (model, impl)
+        impl = cached[1]
+        return impl if impl is not None and impl.pays_off(n) else None
 
     @cached_property
     def _unbounded_joints(self) -> tuple[np.ndarray, ...] | None:

@@ -1,0 +1,96 @@
+"""The vectorized RNEA against Pinocchio's own, state by state."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from twolink_pin import ParameterError, load_robot
+from twolink_pin.models.batch_dynamics import BatchInverseDynamics
+
+# The same recursion with products in another order: rounding only, relative to
+# the size of the torques (up to a few hundred N m on the arms below).
+RNEA_RTOL = 1e-12
+SAMPLES = 300
+
+
+def random_states(model, n, seed=0):
+    rng = np.random.default_rng(seed)
+    q = np.array(
+        [
+            pin.integrate(model, pin.neutral(model), 3 * rng.standard_normal(model.nv))
+            for _ in range(n)
+        ]
+    )
+    return q, 2 * rng.standard_normal((n, model.nv)), 5 * rng.standard_normal((n, model.nv))
+
+
+def pinocchio_torques(model, q, v, a):
+    data = model.createData()
+    return np.array([pin.rnea(model, data, *x) for x in zip(q, v, a)])
+
+
+def assert_matches_pinocchio(model, seed=0):
+    q, v, a = random_states(model, SAMPLES, seed)
+    want = pinocchio_torques(model, q, v, a)
+    got = BatchInverseDynamics(model)(q, v, a)
+    assert got.shape == want.shape == (SAMPLES, model.nv)
+    np.testing.assert_allclose(got, want, rtol=0, atol=RNEA_RTOL * np.abs(want).max())
+
+
+@pytest.mark.parametrize(
+    "name", ["two_link", "ur5", "panda", "z1", "double_pendulum", "double_pendulum_continuous"]
+)
+def test_registry_robots_match_pinocchio(name):
+    assert_matches_pinocchio(load_robot(name).model)
+
+
+def test_two_link_arm_is_exactly_pinocchio():
+    """Same operations in the same order on the paper's arm: identical bits."""
+    model = load_robot("two_link").model
+    q, v, a = random_states(model, SAMPLES, seed=3)
+    np.testing.assert_array_equal(
+        BatchInverseDynamics(model)(q, v, a), pinocchio_torques(model, q, v, a)
+    )
+
+
+def test_a_tree_of_unaligned_prismatic_and_continuous_joints_with_armature():
+    """Random placements, inertias, gravity with an angular part, branches, armature."""
+    model = pin.Model()
+    rng = np.random.default_rng(4)
+    axis = rng.standard_normal(3)
+    axis /= np.linalg.norm(axis)
+    joints = [
+        (0, pin.JointModelRevoluteUnaligned(axis)),
+        (1, pin.JointModelPrismaticUnaligned(np.array([0.0, 0.6, 0.8]))),
+        (2, pin.JointModelRUBY()),
+        (1, pin.JointModelPZ()),  # a second branch on joint 1
+        (4, pin.JointModelRX()),
+        (3, pin.JointModelRUBZ()),
+    ]
+    for k, (parent, joint) in enumerate(joints):
+        j = model.addJoint(parent, joint, pin.SE3.Random(), f"j{k}")
+        model.appendBodyToJoint(j, pin.Inertia.Random(), pin.SE3.Identity())
+    model.gravity = pin.Motion(rng.standard_normal(6))
+    model.armature = rng.random(model.nv)
+    assert_matches_pinocchio(model, seed=5)
+
+
+def test_zero_velocity_and_acceleration_give_gravity():
+    robot = load_robot("ur5")
+    q = random_states(robot.model, 20)[0]
+    zeros = np.zeros((20, robot.nv))
+    want = np.array([robot.gravity_torque(qi) for qi in q])
+    got = BatchInverseDynamics(robot.model)(q, zeros, zeros)
+    np.testing.assert_allclose(got, want, rtol=0, atol=RNEA_RTOL * np.abs(want).max())
+
+
+def test_other_joints_are_not_supported():
+    model = pin.Model()
+    model.addJoint(0, pin.JointModelSpherical(), pin.SE3.Random(), "ball")
+    assert not BatchInverseDynamics.supports(model)
+    with pytest.raises(ParameterError, match="JointModelSpherical") as caught:
+        BatchInverseDynamics(model)
+    assert "revolute, continuous or prismatic" in caught.value.expected
+    assert not BatchInverseDynamics.supports(pin.Model())  # no joint at all
