@@ -6,25 +6,93 @@ dynamics, configuration difference), which :mod:`twolink_pin` implements with
 Pinocchio.
 """
 
-from .analytic_mpc import MIN_DAMPING, AnalyticMPC, mpc_gains, mpc_tuning
-from .computed_torque import ComputedTorque
-from .constrained_mpc import ConstrainedMPC, ConstrainedMPCSettings, ConstrainedMPCStats, MPCStep
-from .controller import Controller, ControlOutput
-from .dynamics import RobotDynamics
-from .exceptions import ControllerError, DimensionError, InvalidParameterError
-from .lq_regulator import PAPER_Q, LQRegulator, closed_form_solution, riccati_solution
-from .outer_loop import LinearOuterLoop, OuterLoop
-from .pd import PD
-from .qp import QP_SOLVERS, KKTResiduals, QPProblem, QPResult, make_qp_solver
-from .reference import (
-    ConstantReference,
-    QuinticReference,
-    RampReference,
-    Reference,
-    ReferenceSample,
-    SineReference,
-    WithoutFeedforward,
-)
+import importlib
+
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing (start-up time)
+if TYPE_CHECKING:  # pragma: no cover
+    from .analytic_mpc import MIN_DAMPING, AnalyticMPC, mpc_gains, mpc_tuning
+    from .computed_torque import ComputedTorque
+    from .constrained_mpc import (
+        ConstrainedMPC,
+        ConstrainedMPCSettings,
+        ConstrainedMPCStats,
+        MPCStep,
+    )
+    from .controller import Controller, ControlOutput
+    from .dynamics import RobotDynamics
+    from .exceptions import ControllerError, DimensionError, InvalidParameterError
+    from .lq_regulator import PAPER_Q, LQRegulator, closed_form_solution, riccati_solution
+    from .outer_loop import LinearOuterLoop, OuterLoop
+    from .pd import PD
+    from .qp import QP_SOLVERS, KKTResiduals, QPProblem, QPResult, make_qp_solver
+    from .reference import (
+        ConstantReference,
+        QuinticReference,
+        RampReference,
+        Reference,
+        ReferenceSample,
+        SineReference,
+        WithoutFeedforward,
+    )
+
+#: Public name -> the module that defines it. Names are imported on first use
+#: (PEP 562): ``import controllers.exceptions`` (every error of the package)
+#: then costs nothing, and the constrained MPC and its QP layer load only for
+#: the code that uses them.
+_LAZY = {
+    "MIN_DAMPING": ".analytic_mpc",
+    "PAPER_Q": ".lq_regulator",
+    "PD": ".pd",
+    "QP_SOLVERS": ".qp",
+    "AnalyticMPC": ".analytic_mpc",
+    "ComputedTorque": ".computed_torque",
+    "ConstantReference": ".reference",
+    "ConstrainedMPC": ".constrained_mpc",
+    "ConstrainedMPCSettings": ".constrained_mpc",
+    "ConstrainedMPCStats": ".constrained_mpc",
+    "ControlOutput": ".controller",
+    "Controller": ".controller",
+    "ControllerError": ".exceptions",
+    "DimensionError": ".exceptions",
+    "InvalidParameterError": ".exceptions",
+    "KKTResiduals": ".qp",
+    "LQRegulator": ".lq_regulator",
+    "LinearOuterLoop": ".outer_loop",
+    "MPCStep": ".constrained_mpc",
+    "OuterLoop": ".outer_loop",
+    "QPProblem": ".qp",
+    "QPResult": ".qp",
+    "QuinticReference": ".reference",
+    "RampReference": ".reference",
+    "Reference": ".reference",
+    "ReferenceSample": ".reference",
+    "RobotDynamics": ".dynamics",
+    "SineReference": ".reference",
+    "WithoutFeedforward": ".reference",
+    "closed_form_solution": ".lq_regulator",
+    "make_qp_solver": ".qp",
+    "mpc_gains": ".analytic_mpc",
+    "mpc_tuning": ".analytic_mpc",
+    "riccati_solution": ".lq_regulator",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    try:
+        return importlib.import_module(f"{__name__}.{name}")
+    except ModuleNotFoundError as error:
+        if error.name != f"{__name__}.{name}":
+            raise
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "MIN_DAMPING",
