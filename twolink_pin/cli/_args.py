@@ -43,6 +43,9 @@ class ArgumentParser(argparse.ArgumentParser):
 
     It also reads ``-1e-3`` and ``-1/2`` as negative numbers (plain argparse
     takes them for options and then complains that ``--q0`` got no value).
+    Its ``description`` may be a function returning the text: it is called
+    when the help is shown (a text that quotes the library's defaults then
+    imports the library only for ``--help``).
     """
 
     def __init__(self, *args, **kwargs) -> None:
@@ -51,6 +54,11 @@ class ArgumentParser(argparse.ArgumentParser):
 
     def error(self, message: str) -> None:  # type: ignore[override]
         raise UsageError(f"{self.prog}: error: {message} (see {self.prog} --help)")
+
+    def format_help(self) -> str:
+        if callable(self.description):
+            self.description = self.description()
+        return super().format_help()
 
 
 def number(text: str) -> float:

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..exceptions import TrajectoryFileError
-from ..limits import check_replay_duration
-from ..models.robot_model import RobotModel
-from ..simulation.trajectory import Trajectory
 from . import say_wrote
 from ._args import UsageError, replay_speed
+
+TYPE_CHECKING = False  # the robot and trajectory modules load when the command runs
+if TYPE_CHECKING:  # pragma: no cover
+    from ..models.robot_model import RobotModel
 
 #: Accepted suffixes of ``--html``.
 HTML_SUFFIXES = (".html", ".htm")
@@ -58,7 +58,10 @@ def load_replay_robot(args) -> RobotModel:
 
 
 def run_replay(args) -> int:
+    from ..exceptions import TrajectoryFileError
+    from ..limits import check_replay_duration
     from ..outputs import check_output_path, write_outputs
+    from ..simulation.trajectory import Trajectory
     from ..visualization.replay import replay_page, serve_live
 
     # The page may overwrite none of the command's inputs (a trajectory, the URDF).

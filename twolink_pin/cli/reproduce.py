@@ -7,9 +7,12 @@ import math
 import sys
 from pathlib import Path
 
-from ..studies.paper import SECTION5_TAU_MAX, ZETA, RowResult
 from . import say_wrote
 from ._args import replay_speed
+
+TYPE_CHECKING = False  # the studies load when the command runs, not with the parser
+if TYPE_CHECKING:  # pragma: no cover
+    from ..studies.paper import RowResult
 
 _QUANTITIES = (
     # (metric key, row label, factor to the paper's printed unit)
@@ -90,7 +93,7 @@ def run(args) -> int:
 def section5_minimum_time():
     """The minimum-time maneuver of Section 5 under the constrained MPC's budget."""
     from ..studies.min_time import minimum_time
-    from ..studies.paper import Q0, Q_REF, paper_robot
+    from ..studies.paper import Q0, Q_REF, SECTION5_TAU_MAX, paper_robot
 
     return minimum_time(paper_robot(), Q0, Q_REF, SECTION5_TAU_MAX)
 
@@ -103,6 +106,8 @@ def _settling(run) -> float | None:
 
 def section5_dict(section5, bound) -> dict:
     """The JSON of Section 5: each run's metrics, the minimum time and each run's ratio to it."""
+    from ..studies.paper import SECTION5_TAU_MAX
+
     runs = []
     for run in section5.runs:
         doc = run.to_dict()
@@ -118,6 +123,8 @@ def section5_dict(section5, bound) -> dict:
 
 def format_section5(section5, bound) -> str:
     """Section 5's two laws beside a constrained MPC, and the minimum-time bound."""
+    from ..studies.paper import SECTION5_TAU_MAX
+
     lines = [
         f"Section 5 - the paper's two laws and a constrained MPC (|tau| <= "
         f"{SECTION5_TAU_MAX:g} N m, not in the paper)",
@@ -141,6 +148,8 @@ def format_section5(section5, bound) -> str:
 
 def format_tables(table1: list[RowResult], table2: list[RowResult]) -> str:
     """Both tables as text: each quantity of every row, ours, the paper's and the difference."""
+    from ..studies.paper import ZETA
+
     lines = [
         "Guechi et al., two-link arm, g = 10 m/s^2, q0 = (-pi/2, pi/2) -> q_ref = (pi/2, -pi/2)",
         "Settling band: |q - q_ref| <= 0.05 rad; D = 100 x overshoot [rad] (as in the paper).",

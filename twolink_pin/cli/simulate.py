@@ -6,26 +6,7 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
-from controllers import PD, AnalyticMPC, LinearOuterLoop, LQRegulator
-
 from ..exceptions import ScenarioError, TwoLinkPinError
-from ..limits import (
-    check_control_periods,
-    check_integration_steps,
-    check_sample_memory,
-    fastest_pole,
-)
-from ..models import robots
-from ..models.assets import TWO_LINK_URDF
-from ..models.robot_model import MAX_GRAVITY, RobotModel
-from ..outputs import check_output_path, write_outputs
-from ..simulation.metrics import DEFAULT_BAND, StepMetrics, metrics_table
-from ..simulation.simulator import SimulationOptions
-from ..simulation.trajectory import Trajectory
-from ..studies.paper import SECTION5_R, SECTION5_W0, ZETA
-from ..studies.runner import build_controller, options_for, prepare, run_controller
 from . import say_wrote
 from ._args import UsageError, flags, number, number_in, one_or_list, positive
 from .scenario_args import (
@@ -34,6 +15,20 @@ from .scenario_args import (
     as_usage_error,
     scenario_from_args,
 )
+
+# numpy, the controllers, the simulation and the studies load when the command
+# runs (inside the functions below), not with the parser of every command.
+TYPE_CHECKING = False
+if TYPE_CHECKING:  # pragma: no cover
+    import numpy as np
+
+    from controllers import LinearOuterLoop
+
+    from ..models import robots
+    from ..models.robot_model import RobotModel
+    from ..simulation.metrics import StepMetrics
+    from ..simulation.simulator import SimulationOptions
+    from ..simulation.trajectory import Trajectory
 
 #: Default duration of ``simulate`` [s].
 DEFAULT_DURATION = 10.0
@@ -62,24 +57,35 @@ FLAGS: dict[str, str] = {
 _JOINT_VALUE = number_in(-MAX_JOINT_VALUE, MAX_JOINT_VALUE, "rad or m")
 
 
+def _description() -> str:
+    """The help's description (it quotes the paper's tunings, so it is made on demand)."""
+    from ..studies.paper import SECTION5_W0, ZETA
+
+    return (
+        "Computed torque tau = M(q) v + C(q, qd) + G(q) around an outer loop: "
+        "mpc (analytic MPC, Eqs. 15-26), lq (LQ regulator, Eqs. 29-37) or pd (Eq. 11); "
+        "or cmpc, a receding-horizon MPC that keeps |tau| within --tau-max through a QP. "
+        "The plant flags make the simulated robot differ from the controller's model. "
+        "Gains and tunings take one value for all joints or one per joint. "
+        "Defaults: the bundled two-link arm, the paper's q0 and q_ref, mpc with "
+        f"w0 = {SECTION5_W0:g}, zeta = {ZETA:g}; lq with R = 1/150; "
+        f"pd with w0 = {SECTION5_W0:g}, zeta = 1. "
+        "With --robot NAME, q0 and q_ref default to that robot's documented step "
+        "(see twolink_pin.models.robots); with --urdf FILE, to the neutral configuration and "
+        "a step of +0.5 rad on every joint. --q0/--qref take one value per joint (an angle "
+        "for a continuous joint) or, for continuous joints, the whole configuration vector."
+    )
+
+
 def add_simulate(sub) -> None:
+    from ..models import robots
+    from ..models.assets import TWO_LINK_URDF
+    from ..models.robot_model import MAX_GRAVITY
+
     parser = sub.add_parser(
         "simulate",
         help="simulate one closed-loop run and print its metrics",
-        description=(
-            "Computed torque tau = M(q) v + C(q, qd) + G(q) around an outer loop: "
-            "mpc (analytic MPC, Eqs. 15-26), lq (LQ regulator, Eqs. 29-37) or pd (Eq. 11); "
-            "or cmpc, a receding-horizon MPC that keeps |tau| within --tau-max through a QP. "
-            "The plant flags make the simulated robot differ from the controller's model. "
-            "Gains and tunings take one value for all joints or one per joint. "
-            "Defaults: the bundled two-link arm, the paper's q0 and q_ref, mpc with "
-            f"w0 = {SECTION5_W0:g}, zeta = {ZETA:g}; lq with R = 1/150; "
-            f"pd with w0 = {SECTION5_W0:g}, zeta = 1. "
-            "With --robot NAME, q0 and q_ref default to that robot's documented step "
-            "(see twolink_pin.models.robots); with --urdf FILE, to the neutral configuration and "
-            "a step of +0.5 rad on every joint. --q0/--qref take one value per joint (an angle "
-            "for a continuous joint) or, for continuous joints, the whole configuration vector."
-        ),
+        description=_description,
     )
     parser.add_argument("--controller", choices=("mpc", "lq", "pd", "cmpc"), default="mpc")
     tune = parser.add_argument_group("tuning")
@@ -148,9 +154,7 @@ def add_simulate(sub) -> None:
         help=f"period of the recorded samples [s] (default {DEFAULT_OUTPUT_DT:g})",
     )
     run.add_argument("--control-rate", type=number, help="sampled control [Hz] (zero-order hold)")
-    run.add_argument(
-        "--settling-band", type=number, default=DEFAULT_BAND, help="[rad] (default 0.05)"
-    )
+    run.add_argument("--settling-band", type=number, default=None, help="[rad] (default 0.05)")
     add_plant_arguments(parser)
     add_reference_arguments(parser)
     run = parser.add_argument_group("output")
@@ -170,6 +174,18 @@ def run_simulate(args) -> int:
 
 
 def _run_simulate(args) -> int:
+    from ..limits import (
+        check_control_periods,
+        check_integration_steps,
+        check_sample_memory,
+        fastest_pole,
+    )
+    from ..outputs import check_output_path, write_outputs
+    from ..simulation.metrics import DEFAULT_BAND
+    from ..studies.runner import build_controller, options_for, prepare, run_controller
+
+    if args.settling_band is None:
+        args.settling_band = DEFAULT_BAND
     inputs = output_inputs(args)
     if args.save is not None:
         check_output_path(args.save, suffixes=(".csv", ".npz"), inputs=inputs, what="--save")
@@ -279,6 +295,10 @@ def load_robot(args) -> RobotModel:
     Also applies ``--gravity``, ``--lock`` (added to the robot's default locks),
     ``--ee-frame`` and ``--package-dir`` (only with ``--urdf``).
     """
+    from ..models import robots
+    from ..models.assets import TWO_LINK_URDF
+    from ..models.robot_model import RobotModel
+
     robot_name = getattr(args, "robot", None)
     lock = list(getattr(args, "lock", None) or ())
     ee_frame = getattr(args, "ee_frame", None)
@@ -317,6 +337,9 @@ def robot_spec_of(args) -> robots.RobotSpec | None:
     the paper's q0 and q_ref from the registry's ``two_link`` entry, which also
     knows what remains of them when joints are locked.
     """
+    from ..models import robots
+    from ..models.assets import TWO_LINK_URDF
+
     name = getattr(args, "robot", None)
     if name is not None:
         return robots.robot_spec(name)
@@ -360,11 +383,17 @@ def default_q0(robot: RobotModel) -> np.ndarray:
 
 def default_qref(robot: RobotModel, q0: np.ndarray) -> np.ndarray:
     """For a URDF outside the registry: q0 moved by 0.5 rad on every joint."""
+    import numpy as np
+
     return robot.integrate(q0, np.full(robot.nv, 0.5))
 
 
 def build_outer_loop(args) -> LinearOuterLoop:
     """The outer loop selected by ``--controller`` and its tuning flags."""
+    from controllers import PD, AnalyticMPC, LQRegulator
+
+    from ..studies.paper import SECTION5_R, SECTION5_W0, ZETA
+
     given = {
         name: getattr(args, name)
         for name in ("w0", "zeta", "h", "rho", "R", "kp", "kd")
@@ -402,6 +431,10 @@ def build_outer_loop(args) -> LinearOuterLoop:
 
 def controller_report(name: str, outer: LinearOuterLoop, nv: int) -> dict:
     """``{"name", "k1": [...], "k2": [...], and h, rho or R}`` with one entry per joint."""
+    import numpy as np
+
+    from controllers import AnalyticMPC, LQRegulator
+
     k1, k2 = outer.gains(nv)
     report: dict = {"name": name, "k1": k1.tolist(), "k2": k2.tolist()}
     if isinstance(outer, AnalyticMPC):
@@ -422,6 +455,8 @@ def robot_dict(robot: RobotModel, traj: Trajectory, name: str | None = None) -> 
 
     ``name`` is the name typed (``--robot``); ``urdf_name`` the URDF's own.
     """
+    import numpy as np
+
     limits = robot.torque_limits
     return {
         "name": name or robot.name,
@@ -469,6 +504,8 @@ def format_run(
 
     ``comparison_line``: the plant and reference, when they are not the model and a step.
     """
+    from ..simulation.metrics import metrics_table
+
     shown = {
         k: v for k, v in report.items()
         if k not in ("name", "stats") and _is_number_or_list(v)

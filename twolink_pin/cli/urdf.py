@@ -15,9 +15,6 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..exceptions import ParameterError
-from ..models.urdf_builder import TwoLinkParameters, check_urdf_text, two_link_xml, write_two_link
-from ..outputs import check_output_path
 from . import say_wrote
 from ._args import number
 
@@ -43,10 +40,11 @@ def add_urdf(sub) -> None:
             "validated with yourdfpy. Defaults are the paper's: m1 = m2 = 1 kg, l1 = l2 = 1 m."
         ),
     )
-    defaults = TwoLinkParameters()
+    # Flags left out are None here and take TwoLinkParameters' defaults when the
+    # command runs (the builder and yourdfpy load then, not with every parser).
     for name, text in _FLAGS.items():
-        parser.add_argument(f"--{name}", type=number, default=getattr(defaults, name), help=text)
-    parser.add_argument("--name", default=defaults.name, help="robot name in the URDF")
+        parser.add_argument(f"--{name}", type=number, help=text)
+    parser.add_argument("--name", help="robot name in the URDF")
     parser.add_argument(
         "--out", type=Path, metavar="FILE", help="file to write (default: standard output)"
     )
@@ -54,10 +52,18 @@ def add_urdf(sub) -> None:
 
 
 def run_urdf(args) -> int:
+    from ..exceptions import ParameterError
+    from ..models.urdf_builder import (
+        TwoLinkParameters,
+        check_urdf_text,
+        two_link_xml,
+        write_two_link,
+    )
+    from ..outputs import check_output_path
+
+    given = {name: getattr(args, name) for name in (*_FLAGS, "name")}
     try:
-        params = TwoLinkParameters(
-            m1=args.m1, m2=args.m2, l1=args.l1, l2=args.l2, effort=args.effort, name=args.name
-        )
+        params = TwoLinkParameters(**{k: v for k, v in given.items() if v is not None})
     except ParameterError as error:  # report the flag as the user spelled it
         flag = f"--{error.name}" if error.name in _FLAGS or error.name == "name" else error.name
         raise ParameterError(flag, error.value, error.expected) from None
