@@ -23,6 +23,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -30,7 +31,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import ParameterError, UrdfError, UrdfNotFoundError
 from ..limits import check_urdf_file
-from .batch_dynamics import BatchInverseDynamics
 from .model_loading import (
     ExtraFrame,
     add_frame,
@@ -44,6 +44,9 @@ from .model_loading import (
     has_massive_descendant,
     lock_joints,
 )
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .batch_dynamics import BatchInverseDynamics
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
@@ -214,9 +217,14 @@ class RobotModel:
         return robot
 
     def _check_mass_matrix(self) -> None:
-        """Raise :class:`UrdfError` naming the link whose missing inertia makes M singular."""
-        rng = np.random.default_rng(0)
-        q = pin.integrate(self.model, self.neutral(), 0.3 * rng.standard_normal(self.nv))
+        """Raise :class:`UrdfError` naming the link whose missing inertia makes M singular.
+
+        M is checked at one generic configuration: the neutral one moved by
+        ``0.3 sin(sqrt(2) k)`` rad on joint ``k`` (no special angle; numpy.random,
+        10 ms of every command's start-up, is not needed for it).
+        """
+        dq = 0.3 * np.sin(math.sqrt(2.0) * np.arange(1, self.nv + 1))
+        q = pin.integrate(self.model, self.neutral(), dq)
         M = self.mass_matrix(q)
         eig = np.linalg.eigvalsh(M)
         if eig.min() > 1e-12 * max(1.0, eig.max()):
@@ -474,6 +482,8 @@ class RobotModel:
         """
         if n < MIN_VECTORIZED_STATES:
             return None
+        from .batch_dynamics import BatchInverseDynamics  # for the first batch only
+
         cached = self.__dict__.get("_vectorized_rnea_cache")
         if cached is None or cached[0] is not self.model:
             model = self.model
