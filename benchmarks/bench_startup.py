@@ -14,15 +14,26 @@ Timed, as fresh processes, alternately, ``--repeats`` times each (median):
 Prints ``name: value`` lines; ``startup_ratio`` (last) is simulate / bare, the
 issue's measure ("at most 1.5x"), ``help_ratio`` help / bare.
 
-Run: ``python benchmarks/bench_startup.py [--repeats 15]``
+Bytecode: an installed package runs from compiled ``.pyc`` files (pip writes
+them at install time). By default the children run with Python's bytecode
+cache on, in a temporary folder (``PYTHONPYCACHEPREFIX``, removed afterwards;
+``PYTHONDONTWRITEBYTECODE`` is dropped from their environment), and the first,
+untimed run of each command fills it. ``--bytecode as-is`` keeps the caller's
+environment: with ``PYTHONDONTWRITEBYTECODE=1`` and no cache, every run
+compiles every module it imports from source, the whole package included,
+which is then most of the difference to the bare import.
+
+Run: ``python benchmarks/bench_startup.py [--repeats 15] [--bytecode cache|as-is]``
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 
 CLI = [sys.executable, "-m", "twolink_pin.cli"]
@@ -33,10 +44,10 @@ COMMANDS = {
 }
 
 
-def run_once(command: list[str]) -> float:
+def run_once(command: list[str], env: dict[str, str] | None = None) -> float:
     """Wall time [s] of one fresh process; fails loudly if the command fails."""
     start = time.perf_counter()
-    proc = subprocess.run(command, capture_output=True, text=True)
+    proc = subprocess.run(command, capture_output=True, text=True, env=env)
     elapsed = time.perf_counter() - start
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(command)} failed ({proc.returncode}): {proc.stderr.strip()}")
@@ -46,23 +57,45 @@ def run_once(command: list[str]) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=15, help="runs of each command (median)")
+    parser.add_argument(
+        "--bytecode",
+        choices=("cache", "as-is"),
+        default="cache",
+        help="cache: compiled modules reused, as installed (default); as-is: the caller's setting",
+    )
     args = parser.parse_args()
     if args.repeats < 3:
         parser.error(f"--repeats {args.repeats}: expected at least 3")
-    for command in COMMANDS.values():  # warm the file cache and the .pyc files
-        run_once(command)
-    times: dict[str, list[float]] = {name: [] for name in COMMANDS}
-    for _ in range(args.repeats):
-        for name, command in COMMANDS.items():
-            times[name].append(run_once(command))
+    with tempfile.TemporaryDirectory(prefix="bench-startup-pyc-") as cache:
+        env = None
+        if args.bytecode == "cache":
+            env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+            env["PYTHONPYCACHEPREFIX"] = cache
+        times = time_commands(args.repeats, env)
     med = {name: statistics.median(t) for name, t in times.items()}
     spread = {name: (min(t), max(t)) for name, t in times.items()}
+    setting = os.environ.get("PYTHONDONTWRITEBYTECODE") and "no .pyc (PYTHONDONTWRITEBYTECODE)"
     print(f"runs: {args.repeats} of each, interleaved, median [min-max]")
+    print(
+        "bytecode: "
+        + ("cached (a temporary PYTHONPYCACHEPREFIX)" if env else setting or "Python's default")
+    )
     for name in COMMANDS:
         lo, hi = spread[name]
         print(f"{name}_ms: {med[name] * 1e3:.0f} [{lo * 1e3:.0f}-{hi * 1e3:.0f}]")
     print(f"help_ratio: {med['help'] / med['bare']:.2f}")
     print(f"startup_ratio: {med['simulate'] / med['bare']:.2f}")
+
+
+def time_commands(repeats: int, env: dict[str, str] | None) -> dict[str, list[float]]:
+    """Wall times [s] of every command, ``repeats`` rounds, interleaved."""
+    for command in COMMANDS.values():  # warm the file cache and the .pyc files
+        run_once(command, env)
+    times: dict[str, list[float]] = {name: [] for name in COMMANDS}
+    for _ in range(repeats):
+        for name, command in COMMANDS.items():
+            times[name].append(run_once(command, env))
+    return times
 
 
 if __name__ == "__main__":
