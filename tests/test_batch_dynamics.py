@@ -94,3 +94,26 @@ def test_other_joints_are_not_supported():
         BatchInverseDynamics(model)
     assert "revolute, continuous or prismatic" in caught.value.expected
     assert not BatchInverseDynamics.supports(pin.Model())  # no joint at all
+
+
+#: Frame positions by two implementations: rounding only [m].
+FK_ATOL = 1e-12
+
+
+@pytest.mark.parametrize("name", ["two_link", "ur5", "panda", "double_pendulum_continuous"])
+def test_torques_and_frame_positions_in_one_pass(name):
+    """The same torques as the plain pass and every frame where Pinocchio puts it."""
+    model = load_robot(name).model
+    q, v, a = random_states(model, 50, seed=7)
+    batch = BatchInverseDynamics(model)
+    data = model.createData()
+    for frame_id in range(model.nframes):  # world-fixed frames (joint 0) included
+        tau, position = batch.torques_and_position(q, v, a, frame_id)
+        np.testing.assert_array_equal(tau, batch(q, v, a))
+        want = []
+        for qi in q:
+            pin.forwardKinematics(model, data, qi)
+            want.append(pin.updateFramePlacement(model, data, frame_id).translation.copy())
+        np.testing.assert_allclose(position, want, rtol=0, atol=FK_ATOL, err_msg=str(frame_id))
+    with pytest.raises(ParameterError, match="frame_id"):
+        batch.torques_and_position(q, v, a, model.nframes)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from controllers import (
@@ -18,6 +19,9 @@ from controllers import (
 from twolink_pin import SimulationOptions, load_robot, load_two_link, simulate
 from twolink_pin.simulation.closed_loop import _fused_computed_torque, closed_loop_acceleration
 from twolink_pin.simulation.plant import Friction, Plant
+
+#: Forward kinematics by two implementations (products in another order): rounding only.
+FK_ATOL = 1e-12
 
 
 class LayeredComputedTorque(ComputedTorque):
@@ -126,12 +130,37 @@ def test_pd_gains_are_the_outer_loops_per_joint():
 
 
 def test_a_fused_simulation_equals_the_layered_one():
-    """The whole run (steps, samples, torques) is the same as through the layered calls."""
+    """The whole run (steps, samples, torques) is the same as through the layered calls;
+    the end effector, from the samples' RNEA pass, is Pinocchio's to rounding."""
     robot = load_two_link(gravity=10.0)
     outer = AnalyticMPC.from_damping(0.9, 3.5)
     q0, q_ref = [-np.pi / 2, np.pi / 2], [np.pi / 2, -np.pi / 2]
     options = SimulationOptions(duration=2.0)
     fused = simulate(robot, ComputedTorque(robot, outer), q_ref, q0, options=options)
     plain = simulate(robot, LayeredComputedTorque(robot, outer), q_ref, q0, options=options)
+    for name in ("q", "v", "tau", "v_cmd", "error"):
+        np.testing.assert_array_equal(getattr(fused, name), getattr(plain, name), err_msg=name)
+    data = robot.model.createData()
+    pinocchio_ee = []
+    for q in fused.q:
+        pin.forwardKinematics(robot.model, data, q)
+        pinocchio_ee.append(
+            pin.updateFramePlacement(robot.model, data, robot.ee_frame_id).translation
+        )
+    np.testing.assert_allclose(fused.ee, pinocchio_ee, rtol=0, atol=FK_ATOL)
+    np.testing.assert_allclose(fused.ee, plain.ee, rtol=0, atol=FK_ATOL)
+
+
+@pytest.mark.parametrize("record_ee", [True, False])
+def test_a_mismatched_model_and_no_end_effector_take_the_general_samples(record_ee):
+    """The controller's model is another arm, or no end effector is recorded: the law at
+    the samples is compute_batch's, and the run still equals the layered one."""
+    robot, model = load_two_link(gravity=10.0), load_two_link(gravity=9.0)
+    outer = AnalyticMPC.from_damping(0.9, 3.5)
+    q0, q_ref = [-np.pi / 2, np.pi / 2], [np.pi / 2, -np.pi / 2]
+    options = SimulationOptions(duration=1.0, record_ee=record_ee)
+    fused = simulate(robot, ComputedTorque(model, outer), q_ref, q0, options=options)
+    plain = simulate(robot, LayeredComputedTorque(model, outer), q_ref, q0, options=options)
     for name in ("q", "v", "tau", "v_cmd", "ee", "error"):
         np.testing.assert_array_equal(getattr(fused, name), getattr(plain, name), err_msg=name)
+    assert np.all(np.isnan(fused.ee)) != record_ee

@@ -122,18 +122,23 @@ class BatchInverseDynamics:
                 )
             )
         self._joints = tuple(joints)
+        # Each frame's joint and offset in it (for torques_and_position).
+        self._frames = tuple(
+            (int(f.parentJoint), _vec(f.placement.translation)) for f in model.frames
+        )
+        self._frame_passes: dict[int, tuple] = {}
         # a_0 = -gravity (Pinocchio's trick: gravity as an acceleration of the base).
         self._base_acceleration = (
             _vec(-np.asarray(model.gravity.linear)),
             _vec(-np.asarray(model.gravity.angular)),
         )
-        #: The compiled pass (its Python source) and its number of array
-        #: operations: what the pass costs per state, against Pinocchio's
-        #: ~0.15 us per state and joint.
-        self.source = ""
-        self.array_ops = 0
-        self.chunk = CHUNK_RANGE[1]
-        self._compile()
+        #: The compiled pass: states per chunk, its Python source and its
+        #: number of array operations (what the pass costs per state, against
+        #: Pinocchio's ~0.15 us per state and joint).
+        self.chunk: int
+        self.source: str
+        self.array_ops: int
+        self._pass, self.chunk, self.source, self.array_ops = self._compile()
 
     def pays_off(self, n: int) -> bool:
         """True when a pass over ``n`` states is expected to beat Pinocchio's batched RNEA.
@@ -170,33 +175,81 @@ class BatchInverseDynamics:
             self._pass(q[rows].T, v[rows].T, a[rows].T, tau[rows].T)
         return tau
 
-    def _compile(self) -> None:
-        """Trace the recursion on symbols and compile what is left (module docstring)."""
+    def torques_and_position(
+        self, q: Matrix, v: Matrix, a: Matrix, frame_id: int
+    ) -> tuple[Matrix, Matrix]:
+        """:meth:`__call__`'s torques and the world position ``(N, 3)`` [m] of a frame.
+
+        One pass: the joint placements and their sines and cosines serve both
+        (``oM_i = oM_lambda(i) liM_i``, the frame at ``oM_j X_f``, as
+        Pinocchio's ``forwardKinematics`` + ``updateFramePlacement``). The
+        torques are the same numbers as :meth:`__call__`'s.
+        """
+        cached = self._frame_passes.get(frame_id)
+        if cached is None:
+            if not 0 <= frame_id < len(self._frames):
+                raise ParameterError("frame_id", frame_id, f"an index below {len(self._frames)}")
+            cached = self._frame_passes[frame_id] = self._compile(self._frames[frame_id])
+        run, chunk = cached[0], cached[1]
+        n = q.shape[0]
+        tau, position = np.empty((n, self.nv)), np.empty((n, 3))
+        for start in range(0, n, chunk):
+            rows = slice(start, min(start + chunk, n))
+            run(q[rows].T, v[rows].T, a[rows].T, tau[rows].T, position[rows].T)
+        return tau, position
+
+    def _compile(self, frame: tuple | None = None) -> tuple:
+        """Trace the recursion on symbols and compile what is left (module docstring).
+
+        Returns ``(pass, chunk, source, array operations)``; with a frame
+        ``(joint, offset)`` the pass also writes the frame's world position.
+        """
         tape = _Tape()
         q = [tape.input(f"q{i}") for i in range(self.nq)]
         v = [tape.input(f"v{i}") for i in range(self.nv)]
         a = [tape.input(f"a{i}") for i in range(self.nv)]
-        torques = [tape.value(t) for t in self._recursion(q, v, a)]
-        body, most_alive = tape.lines(torques)
+        tau, placements = self._recursion(q, v, a)
+        torques = [tape.value(t) for t in tau]
+        position = [] if frame is None else [tape.value(x) for x in self._world(placements, frame)]
+        body, most_alive = tape.lines(torques + position)
         operations = sum(not line.lstrip().startswith("del ") for line in body)
         low, high = CHUNK_RANGE
-        self.chunk = max(low, min(high, PASS_BYTES // (8 * max(1, most_alive))))
+        chunk = max(low, min(high, PASS_BYTES // (8 * max(1, most_alive))))
         lines = [
-            "def rnea_pass(q, v, a, tau):",
+            f"def rnea_pass(q, v, a, tau{', position' if frame is not None else ''}):",
             f"    {', '.join(x.name for x in q)}, = q",
             f"    {', '.join(x.name for x in v)}, = v",
             f"    {', '.join(x.name for x in a)}, = a",
             *body,
             *(f"    tau[{i}] = {t}" for i, t in enumerate(torques)),
+            *(f"    position[{i}] = {x}" for i, x in enumerate(position)),
         ]
-        self.source = "\n".join(lines) + "\n"
-        self.array_ops = operations
+        source = "\n".join(lines) + "\n"
         namespace = {"cos": np.cos, "sin": np.sin, **tape.constants}
-        exec(compile(self.source, "<BatchInverseDynamics>", "exec"), namespace)  # noqa: S102
-        self._pass = namespace["rnea_pass"]
+        exec(compile(source, "<BatchInverseDynamics>", "exec"), namespace)  # noqa: S102
+        return namespace["rnea_pass"], chunk, source, operations
 
-    def _recursion(self, q: list, v: list, a: list) -> list:
-        """The RNEA of the module docstring on scalars (constants or symbols); ``tau`` by dof."""
+    def _world(self, placements: list, frame: tuple) -> Vec3:
+        """World position of the frame ``(joint, offset)``: ``oM_i = oM_parent liM_i``
+        from the world to its joint, then ``oM_j`` applied to the offset."""
+        joint, offset = frame
+        path = []
+        while joint > 0:
+            path.append(joint)
+            joint = self._joints[joint - 1].parent
+        R: tuple = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+        p: Vec3 = (0.0, 0.0, 0.0)
+        for k in reversed(path):
+            R_k, p_k = placements[k]
+            R, p = _matmul(R, R_k), _vadd(p, _rot(R, p_k))
+        return _vadd(p, _rot(R, offset))
+
+    def _recursion(self, q: list, v: list, a: list) -> tuple[list, list]:
+        """The RNEA of the module docstring on scalars (constants or symbols).
+
+        Returns ``tau`` by degree of freedom and the joint placements ``(R, p)``
+        in their parents, by joint index (0: the world, ``None``).
+        """
         count = len(self._joints)
         vel: list = [None] * (count + 1)
         acc: list = [None] * (count + 1)
@@ -243,7 +296,7 @@ class BatchInverseDynamics:
                 rf = _rot(R, flin)
                 rn = _vadd(_rot(R, fang), _cross(p, rf))
                 force[joint.parent] = (_vadd(plin, rf), _vadd(pang, rn))
-        return tau
+        return tau, placements
 
 
 # ------------------------------------------------------------------ the tracing

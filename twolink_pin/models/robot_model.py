@@ -492,6 +492,16 @@ class RobotModel:
         impl = cached[1]
         return impl if impl is not None and impl.pays_off(n) else None
 
+    def _torques_and_ee(self, q: Matrix, v: Matrix, a: Matrix) -> tuple[Matrix, Matrix] | None:
+        """:meth:`inverse_dynamics_batch` and :meth:`ee_positions` of ``N`` states in one
+        vectorized pass (they share the joint placements), or ``None`` where the
+        vectorized RNEA does not apply or pay off. A fast path of the simulator:
+        the arguments are its own ``(N, nq)``, ``(N, nv)`` float arrays, unchecked."""
+        vectorized = self._vectorized_rnea(len(q))
+        if vectorized is None:
+            return None
+        return vectorized.torques_and_position(q, v, a, self.ee_frame_id)
+
     @cached_property
     def _unbounded_joints(self) -> tuple[np.ndarray, ...] | None:
         """Layout of a model of 1-DOF joints: ``(angle_q, angle_v, plain_q, plain_v)``.

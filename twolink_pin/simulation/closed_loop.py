@@ -27,6 +27,8 @@ returns one function that calls ``pin.rnea`` (the controller's model) and
   forward dynamics when it has friction.
 
 Any other controller is evaluated through its :meth:`~controllers.Controller.torque`.
+At the output samples, :func:`law_at_samples` evaluates the same law on all
+samples at once.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ from controllers import ConstantReference, Controller, Reference
 from ..models.robot_model import RobotModel
 
 Vector = NDArray[np.float64]
+Matrix = NDArray[np.float64]
 Accel = Callable[[float, Vector, Vector], Vector]
 Forward = Callable[[Vector, Vector, Vector], Vector]
 
@@ -76,6 +79,42 @@ def closed_loop_acceleration(
         return forward(q, v, tau)
 
     return accel
+
+
+def law_at_samples(
+    plant: RobotModel,
+    controller: Controller,
+    t: Vector,
+    q: Matrix,
+    v: Matrix,
+    q_ref: Matrix,
+    v_ref: Matrix,
+    a_ref: Matrix,
+    record_ee: bool,
+) -> tuple[Matrix, Matrix, Matrix | None, Matrix | None]:
+    """The law at the output samples: ``(tau, v_cmd, ee, error)``.
+
+    ``controller.compute_batch`` in general (``ee`` and ``error`` are then
+    ``None``: the caller computes them). For the fused law of the module
+    docstring on the plant's own model, with ordinary joints, the same
+    numbers in fewer passes: ``e = q_ref - q`` (the tracking error, also the
+    trajectory's ``error``), ``v = a_d + k1 e + k2 (qd_d - qd)``, and the
+    torques with the end-effector positions from one vectorized RNEA pass
+    (:meth:`RobotModel._torques_and_ee`) when ``record_ee``.
+    """
+    pd_gains = getattr(controller, "pd_gains", None)
+    model = getattr(controller, "model", None)
+    if record_ee and callable(pd_gains) and model is plant and _plain(plant) and plant.is_euclidean:
+        gains = pd_gains(plant.nv)
+        if gains is not None:
+            k1, k2 = gains
+            error = q_ref - q
+            v_cmd = a_ref + k1 * error + k2 * (v_ref - v)
+            both = plant._torques_and_ee(q, v, v_cmd)
+            if both is not None:
+                return both[0], v_cmd, both[1], error
+    tau, v_cmd = controller.compute_batch(t, q, v, q_ref, v_ref, a_ref)
+    return tau, v_cmd, None, None
 
 
 def _fused_computed_torque(

@@ -53,7 +53,7 @@ from ..limits import (  # the resource limits (MAX_SAMPLES re-exported for old i
     check_sample_memory,
 )
 from ..models.robot_model import RobotModel
-from .closed_loop import closed_loop_acceleration
+from .closed_loop import closed_loop_acceleration, law_at_samples
 from .integrator import IntegrationCounters, IntegratorSettings, integrate_interval
 from .plant import MeasurementNoise, Plant
 from .trajectory import Trajectory
@@ -182,6 +182,7 @@ def simulate(
             )
         noise_q, noise_v = noise.samples(options.duration, nv)
 
+    ee = error = None  # computed below unless the law at the samples gave them
     if options.control_rate is None and noise is not None:
         Q, V, tau, v_cmd, q_ref = _simulate_continuous_noisy(
             plant, forward, controller, reference, q0, v0, options, t_out, limits, counters,
@@ -195,7 +196,9 @@ def simulate(
             integrate_many=plant.integrate_batch,
         )  # fmt: skip
         q_ref, v_ref, a_ref = reference.sample_batch(t_out)
-        tau, v_cmd = controller.compute_batch(t_out, Q, V, q_ref, v_ref, a_ref)
+        tau, v_cmd, ee, error = law_at_samples(
+            plant, controller, t_out, Q, V, q_ref, v_ref, a_ref, options.record_ee
+        )
         if not np.all(np.isfinite(tau)):
             bad = int(np.argmax(~np.all(np.isfinite(tau), axis=1)))
             raise SimulationDiverged(
@@ -209,7 +212,8 @@ def simulate(
         q_ref = reference.sample_batch(t_out)[0]
     if limits is not None:
         tau = np.clip(tau, -limits, limits)
-    ee = plant.ee_positions(Q) if options.record_ee else np.full((n_out, 3), np.nan)
+    if ee is None:
+        ee = plant.ee_positions(Q) if options.record_ee else np.full((n_out, 3), np.nan)
     return Trajectory(
         t=t_out,
         q=Q,
@@ -218,7 +222,7 @@ def simulate(
         v_cmd=v_cmd,
         q_ref=q_ref,
         ee=ee,
-        error=plant.difference_batch(Q, q_ref),
+        error=plant.difference_batch(Q, q_ref) if error is None else error,
         joint_names=plant.joint_names,
         label=label,
     )
