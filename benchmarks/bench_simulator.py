@@ -5,16 +5,17 @@ q0 = (-pi/2, pi/2), q_ref = (pi/2, -pi/2)), 5 s, outputs every 1 ms.
 
 - **ours**: :func:`twolink_pin.simulate` with its default settings (adaptive
   Dormand-Prince 5(4), control law inside every stage, dense output, torques
-  at the samples by one batched RNEA call, the end-effector position at every
-  sample); ``ours_no_ee`` is the same call with ``record_ee=False`` (the
-  end effector is not part of the metrics, and the baseline does not record it).
+  and end-effector positions at the samples from one vectorized RNEA pass);
+  ``ours_no_ee`` is the same call with ``record_ee=False`` (the end effector
+  is not part of the metrics, and the baseline does not record it).
 - **baseline**: ``scipy.integrate.solve_ivp(method="DOP853", rtol=1e-10,
   atol=1e-12, t_eval=...)`` on the same Pinocchio model, with the control law
   ``v = k1 (q_d - q) - k2 qd``, ``tau = rnea(q, qd, v)``, ``qdd = aba(q, qd, tau)``
   written inline in the right-hand side, then the torque at every sample, which
   the metrics need: one ``rnea`` call per sample as a solve_ivp user writes it
-  (``baseline``), and also with the same batched RNEA call as ours
-  (``baseline_batched``), which isolates the integration.
+  (``baseline``), and also with ``RobotModel.inverse_dynamics_batch``, the
+  vectorized RNEA that ours uses (``baseline_batched``), which isolates the
+  integration.
 
 All three are timed alternately in the same process (median of ``--repeats``
 runs, at least 5) and every metric of :class:`~twolink_pin.StepMetrics` is
