@@ -45,11 +45,26 @@ from numpy.typing import NDArray
 
 from ..exceptions import ParameterError
 from .kinematics import CONTINUOUS, PRISMATIC, joint_kind
+from .tracing import (
+    Tape,
+    Vec3,
+    add,
+    cos,
+    cross,
+    dot,
+    matmul,
+    mul,
+    neg,
+    rot,
+    rot_t,
+    scale,
+    sin,
+    sub,
+    vadd,
+    vsub,
+)
 
 Matrix = NDArray[np.float64]
-#: Three scalars of the recursion, each a model constant (a Python float, folded
-#: into the arithmetic) or an array of one value per state.
-Vec3 = tuple
 #: Memory of the arrays alive at once in a pass [bytes]: states are taken in
 #: chunks of ``PASS_BYTES / (8 * most arrays alive)`` (within :data:`CHUNK_RANGE`).
 PASS_BYTES: int = 2**20
@@ -204,7 +219,7 @@ class BatchInverseDynamics:
         Returns ``(pass, chunk, source, array operations)``; with a frame
         ``(joint, offset)`` the pass also writes the frame's world position.
         """
-        tape = _Tape()
+        tape = Tape()
         q = [tape.input(f"q{i}") for i in range(self.nq)]
         v = [tape.input(f"v{i}") for i in range(self.nv)]
         a = [tape.input(f"a{i}") for i in range(self.nv)]
@@ -241,8 +256,8 @@ class BatchInverseDynamics:
         p: Vec3 = (0.0, 0.0, 0.0)
         for k in reversed(path):
             R_k, p_k = placements[k]
-            R, p = _matmul(R, R_k), _vadd(p, _rot(R, p_k))
-        return _vadd(p, _rot(R, offset))
+            R, p = matmul(R, R_k), vadd(p, rot(R, p_k))
+        return vadd(p, rot(R, offset))
 
     def _recursion(self, q: list, v: list, a: list) -> tuple[list, list]:
         """The RNEA of the module docstring on scalars (constants or symbols).
@@ -261,255 +276,57 @@ class BatchInverseDynamics:
             R, p = _joint_placement(joint, q)
             placements[k] = (R, p)
             # Motion subspace times the joint rates: S qd = (u qd, 0) or (0, u qd).
-            s_qd = _scale(joint.axis, v[joint.idx_v])
-            s_qdd = _scale(joint.axis, a[joint.idx_v])
+            s_qd = scale(joint.axis, v[joint.idx_v])
+            s_qdd = scale(joint.axis, a[joint.idx_v])
             lin, ang = _act_inv(R, p, vel[joint.parent])
             alin, aang = _act_inv(R, p, acc[joint.parent])
             if joint.kind == PRISMATIC:
-                lin = _vadd(lin, s_qd)
-                alin = _vadd(alin, s_qdd)
+                lin = vadd(lin, s_qd)
+                alin = vadd(alin, s_qdd)
                 # v x (S qd) for S qd = (u qd, 0): (w x u qd, 0).
-                alin = _vadd(alin, _cross(ang, s_qd))
+                alin = vadd(alin, cross(ang, s_qd))
             else:
-                ang = _vadd(ang, s_qd)
-                aang = _vadd(aang, s_qdd)
+                ang = vadd(ang, s_qd)
+                aang = vadd(aang, s_qdd)
                 # v x (S qd) for S qd = (0, u qd): (nu x u qd, w x u qd).
-                alin = _vadd(alin, _cross(lin, s_qd))
-                aang = _vadd(aang, _cross(ang, s_qd))
+                alin = vadd(alin, cross(lin, s_qd))
+                aang = vadd(aang, cross(ang, s_qd))
             vel[k], acc[k] = (lin, ang), (alin, aang)
             # f = I a + v x* (I v).
             flin, fang = _inertia_times(joint, alin, aang)
             hlin, hang = _inertia_times(joint, lin, ang)
-            flin = _vadd(flin, _cross(ang, hlin))
-            fang = _vadd(fang, _vadd(_cross(ang, hang), _cross(lin, hlin)))
+            flin = vadd(flin, cross(ang, hlin))
+            fang = vadd(fang, vadd(cross(ang, hang), cross(lin, hlin)))
             force[k] = (flin, fang)
         tau: list = [0.0] * self.nv
         for k in range(count, 0, -1):
             joint = self._joints[k - 1]
             flin, fang = force[k]
-            t = _dot(joint.axis, flin if joint.kind == PRISMATIC else fang)
-            tau[joint.idx_v] = _add(t, _mul(joint.armature, a[joint.idx_v]))
+            t = dot(joint.axis, flin if joint.kind == PRISMATIC else fang)
+            tau[joint.idx_v] = add(t, mul(joint.armature, a[joint.idx_v]))
             if joint.parent > 0:
                 R, p = placements[k]
                 plin, pang = force[joint.parent]
                 # Force of the child in the parent: (R f, R n + p x R f).
-                rf = _rot(R, flin)
-                rn = _vadd(_rot(R, fang), _cross(p, rf))
-                force[joint.parent] = (_vadd(plin, rf), _vadd(pang, rn))
+                rf = rot(R, flin)
+                rn = vadd(rot(R, fang), cross(p, rf))
+                force[joint.parent] = (vadd(plin, rf), vadd(pang, rn))
         return tau, placements
-
-
-# ------------------------------------------------------------------ the tracing
-class _Symbol:
-    """A per-state value of the traced recursion: a local of the pass, or its negative.
-
-    Negation is kept as a flag and folded into the next sum or product
-    (``x - (-y) = x + y``, ``(-x) y = -(x y)``: exact in floating point), so it
-    costs an operation only where a negative value itself is needed.
-    """
-
-    __slots__ = ("name", "tape", "negative")
-
-    def __init__(self, name: str, tape: _Tape, negative: bool = False) -> None:
-        self.name, self.tape, self.negative = name, tape, negative
-
-
-class _Tape:
-    """The lines of the compiled pass, one numpy operation each (repeats reused)."""
-
-    def __init__(self) -> None:
-        self.constants: dict[str, float] = {}
-        self._constant_names: dict[float, str] = {}
-        self._known: dict[str, _Symbol] = {}
-        self._steps: list[tuple[str, str, tuple[str, ...]]] = []  # (local, expression, operands)
-        self._locals: set[str] = set()  # the locals made by steps (not inputs or constants)
-
-    def lines(self, outputs: list[str]) -> list[str]:
-        """The steps that ``outputs`` depend on (the others, such as the force on
-        the base, are dropped), one line each, in order; every local is deleted
-        after its last use, so that its memory is reused while it is in cache.
-        Also returns the most locals alive at once."""
-        needed = set(outputs)
-        kept = []
-        for step in reversed(self._steps):
-            if step[0] in needed:
-                needed.update(step[2])
-                kept.append(step)
-        kept.reverse()
-        last_use: dict[str, int] = {}
-        for i, (_, _, operands) in enumerate(kept):
-            for x in operands:
-                last_use[x] = i
-        lines = []
-        alive = most_alive = 0
-        for i, (name, expression, operands) in enumerate(kept):
-            lines.append(f"    {name} = {expression}")
-            alive += 1
-            most_alive = max(most_alive, alive)
-            done = sorted(
-                {x for x in operands if last_use[x] == i and x not in outputs and x in self._locals}
-            )
-            if done:
-                lines.append(f"    del {', '.join(done)}")
-                alive -= len(done)
-        return lines, most_alive
-
-    def input(self, name: str) -> _Symbol:
-        return _Symbol(name, self)
-
-    def value(self, x) -> str:
-        """The name of ``x`` in the pass (a negative symbol is computed here)."""
-        if type(x) is _Symbol:
-            return self.emit("-{}", _Symbol(x.name, self)).name if x.negative else x.name
-        name = self._constant_names.get(x)
-        if name is None:
-            name = self._constant_names[x] = f"k{len(self._constant_names)}"
-            self.constants[name] = x
-        return name
-
-    def emit(self, template: str, *args) -> _Symbol:
-        operands = tuple(self.value(x) for x in args)
-        expression = template.format(*operands)
-        known = self._known.get(expression)
-        if known is None:
-            name = f"t{len(self._steps)}"
-            self._steps.append((name, expression, operands))
-            self._locals.add(name)
-            known = self._known[expression] = _Symbol(name, self)
-        return known
-
-
-def _tape(x, y) -> _Tape:
-    return x.tape if type(x) is _Symbol else y.tape
-
-
-def _magnitude(x):
-    """``(|x| as a term, is negative)`` for a symbol; constants are kept as they are."""
-    if type(x) is _Symbol and x.negative:
-        return _Symbol(x.name, x.tape), True
-    return x, False
-
-
-# ----------------------------------------------------------------- folded scalars
-def _add(x, y):
-    if type(x) is float:
-        if x == 0.0:
-            return y
-        if type(y) is float:
-            return x + y
-    elif type(y) is float and y == 0.0:
-        return x
-    (bx, nx), (by, ny) = _magnitude(x), _magnitude(y)
-    tape = _tape(x, y)
-    if nx and ny:
-        return _neg(tape.emit("{} + {}", bx, by))
-    if nx:
-        return tape.emit("{} - {}", by, bx)
-    if ny:
-        return tape.emit("{} - {}", bx, by)
-    return tape.emit("{} + {}", bx, by)
-
-
-def _sub(x, y):
-    return _add(x, _neg(y))
-
-
-def _neg(x):
-    if type(x) is float:
-        return -x
-    return _Symbol(x.name, x.tape, not x.negative)
-
-
-def _mul(x, y):
-    if type(x) is float:
-        if x == 0.0:
-            return 0.0
-        if x == 1.0:
-            return y
-        if x == -1.0:
-            return _neg(y)
-        if type(y) is float:
-            return x * y
-    elif type(y) is float:
-        if y == 0.0:
-            return 0.0
-        if y == 1.0:
-            return x
-        if y == -1.0:
-            return _neg(x)
-    (bx, nx), (by, ny) = _magnitude(x), _magnitude(y)
-    product = _tape(x, y).emit("{} * {}", bx, by)
-    return _neg(product) if nx != ny else product
-
-
-def _cos(x):
-    return x.tape.emit("cos({})", x)
-
-
-def _sin(x):
-    return x.tape.emit("sin({})", x)
-
-
-def _vadd(a: Vec3, b: Vec3) -> Vec3:
-    return (_add(a[0], b[0]), _add(a[1], b[1]), _add(a[2], b[2]))
-
-
-def _vsub(a: Vec3, b: Vec3) -> Vec3:
-    return (_sub(a[0], b[0]), _sub(a[1], b[1]), _sub(a[2], b[2]))
-
-
-def _scale(u: Vec3, x) -> Vec3:
-    return (_mul(u[0], x), _mul(u[1], x), _mul(u[2], x))
-
-
-def _dot(a: Vec3, b: Vec3):
-    return _add(_add(_mul(a[0], b[0]), _mul(a[1], b[1])), _mul(a[2], b[2]))
-
-
-def _cross(a: Vec3, b: Vec3) -> Vec3:
-    return (
-        _sub(_mul(a[1], b[2]), _mul(a[2], b[1])),
-        _sub(_mul(a[2], b[0]), _mul(a[0], b[2])),
-        _sub(_mul(a[0], b[1]), _mul(a[1], b[0])),
-    )
-
-
-def _rot(R, x: Vec3) -> Vec3:
-    """``R x`` (``R`` given by rows)."""
-    return (_dot(R[0], x), _dot(R[1], x), _dot(R[2], x))
-
-
-def _rot_t(R, x: Vec3) -> Vec3:
-    """``R^T x``."""
-    return tuple(  # type: ignore[return-value]
-        _add(_add(_mul(R[0][j], x[0]), _mul(R[1][j], x[1])), _mul(R[2][j], x[2])) for j in range(3)
-    )
-
-
-def _matmul(A, B):
-    """``A B`` for 3x3 matrices of terms (rows)."""
-    return tuple(
-        tuple(
-            _add(_add(_mul(A[i][0], B[0][j]), _mul(A[i][1], B[1][j])), _mul(A[i][2], B[2][j]))
-            for j in range(3)
-        )
-        for i in range(3)
-    )
 
 
 # ------------------------------------------------------------ spatial algebra
 def _act_inv(R, p: Vec3, motion):
     """``M^-1 m`` for the placement ``M = (R, p)``: ``(R^T (nu - p x w), R^T w)``."""
     lin, ang = motion
-    return _rot_t(R, _vsub(lin, _cross(p, ang))), _rot_t(R, ang)
+    return rot_t(R, vsub(lin, cross(p, ang))), rot_t(R, ang)
 
 
 def _inertia_times(joint: _Joint, lin: Vec3, ang: Vec3):
     """``I (nu, w) = (m (nu - c x w), I_c w + c x m (nu - c x w))``."""
     c = joint.lever
     m = joint.mass
-    f = tuple(_mul(m, x) for x in _vsub(lin, _cross(c, ang)))
-    return f, _vadd(_rot(joint.inertia, ang), _cross(c, f))
+    f = tuple(mul(m, x) for x in vsub(lin, cross(c, ang)))
+    return f, vadd(rot(joint.inertia, ang), cross(c, f))
 
 
 def _joint_placement(joint: _Joint, q: list):
@@ -518,12 +335,12 @@ def _joint_placement(joint: _Joint, q: list):
     u = joint.axis
     x = q[joint.idx_q]
     if joint.kind == PRISMATIC:
-        return E, _vadd(p0, _rot(E, _scale(u, x)))
+        return E, vadd(p0, rot(E, scale(u, x)))
     if joint.kind == CONTINUOUS:
         c, s = x, q[joint.idx_q + 1]
     else:
-        c, s = _cos(x), _sin(x)
-    return _matmul(E, _axis_rotation(u, c, s)), p0
+        c, s = cos(x), sin(x)
+    return matmul(E, _axis_rotation(u, c, s)), p0
 
 
 def _axis_rotation(u: Vec3, c, s):
@@ -538,17 +355,17 @@ def _axis_rotation(u: Vec3, c, s):
             R = [[0.0] * 3 for _ in range(3)]
             R[k][k] = 1.0
             R[i][i], R[j][j] = c, c
-            R[i][j], R[j][i] = _neg(s), s
+            R[i][j], R[j][i] = neg(s), s
             return tuple(tuple(row) for row in R)
     ux, uy, uz = u
-    one_c = _sub(1.0, c)
+    one_c = sub(1.0, c)
     return (
-        (_add(c, _mul(one_c, ux * ux)), _sub(_mul(one_c, ux * uy), _mul(s, uz)),
-         _add(_mul(one_c, ux * uz), _mul(s, uy))),
-        (_add(_mul(one_c, ux * uy), _mul(s, uz)), _add(c, _mul(one_c, uy * uy)),
-         _sub(_mul(one_c, uy * uz), _mul(s, ux))),
-        (_sub(_mul(one_c, ux * uz), _mul(s, uy)), _add(_mul(one_c, uy * uz), _mul(s, ux)),
-         _add(c, _mul(one_c, uz * uz))),
+        (add(c, mul(one_c, ux * ux)), sub(mul(one_c, ux * uy), mul(s, uz)),
+         add(mul(one_c, ux * uz), mul(s, uy))),
+        (add(mul(one_c, ux * uy), mul(s, uz)), add(c, mul(one_c, uy * uy)),
+         sub(mul(one_c, uy * uz), mul(s, ux))),
+        (sub(mul(one_c, ux * uz), mul(s, uy)), add(mul(one_c, uy * uz), mul(s, ux)),
+         add(c, mul(one_c, uz * uz))),
     )  # fmt: skip
 
 
