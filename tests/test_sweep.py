@@ -234,8 +234,9 @@ def data_rows(path: Path) -> int:
 
 def test_sigint_then_resume_gives_the_same_file_and_no_row_twice(tmp_path):
     scenario = write_scenario(tmp_path / "s.toml", 0.5)
-    grid = ["--param", "controllers.mpc.w0=1:16:0.0625", "--param", "controllers.lq.R=1/100"]
-    n_rows = 241 + 1
+    # Enough rows (~1 s of work) that the sweep cannot end between its first row and the signal.
+    grid = ["--param", "controllers.mpc.w0=1:16:0.01", "--param", "controllers.lq.R=1/100"]
+    n_rows = 1501 + 1
     log = tmp_path / "rows.log"
     env = {**os.environ, ROW_LOG_ENV: str(log), "MPLBACKEND": "Agg"}
     out = tmp_path / "interrupted"
