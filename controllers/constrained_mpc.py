@@ -73,6 +73,11 @@ Matrix = NDArray[np.float64]
 TERMINAL_COSTS: tuple[str | None, ...] = ("lq", None)
 #: Accepted values of :attr:`ConstrainedMPCSettings.torque_model`.
 TORQUE_MODELS: tuple[str, ...] = ("prediction", "current")
+#: Most unknowns ``N nv`` of the condensed QP. It is dense: the Hessian and the
+#: constraint matrix hold ``(N nv)^2`` floats each (8 MB each at 1000) and a solve
+#: costs about ``(N nv)^3`` (seconds per step at 1000), so larger ones are refused
+#: before anything is allocated.
+MAX_QP_UNKNOWNS: int = 1000
 
 PerJoint = float | tuple[float, ...]
 
@@ -132,8 +137,13 @@ class ConstrainedMPCSettings:
     def __post_init__(self) -> None:
         if isinstance(self.horizon, bool) or not isinstance(self.horizon, (int, np.integer)):
             raise InvalidParameterError("horizon", self.horizon, "an integer >= 1 (steps)")
-        if self.horizon < 1:
-            raise InvalidParameterError("horizon", self.horizon, "an integer >= 1 (steps)")
+        if not 1 <= self.horizon <= MAX_QP_UNKNOWNS:
+            raise InvalidParameterError(
+                "horizon",
+                self.horizon,
+                f"an integer in [1, {MAX_QP_UNKNOWNS}] (steps; at most {MAX_QP_UNKNOWNS} "
+                "QP unknowns, horizon x joints)",
+            )
         _scalar("dt", self.dt, "s")
         self._set("q_weight", _per_joint("q_weight", self.q_weight, "1/rad^2"))
         self._set("v_weight", _per_joint("v_weight", self.v_weight, "s^2/rad^2", zero=True))
@@ -270,7 +280,8 @@ class ConstrainedMPC(Controller):
 
     Raises:
         InvalidParameterError: a per-joint setting has neither 1 nor ``nv``
-            values, or position limits for a robot whose configuration is not a
+            values, a QP of more than :data:`MAX_QP_UNKNOWNS` unknowns
+            (``horizon x nv``), or position limits for a robot whose configuration is not a
             vector (``nq != nv``).
     """
 
@@ -282,6 +293,14 @@ class ConstrainedMPC(Controller):
         s = settings
         n = self.nv = int(model.nv)
         self.N = int(s.horizon)
+        if self.N * n > MAX_QP_UNKNOWNS:
+            raise InvalidParameterError(
+                "horizon",
+                self.N,
+                f"at most {MAX_QP_UNKNOWNS} QP unknowns (horizon x joints): "
+                f"{self.N} x {n} = {self.N * n}; at most {MAX_QP_UNKNOWNS // n} steps "
+                f"for {n} joints",
+            )
         self._qw = _joints("q_weight", s.q_weight, n)
         self._vw = _joints("v_weight", s.v_weight, n)
         self._aw = _joints("a_weight", s.a_weight, n)

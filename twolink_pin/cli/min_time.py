@@ -75,10 +75,13 @@ def add_min_time(sub) -> None:
 
 
 def run_min_time(args) -> int:
+    from ..limits import check_shooting_size
+
     if args.nodes < 2:
         raise UsageError(f"--nodes {args.nodes}: expected an integer >= 2")
     if args.substeps < 1:
         raise UsageError(f"--substeps {args.substeps}: expected an integer >= 1")
+    check_shooting_size(args.nodes, args.substeps, nodes_name="--nodes", substeps_name="--substeps")
     robot = load_robot(args)
     if robot.nq != robot.nv:
         raise UsageError(

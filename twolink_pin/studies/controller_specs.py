@@ -222,10 +222,12 @@ class CMPCSpec(ControllerSpec):
 
     @classmethod
     def from_table(cls, entry: dict, where: Where) -> CMPCSpec:
+        from controllers.constrained_mpc import MAX_QP_UNKNOWNS
+
         f.check_keys(
             entry, ("kind", "label", "feedforward", *cls.tuning_keys, *cls.text_keys), where
         )
-        horizon = f.number(entry, "horizon", where, None, minimum=1.0, maximum=10_000.0)
+        horizon = f.number(entry, "horizon", where, None, minimum=1.0, maximum=MAX_QP_UNKNOWNS)
         if horizon is not None and not float(horizon).is_integer():
             raise where.child("horizon").error(f"expected a whole number >= 1, got {horizon:g}")
         spec = cls(

@@ -45,8 +45,9 @@ from ..numbers import NumberSyntaxError, parse_number
 
 #: Rows above which a sweep needs ``yes=True`` (``--yes``).
 MAX_ROWS: int = 1_000_000
-#: Values above which one axis is refused outright (its values are held in memory).
-MAX_AXIS_VALUES: int = 10_000_000
+#: Values above which one axis is refused outright (its values are computed exactly
+#: and held in memory before the grid's size is known: ~2.5 s for 1e6).
+MAX_AXIS_VALUES: int = 1_000_000
 #: How close (in steps) ``b`` must be to ``a + k step`` to be included in ``a:b:step``.
 RANGE_TOLERANCE: float = 1e-9
 
@@ -248,6 +249,27 @@ class Grid:
     def paths(self) -> tuple[str, ...]:
         return tuple(a.path for a in self.axes)
 
+    def _per_controller(self, scenario: ScenarioLike) -> dict[str, list[Axis]]:
+        """The axes of each controller's rows, the paths checked against ``scenario``."""
+        labels = [spec.label for spec in scenario.controllers]
+        check_paths(self.paths, scenario)
+        owner = {a.path: controller_of(a.path, scenario) for a in self.axes}
+        seen: dict[str, str] = {}
+        for path in self.paths:
+            same = seen.setdefault(canonical_path(path, scenario), path)
+            if same != path:
+                raise ParameterError("--param", path, f"each value once (also given as {same})")
+        return {label: [a for a in self.axes if owner[a.path] in (label, None)] for label in labels}
+
+    def count(self, scenario: ScenarioLike) -> int:
+        """How many rows :meth:`plan` makes on ``scenario``, without making them.
+
+        Raises:
+            ParameterError: a path that is not a numeric value of the scenario.
+        """
+        per_controller = self._per_controller(scenario)
+        return sum(math.prod(len(a) for a in axes) for axes in per_controller.values())
+
     def plan(self, scenario: ScenarioLike, *, yes: bool = False) -> tuple[GridRow, ...]:
         """The rows of this grid on ``scenario`` (see the module docstring).
 
@@ -257,16 +279,7 @@ class Grid:
                 ``yes``.
         """
         labels = [spec.label for spec in scenario.controllers]
-        check_paths(self.paths, scenario)
-        owner = {a.path: controller_of(a.path, scenario) for a in self.axes}
-        seen: dict[str, str] = {}
-        for path in self.paths:
-            same = seen.setdefault(canonical_path(path, scenario), path)
-            if same != path:
-                raise ParameterError("--param", path, f"each value once (also given as {same})")
-        per_controller = {
-            label: [a for a in self.axes if owner[a.path] in (label, None)] for label in labels
-        }
+        per_controller = self._per_controller(scenario)
         total = sum(math.prod(len(a) for a in axes) for axes in per_controller.values())
         if total > MAX_ROWS and not yes:
             raise ParameterError(
@@ -326,7 +339,13 @@ def canonical_path(path: str, scenario: ScenarioLike) -> str:
     label = controller_of(path, scenario)
     if label is None:
         return path
-    field = path.rpartition(".")[2] if "]" not in path else path.partition("].")[2]
+    rest = path[len("controllers.") :]
+    if path.startswith("controllers["):
+        field = path.partition("].")[2]
+    elif rest.startswith(label + "."):
+        field = rest[len(label) + 1 :]
+    else:  # by kind (no dots in a kind)
+        field = rest.partition(".")[2]
     return f"controllers.{label}.{field}"
 
 

@@ -35,6 +35,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import ParameterError
+from ..limits import check_shooting_size
 from ..models.robot_model import RobotModel
 
 Vector = NDArray[np.float64]
@@ -242,15 +243,17 @@ def minimum_time(
         q_target: final configuration [rad], at rest.
         tau_max: torque limits [N m], one number or one per joint (> 0, finite).
         nodes: shooting intervals (>= 2).
-        substeps: RK4 steps per interval (>= 1).
+        substeps: RK4 steps per interval (>= 1); ``nodes x substeps`` at most
+            :data:`~twolink_pin.limits.MAX_SHOOTING_STEPS`.
         tol: IPOPT's convergence tolerance.
         max_iter: IPOPT's iteration cap.
         initial_time: first guess of ``T`` [s]; default from a bang-bang
             double integrator with the inertia at ``q0``.
 
     Raises:
-        ParameterError: a bad size or value (naming the parameter), or a robot
-            whose configuration is not a vector.
+        ParameterError: a bad size or value (naming the parameter), a problem
+            of more than :data:`~twolink_pin.limits.MAX_SHOOTING_STEPS` RK4 steps,
+            or a robot whose configuration is not a vector.
     """
     import casadi as ca
 
@@ -263,10 +266,7 @@ def minimum_time(
     q0 = _vector("q0", q0, n)
     q_target = _vector("q_target", q_target, n)
     tau_max = _limits(tau_max, n)
-    if isinstance(nodes, bool) or not isinstance(nodes, int) or nodes < 2:
-        raise ParameterError("nodes", nodes, "an integer >= 2")
-    if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
-        raise ParameterError("substeps", substeps, "an integer >= 1")
+    check_shooting_size(nodes, substeps)
     if not (math.isfinite(tol) and tol > 0):
         raise ParameterError("tol", tol, "a finite number > 0")
     dq = q_target - q0
@@ -301,6 +301,7 @@ def minimum_time(
         "ipopt.print_level": 0,
         "ipopt.sb": "yes",
         "print_time": False,
+        "show_eval_warnings": False,  # a NaN in a trial step is IPOPT's to handle, not a line
     }
     solver = ca.nlpsol("min_time", "ipopt", nlp, opts)
     # Initial guess: a quintic rest-to-rest blend, its inverse-dynamics torques clipped.
@@ -316,7 +317,8 @@ def minimum_time(
     w0 = np.concatenate([np.hstack([Qg, Vg]).ravel(), Ug.ravel(), [initial_time]])
     lbw = np.concatenate([np.full(2 * n * (nodes + 1), -np.inf), np.tile(-tau_max, nodes), [1e-3]])
     ubw = np.concatenate([np.full(2 * n * (nodes + 1), np.inf), np.tile(tau_max, nodes), [1e3]])
-    sol = solver(x0=w0, lbx=lbw, ubx=ubw, lbg=0.0, ubg=0.0)
+    with np.errstate(all="ignore"):  # overflowing trial steps: IPOPT backs off or reports it
+        sol = solver(x0=w0, lbx=lbw, ubx=ubw, lbg=0.0, ubg=0.0)
     stats = solver.stats()
     wopt = np.array(sol["x"]).reshape(-1)
     nx = 2 * n * (nodes + 1)

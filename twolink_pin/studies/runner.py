@@ -23,6 +23,7 @@ Steps (:func:`prepare`, then :func:`run_prepared`):
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -295,7 +296,12 @@ def prepare(scenario: Scenario) -> Prepared:
         ScenarioError: joint counts or names that do not fit the robot.
         UrdfError: a URDF that does not load.
     """
-    model = load_model(scenario.robot)
+    try:
+        model = load_model(scenario.robot)
+    except ParameterError as error:  # a registry name, end-effector frame... of [robot]
+        raise ScenarioError(scenario.name, _key_of(error.name, "robot"), _reason(error)) from None
+    except UrdfError as error:
+        raise ScenarioError(scenario.name, "robot", str(error)) from None
     plant = _plant(scenario, model)
     spec = registry_spec(scenario.robot)
     section = scenario.reference
@@ -314,13 +320,17 @@ def prepare(scenario: Scenario) -> Prepared:
     limits = _torque_limits(scenario, plant)
     _check_tuning_sizes(scenario, model)
     sim = scenario.simulation
-    options = SimulationOptions(
-        duration=sim.duration,
-        output_dt=sim.output_dt,
-        control_rate=sim.control_rate if sim.control_rate > 0 else None,
-        torque_limits=limits,
-        integrator=IntegratorSettings(rtol=sim.rtol, atol=sim.atol),
-    )
+    try:
+        options = SimulationOptions(
+            duration=sim.duration,
+            output_dt=sim.output_dt,
+            control_rate=sim.control_rate if sim.control_rate > 0 else None,
+            torque_limits=limits,
+            integrator=IntegratorSettings(rtol=sim.rtol, atol=sim.atol),
+        )
+    except ParameterError as error:  # sample count, control periods
+        raise ScenarioError(scenario.name, _key_of(error.name), _reason(error)) from None
+    _check_run_costs(scenario, model, options)
     return Prepared(
         scenario=scenario,
         model=model,
@@ -347,6 +357,85 @@ def _check_tuning_sizes(scenario: Scenario, model: RobotModel) -> None:
                 )
 
 
+#: Scenario keys of the names that the models and the simulator give their parameters.
+_KEYS: dict[str, str] = {
+    "robot": "robot.name",
+    "ee_frame": "robot.ee_frame",
+    "gravity": "robot.gravity",
+    "duration": "simulation.duration",
+    "output step": "simulation.output_dt",
+    "output_dt": "simulation.output_dt",
+    "control_rate": "simulation.control_rate",
+    "noise.rate": "plant.noise.rate",
+}
+
+
+def _key_of(name: object, default: str = "") -> str:
+    """The scenario key of a parameter name of the models or the simulator."""
+    return _KEYS.get(str(name), default or str(name))
+
+
+def _check_run_costs(scenario: Scenario, model: RobotModel, options: SimulationOptions) -> None:
+    """Refuse, before anything is built, runs whose time the limits bound.
+
+    - measurement noise: at most :data:`~twolink_pin.limits.MAX_CONTROL_PERIODS`
+      draws (``duration x rate``);
+    - a constrained MPC: its control periods (at ``1/dt`` when the scenario has
+      no control rate), its QP size and its expected time
+      (:func:`~twolink_pin.limits.check_qp_size`, :func:`~twolink_pin.limits.check_qp_time`);
+    - an analytic law evaluated continuously: the integrator steps its fastest
+      closed-loop pole asks for (:func:`~twolink_pin.limits.check_integration_steps`).
+    """
+    from ..limits import (
+        MAX_CONTROL_PERIODS,
+        check_integration_steps,
+        check_qp_size,
+        check_qp_time,
+        fastest_pole,
+    )
+    from .controller_specs import CMPCSpec
+
+    duration = options.duration
+    noise = scenario.plant.noise
+    if noise.active and duration * noise.rate > MAX_CONTROL_PERIODS:
+        raise ScenarioError(
+            scenario.name,
+            "plant.noise.rate",
+            f"expected at most {MAX_CONTROL_PERIODS / duration:.3g} Hz for a {duration:g}-s run "
+            f"(at most {MAX_CONTROL_PERIODS:.0e} noise draws), got {noise.rate:g}",
+        )
+    for i, spec in enumerate(scenario.controllers):
+        where = f"controllers[{i}]"
+        try:
+            if isinstance(spec, CMPCSpec):
+                settings = spec.settings()
+                rate = options.control_rate
+                if rate is None:
+                    periods = duration / settings.dt
+                    if periods > MAX_CONTROL_PERIODS:
+                        raise ScenarioError(
+                            scenario.name,
+                            f"{where}.dt",
+                            f"expected at least {duration / MAX_CONTROL_PERIODS:.3g} s: the "
+                            f"controller runs every dt without simulation.control_rate, and "
+                            f"{duration:g} s / {settings.dt:g} s = {periods:.3g} control periods "
+                            f"(at most {MAX_CONTROL_PERIODS:.0e})",
+                        )
+                    rate = 1.0 / settings.dt
+                periods = max(1, math.ceil(duration * rate - 1e-9))
+                name = f"{where}.horizon"
+                check_qp_size(settings.horizon, model.nv, horizon_name=name)
+                check_qp_time(periods, settings.horizon, model.nv, horizon_name=name)
+            elif options.control_rate is None:
+                k1, k2 = spec.outer_loop().gains(model.nv)
+                check_integration_steps(
+                    duration, fastest_pole(k1, k2), duration_name="simulation.duration",
+                    tuning=f"the gains of {where}",
+                )  # fmt: skip
+        except ParameterError as error:
+            raise ScenarioError(scenario.name, str(error.name), _reason(error)) from None
+
+
 def build_controller(prepared: Prepared, spec: ControllerSpec) -> Controller:
     """The controller of ``spec`` on the prepared scenario's controller model."""
     return spec.build(prepared.model)
@@ -366,6 +455,8 @@ def run_controller(prepared: Prepared, spec: ControllerSpec) -> Run:
         )
     except SimulationDiverged as error:
         return Run(spec, "diverged", str(error), None, None, _report(controller))
+    except ParameterError as error:  # a bound of the simulator not checked up front
+        raise ScenarioError(prepared.scenario.name, _key_of(error.name), _reason(error)) from None
     metrics = step_metrics(
         trajectory, band=prepared.scenario.simulation.settling_band,
         torque_limits=prepared.metric_limits,

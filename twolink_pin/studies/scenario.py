@@ -206,29 +206,41 @@ class Scenario:
         """
         data = self.to_dict()
         parts = _split_path(self, path)
+        key, index = split_index(parts[-1])
         node = data
         for part in parts[:-1]:
             node = node[part]
-        node[parts[-1]] = list(value) if isinstance(value, tuple) else value
+        if index is not None:  # one element of a list value (``reference.q0[1]``)
+            node = node[key]
+            key = index
+        node[key] = list(value) if isinstance(value, tuple) else value
         new = scenario_from_dict(data, source=self.source, base=None)
         return replace(new, sweep=self.sweep)
 
     def numeric_paths(self) -> tuple[str, ...]:
-        """Every numeric value a sweep may vary, as dotted paths."""
+        """Every numeric value a sweep may vary, as dotted paths.
+
+        A value that the scenario holds as a list (``reference.q0``, a per-joint
+        tuning) also has one path per element: ``reference.q0[1]``.
+        """
         out = []
         for section in (RobotSection, PlantSection, ReferenceSection, SimulationSection):
             prefix = section.__name__.removesuffix("Section").lower()
+            held = getattr(self, prefix)
             for fl in fields(section):
                 if fl.name in ("friction", "noise"):
-                    sub = FrictionSection if fl.name == "friction" else NoiseSection
-                    out += [f"{prefix}.{fl.name}.{g.name}" for g in fields(sub)]
+                    sub = getattr(held, fl.name)
+                    for g in fields(sub):
+                        out += _with_elements(f"{prefix}.{fl.name}.{g.name}", getattr(sub, g.name))
                 elif fl.name not in _NON_NUMERIC:
-                    out.append(f"{prefix}.{fl.name}")
+                    out += _with_elements(f"{prefix}.{fl.name}", getattr(held, fl.name))
         for i, spec in enumerate(self.controllers):
-            out += [f"controllers.{spec.label}.{k}" for k in spec.numeric_keys()]
-            out += [f"controllers[{i}].{k}" for k in spec.numeric_keys()]
+            names = [f"controllers.{spec.label}", f"controllers[{i}]"]
             if sum(c.kind == spec.kind for c in self.controllers) == 1:
-                out += [f"controllers.{spec.kind}.{k}" for k in spec.numeric_keys()]
+                names.append(f"controllers.{spec.kind}")
+            for name in names:
+                for k in spec.numeric_keys():
+                    out += _with_elements(f"{name}.{k}", getattr(spec, k))
         return tuple(dict.fromkeys(out))
 
     def with_controllers(self, controllers: tuple[ControllerSpec, ...]) -> Scenario:
@@ -237,6 +249,21 @@ class Scenario:
 
 
 _NON_NUMERIC = {"name", "urdf", "package_dirs", "lock", "ee_frame", "kind", "feedforward"}
+
+
+def split_index(key: str) -> tuple[str, int | None]:
+    """``"q0[1]"`` -> ``("q0", 1)``; ``"q0"`` -> ``("q0", None)``."""
+    name, bracket, rest = key.partition("[")
+    if bracket and rest.endswith("]") and rest[:-1].isdigit():
+        return name, int(rest[:-1])
+    return key, None
+
+
+def _with_elements(path: str, value: Any) -> list[str]:
+    """``path``, and ``path[i]`` for each element when the value is a list."""
+    if isinstance(value, tuple) and all(isinstance(x, (int, float)) for x in value):
+        return [path, *(f"{path}[{i}]" for i in range(len(value)))]
+    return [path]
 
 
 def _any_positive(value: Tuning) -> bool:

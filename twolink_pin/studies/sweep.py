@@ -66,7 +66,7 @@ from controllers.exceptions import ControllerError
 
 from ..exceptions import OutputPathError, ParameterError, ScenarioError, TwoLinkPinError
 from .grid import Grid, GridRow, canonical_path, controller_of
-from .scenario import Scenario
+from .scenario import Scenario, split_index
 from .sweep_results import (
     SweepResult,
     SweepRow,
@@ -140,11 +140,32 @@ def validate_values(scenario: Scenario, grid: Grid) -> dict[tuple[str, Any], tup
         base = scenario.with_controllers((spec,))
         for value in axis.values:
             try:
-                typed: Any = _get_path(base.replace(path, value), path)
+                # The variant's one controller by position: a label that follows the
+                # tuning (the default one) changes with the value.
+                typed: Any = _get_path(base.replace(path, value), path, only=True)
             except (ScenarioError, ControllerError) as error:
                 typed = Invalid(str(error))
             out[(axis.path, value)] = (path, typed)
     return out
+
+
+def _check_axes(scenario: Scenario, grid: Grid, checked: Mapping) -> None:
+    """Refuse an axis whose every value the scenario refuses (a grid of invalid rows).
+
+    Raises:
+        ParameterError: naming the axis and the first reason, with the element
+            paths when the value is a list (``reference.q0`` -> ``reference.q0[0]``).
+    """
+    for axis in grid.axes:
+        typed = [checked[(axis.path, v)][1] for v in axis.values]
+        if not all(isinstance(t, Invalid) for t in typed):
+            continue
+        reason = typed[0].reason
+        elements = [p for p in scenario.numeric_paths() if p.startswith(axis.path + "[")]
+        hint = f"; it is a list: vary one element ({', '.join(elements)})" if elements else ""
+        raise ParameterError(
+            f"--param {axis.path}", axis.text, f"values the scenario accepts ({reason}){hint}"
+        )
 
 
 def variant(base: Scenario, row: GridRow, values: Mapping) -> Scenario | Invalid:
@@ -167,28 +188,44 @@ def _split(path: str) -> tuple[str | None, list[str]]:
     return None, path.split(".")
 
 
-def _get_path(scenario: Scenario, path: str) -> Any:
+def _get_path(scenario: Scenario, path: str, *, only: bool = False) -> Any:
+    """The value at ``path``; ``only``: the scenario has one controller, the one addressed."""
     label, names = _split(path)
     node: Any = scenario
     if label is not None:
-        node = next(s for s in scenario.controllers if s.label == label)
-    for name in names:
+        if only:
+            node = scenario.controllers[0]
+        else:
+            node = next(s for s in scenario.controllers if s.label == label)
+    *head, last = names
+    for name in head:
         node = getattr(node, name)
-    return node
+    key, index = split_index(last)
+    value = getattr(node, key)
+    return value if index is None else value[index]
+
+
+def _set_field(node: Any, last: str, value: Any) -> Any:
+    """``node`` with the field ``last`` (or one element of it, ``q0[1]``) set to ``value``."""
+    key, index = split_index(last)
+    if index is not None:
+        held = list(getattr(node, key))
+        held[index] = value
+        value = tuple(held)
+    return dc_replace(node, **{key: value})
 
 
 def _set_path(scenario: Scenario, path: str, value: Any) -> Scenario:
     label, names = _split(path)
     if label is not None:
         specs = tuple(
-            dc_replace(s, **{names[0]: value}) if s.label == label else s
-            for s in scenario.controllers
+            _set_field(s, names[0], value) if s.label == label else s for s in scenario.controllers
         )
         return scenario.with_controllers(specs)
 
     def set_in(node: Any, names: list[str]) -> Any:
         if len(names) == 1:
-            return dc_replace(node, **{names[0]: value})
+            return _set_field(node, names[0], value)
         return dc_replace(node, **{names[0]: set_in(getattr(node, names[0]), names[1:])})
 
     return set_in(scenario, names)
@@ -445,17 +482,25 @@ def sweep(
         ScenarioError, UrdfError: the base scenario itself does not run.
     """
     started = time.perf_counter()
-    jobs = _jobs(jobs)
-    grid = as_grid(grid, scenario)
-    rows = grid.plan(scenario, yes=yes)
+    from ..limits import check_sweep_rows
+    from .grid import MAX_ROWS
     from .runner import prepare
 
+    jobs = _jobs(jobs)
+    grid = as_grid(grid, scenario)
+    total = grid.count(scenario)
+    if total > MAX_ROWS and not yes:
+        grid.plan(scenario, yes=False)  # raises: more than MAX_ROWS rows without yes
     nv = prepare(scenario).model.nv  # the base scenario must run at all: fail fast
     names = metric_columns(nv)
+    check_sweep_rows(total, len(names))  # before the rows are made, even with yes
+    rows = grid.plan(scenario, yes=yes)
     kinds = {spec.label: spec.kind for spec in scenario.controllers}
     chunks = chunk_rows(rows)
     identity = sweep_identity(scenario, grid, CHUNK_ROWS, names)
     template = SweepResult(grid, grid.paths, names, ())
+    checked = validate_values(scenario, grid)
+    _check_axes(scenario, grid, checked)
     own_client, client = _connect(client)
     try:
         store = None
@@ -465,7 +510,6 @@ def sweep(
             done = store.open(scenario, grid, len(rows), resume=resume, force=force, kinds=kinds,
                               rows=rows, chunks=chunks)  # fmt: skip
         todo = [c for c in chunks if not all(r.id in done for r in c)]
-        checked = validate_values(scenario, grid)
         log = os.environ.get(ROW_LOG_ENV) or None
         tasks = [
             ChunkTask(scenario, c, tuple({k: checked[k] for r in c for k in r.values}.items()),
