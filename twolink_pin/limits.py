@@ -68,6 +68,7 @@ __all__ = [
     "check_integration_steps",
     "check_qp_size",
     "check_qp_time",
+    "check_reference_steps",
     "check_replay_duration",
     "check_sample_count",
     "check_sample_memory",
@@ -99,6 +100,10 @@ MAX_CONTROL_PERIODS: int = 1_000_000
 
 #: Most integrator steps a run may be expected to take (about 100 us each here: ~2 minutes).
 MAX_INTEGRATION_STEPS: int = 1_000_000
+#: Integrator steps per period of a sine reference tracked continuously, at ``rtol =
+#: 1e-6``; measured 11-12 (1 to 1000 Hz, amplitudes 0.01 to 0.5 rad), 18 at 1 Hz. A
+#: fifth-order method takes ``rtol^(-1/5)`` more (44 at 1e-9, measured).
+STEPS_PER_SINE_PERIOD: float = 18.0
 #: Steps per unit of ``duration x fastest pole`` [1/rad]: an explicit Dormand-Prince 5(4)
 #: step is stable up to ``h |s| ~ 3.3`` on the negative real axis; measured 1 step per 3.3
 #: (overdamped, zeta = 1e4) to 5.6 (w0 = 1e4) rad of the fastest pole.
@@ -317,6 +322,30 @@ def check_integration_steps(
         f"{pole:.3g} rad/s, limits each step to ~{1.0 / (pole * STEPS_PER_RADIAN):.2g} s, so the "
         f"run needs ~{steps:.2g} steps; lower {duration_name} (at most {longest:g} s) or "
         f"soften {tuning}",
+    )
+
+
+def check_reference_steps(
+    duration: float, frequency: float, rtol: float, *, frequency_name: str = "frequency"
+) -> float:
+    """Refuse a continuous run whose sine reference asks for more than
+    :data:`MAX_INTEGRATION_STEPS` (:data:`STEPS_PER_SINE_PERIOD` per period, scaled
+    by ``(1e-6 / rtol)^(1/5)``). Returns the estimate.
+
+    Raises:
+        ParameterError: named ``frequency_name``, with the highest frequency that fits.
+    """
+    per_period = STEPS_PER_SINE_PERIOD * max(1.0, (1e-6 / rtol) ** 0.2)
+    steps = duration * frequency * per_period
+    if steps <= MAX_INTEGRATION_STEPS:
+        return steps
+    highest = _round_down(MAX_INTEGRATION_STEPS / (duration * per_period))
+    raise ParameterError(
+        frequency_name,
+        frequency,
+        f"at most {MAX_INTEGRATION_STEPS:.0e} integrator steps: ~{per_period:.3g} steps per "
+        f"period of the reference, {duration * frequency:.3g} periods in {duration:g} s, "
+        f"~{steps:.2g} steps; at most {highest:g} Hz for this duration",
     )
 
 

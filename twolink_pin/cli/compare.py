@@ -42,16 +42,33 @@ def run_compare(args) -> int:
     from ..studies.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
+    created: list[Path] = []
     if args.out is not None:
+        from ..limits import check_speed
         from ..outputs import prepare_output_dir
 
+        if not args.no_replay:
+            check_speed(args.speed, "--speed")
         if args.out.exists() and not args.out.is_dir():
             raise OutputPathError(args.out, "--out exists and is not a folder")
         if args.out.is_dir() and holds_report(args.out) and not args.force:
             raise OutputPathError(
                 args.out, "--out already holds a report (metrics.json): pass --force to replace it"
             )
+        created = [p for p in (args.out, *args.out.parents) if not p.exists()]
         prepare_output_dir(args.out)
+    try:
+        return _compare(args, scenario, run_scenario, report_files)
+    except BaseException:
+        for folder in created or ():  # folders this run made, left empty by its failure
+            try:
+                folder.rmdir()
+            except OSError:
+                break
+        raise
+
+
+def _compare(args, scenario, run_scenario, report_files) -> int:
     comparison = run_scenario(scenario)
     text = (
         json.dumps(comparison.to_dict(), indent=2, allow_nan=False)

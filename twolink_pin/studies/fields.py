@@ -136,8 +136,11 @@ def number(
     )
 
 
-def integer(parent: dict, key: str, where: Where, default: int, *, minimum: int = 0) -> int:
-    """A whole number ``>= minimum`` (floats with an integral value are accepted)."""
+def integer(
+    parent: dict, key: str, where: Where, default: int, *, minimum: int = 0,
+    maximum: int | None = None,
+) -> int:  # fmt: skip
+    """A whole number in ``[minimum, maximum]`` (floats with an integral value are accepted)."""
     value = parent.get(key, _MISSING)
     if value is _MISSING:
         return default
@@ -148,6 +151,8 @@ def integer(parent: dict, key: str, where: Where, default: int, *, minimum: int 
         raise w.error(f"expected a whole number, got {_show(value)}")
     if value < minimum:
         raise w.error(f"expected a whole number >= {minimum}, got {value}")
+    if maximum is not None and value > maximum:
+        raise w.error(f"expected a whole number <= {maximum}, got {value:.3g}")
     return value
 
 
@@ -177,15 +182,21 @@ def tuning(
     return _check_range(to_number(value, w), w, minimum=minimum, above=above, maximum=maximum)
 
 
-def vector(parent: dict, key: str, where: Where) -> tuple[float, ...] | None:
-    """A list of numbers (joint values), or ``None`` when absent."""
+def vector(
+    parent: dict, key: str, where: Where, *, bound: float | None = None
+) -> tuple[float, ...] | None:
+    """A list of numbers (joint values, each of magnitude <= ``bound``), or ``None``."""
     value = parent.get(key, _MISSING)
     if value is _MISSING:
         return None
     w = where.child(key)
     if not isinstance(value, list) or not value:
         raise w.error(f"expected a non-empty list of numbers, got {_show(value)}")
-    return tuple(to_number(x, w.child(i)) for i, x in enumerate(value))
+    low = None if bound is None else -bound
+    return tuple(
+        _check_range(to_number(x, w.child(i)), w.child(i), minimum=low, above=None, maximum=bound)
+        for i, x in enumerate(value)
+    )
 
 
 def text(

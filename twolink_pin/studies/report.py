@@ -24,10 +24,14 @@ from .comparison import Comparison
 REPORT_MARKER: str = "metrics.json"
 
 
+#: Longest file-name stem made from a label (file systems allow 255 bytes).
+MAX_SLUG: int = 60
+
+
 def slug(label: str) -> str:
-    """``"MPC (w0 = 3.5, zeta = 0.9)"`` -> ``"mpc_w0_3_5_zeta_0_9"``."""
+    """``"MPC (w0 = 3.5, zeta = 0.9)"`` -> ``"mpc_w0_3_5_zeta_0_9"`` (at most :data:`MAX_SLUG`)."""
     text = re.sub(r"[^a-z0-9]+", "_", label.lower()).strip("_")
-    return text or "controller"
+    return text[:MAX_SLUG].rstrip("_") or "controller"
 
 
 def trajectory_names(comparison: Comparison) -> dict[str, str]:

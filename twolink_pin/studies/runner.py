@@ -384,13 +384,15 @@ def _check_run_costs(scenario: Scenario, model: RobotModel, options: SimulationO
       no control rate), its QP size and its expected time
       (:func:`~twolink_pin.limits.check_qp_size`, :func:`~twolink_pin.limits.check_qp_time`);
     - an analytic law evaluated continuously: the integrator steps its fastest
-      closed-loop pole asks for (:func:`~twolink_pin.limits.check_integration_steps`).
+      closed-loop pole asks for (:func:`~twolink_pin.limits.check_integration_steps`),
+      and those of a sine reference (:func:`~twolink_pin.limits.check_reference_steps`).
     """
     from ..limits import (
         MAX_CONTROL_PERIODS,
         check_integration_steps,
         check_qp_size,
         check_qp_time,
+        check_reference_steps,
         fastest_pole,
     )
     from .controller_specs import CMPCSpec
@@ -404,6 +406,15 @@ def _check_run_costs(scenario: Scenario, model: RobotModel, options: SimulationO
             f"expected at most {MAX_CONTROL_PERIODS / duration:.3g} Hz for a {duration:g}-s run "
             f"(at most {MAX_CONTROL_PERIODS:.0e} noise draws), got {noise.rate:g}",
         )
+    reference = scenario.reference
+    if reference.kind == "sine" and options.control_rate is None:
+        try:
+            check_reference_steps(
+                duration, reference.frequency, scenario.simulation.rtol,
+                frequency_name="reference.frequency",
+            )  # fmt: skip
+        except ParameterError as error:
+            raise ScenarioError(scenario.name, "reference.frequency", _reason(error)) from None
     for i, spec in enumerate(scenario.controllers):
         where = f"controllers[{i}]"
         try:

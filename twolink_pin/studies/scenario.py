@@ -46,6 +46,14 @@ REFERENCE_KINDS: tuple[str, ...] = ("step", "ramp", "sine", "quintic")
 MAX_SCENARIO_BYTES: int = 1_000_000
 #: Gravity accepted [m/s^2] (0 to 10 g).
 MAX_GRAVITY: float = 100.0
+#: Largest joint value of ``reference.q0`` / ``target`` [rad] (the simulator stops at 1e4).
+MAX_ANGLE: float = 1000.0
+#: Most controllers in one scenario (each is a run, a column, a trajectory file).
+MAX_CONTROLLERS: int = 100
+#: Longest controller label (a column title, a legend entry, a file name).
+MAX_LABEL: int = 100
+#: Largest noise seed (numpy's generators take any; a 64-bit one keeps reports exact).
+MAX_SEED: int = 2**63 - 1
 
 
 @dataclass(frozen=True)
@@ -160,9 +168,15 @@ class Scenario:
         where = Where(self.name)
         if not self.controllers:
             raise where.child("controllers").error("no controller: add a [[controllers]] table")
+        if len(self.controllers) > MAX_CONTROLLERS:
+            raise where.child("controllers").error(
+                f"at most {MAX_CONTROLLERS} controllers in one scenario, got "
+                f"{len(self.controllers)} (a sweep varies one controller over many values)"
+            )
         labelled = tuple(_labelled(c) for c in self.controllers)
         seen: dict[str, int] = {}
         for i, spec in enumerate(labelled):
+            _check_label(spec.label, where.child("controllers").child(i).child("label"))
             if spec.label in seen:
                 raise (
                     where.child("controllers")
@@ -249,6 +263,17 @@ class Scenario:
 
 
 _NON_NUMERIC = {"name", "urdf", "package_dirs", "lock", "ee_frame", "kind", "feedforward"}
+
+
+def _check_label(label: str, where: Where) -> None:
+    """A label is a short line of printable text (a column title, a legend, a file name)."""
+    import unicodedata
+
+    if len(label) > MAX_LABEL:
+        raise where.error(f"expected at most {MAX_LABEL} characters, got {len(label)}")
+    bad = next((c for c in label if unicodedata.category(c) in ("Cc", "Cf", "Zl", "Zp")), None)
+    if bad is not None:
+        raise where.error(f"expected printable text, got the control character {bad!r}")
 
 
 def split_index(key: str) -> tuple[str, int | None]:
@@ -394,7 +419,7 @@ def _plant(t: dict, w: Where, base: Path | None) -> PlantSection:
         urdf=f.path(t, "urdf", w, base),
         package_dirs=f.paths(t, "package_dirs", w, base),
         payload=f.number(t, "payload", w, 0.0, minimum=0.0, maximum=1e4),
-        mass_scale=f.number(t, "mass_scale", w, 1.0, above=0.0, maximum=1e3),
+        mass_scale=f.number(t, "mass_scale", w, 1.0, minimum=1e-3, maximum=1e3),
         gravity=f.number(t, "gravity", w, None, minimum=0.0, maximum=MAX_GRAVITY),
         friction=FrictionSection(
             viscous=f.tuning(friction_t, "viscous", fw, 0.0, minimum=0.0, maximum=1e6),
@@ -403,7 +428,7 @@ def _plant(t: dict, w: Where, base: Path | None) -> PlantSection:
         noise=NoiseSection(
             q_std=f.number(noise_t, "q_std", nw, 0.0, minimum=0.0, maximum=10.0),
             v_std=f.number(noise_t, "v_std", nw, 0.0, minimum=0.0, maximum=100.0),
-            seed=f.integer(noise_t, "seed", nw, 0),
+            seed=f.integer(noise_t, "seed", nw, 0, maximum=MAX_SEED),
             rate=f.number(noise_t, "rate", nw, 1000.0, above=0.0, maximum=1e6),
         ),
         torque_limit=_torque_limit(t, w),
@@ -435,13 +460,13 @@ def _reference(t: dict, w: Where) -> ReferenceSection:
             raise w.child(key).error(f'does not apply to kind = "{kind}"')
     section = ReferenceSection(
         kind=kind,
-        q0=f.vector(t, "q0", w),
-        target=f.vector(t, "target", w),
+        q0=f.vector(t, "q0", w, bound=MAX_ANGLE),
+        target=f.vector(t, "target", w, bound=MAX_ANGLE),
         feedforward=f.flag(t, "feedforward", w, True),
         velocity=f.tuning(t, "velocity", w, None, minimum=-1e3, maximum=1e3),
         amplitude=f.tuning(t, "amplitude", w, None, minimum=-100.0, maximum=100.0),
         frequency=f.number(t, "frequency", w, None, above=0.0, maximum=1e3),
-        duration=f.number(t, "duration", w, None, above=0.0, maximum=1e6),
+        duration=f.number(t, "duration", w, None, minimum=1e-3, maximum=1e6),
     )
     required = {"ramp": ("velocity",), "sine": ("amplitude", "frequency"), "quintic": ("duration",)}
     for key in required.get(kind, ()):
@@ -465,8 +490,8 @@ def _simulation(t: dict, w: Where) -> SimulationSection:
         control_rate=f.number(t, "control_rate", w, 0.0, minimum=0.0, maximum=1e6),
         settling_band=f.number(t, "settling_band", w, 0.05, above=0.0, maximum=1e3),
         output_dt=output_dt,
-        rtol=f.number(t, "rtol", w, 1e-6, above=0.0, maximum=1.0),
-        atol=f.number(t, "atol", w, 1e-6, above=0.0, maximum=1.0),
+        rtol=f.number(t, "rtol", w, 1e-6, minimum=1e-12, maximum=1.0),
+        atol=f.number(t, "atol", w, 1e-6, minimum=1e-14, maximum=1.0),
     )
 
 

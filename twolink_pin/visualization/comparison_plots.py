@@ -40,6 +40,35 @@ COMPARISON_FIGURES: tuple[str, ...] = (
 )
 #: Most joint panels drawn in one figure (a 7-DOF arm fits).
 MAX_PANELS: int = 8
+#: Longest label in a legend (a longer one is cut, with an ellipsis).
+MAX_LEGEND_LABEL: int = 40
+
+
+def legend_label(label: str) -> str:
+    """``label``, cut to :data:`MAX_LEGEND_LABEL` characters with an ellipsis."""
+    return label if len(label) <= MAX_LEGEND_LABEL else label[: MAX_LEGEND_LABEL - 1] + "\u2026"
+
+
+#: Most entries of a legend; more runs are summed up in a last entry ("... 85 more").
+MAX_LEGEND_ENTRIES: int = 16
+
+
+def _legend(ax, runs: int) -> None:
+    """The legend: at most :data:`MAX_LEGEND_ENTRIES` entries, so the panel keeps its room.
+
+    The first ``runs`` entries are the runs; the others (reference, limits, start,
+    target) are always kept.
+    """
+    handles, labels = ax.get_legend_handles_labels()
+    if len(labels) > MAX_LEGEND_ENTRIES:
+        from matplotlib.lines import Line2D
+
+        extra = len(labels) - runs
+        keep = max(1, MAX_LEGEND_ENTRIES - 1 - extra)
+        handles = [*handles[:keep], Line2D([], [], linestyle="none"), *handles[runs:]]
+        labels = [*labels[:keep], f"\u2026 {runs - keep} more (see metrics.csv)", *labels[runs:]]
+    ax.legend(handles, labels, loc="best", fontsize="small" if len(labels) <= 8 else "x-small",
+              ncols=1 + len(labels) // 9)  # fmt: skip
 
 
 def _style(index: int) -> dict:
@@ -76,11 +105,11 @@ def plot_joint_angles(runs: Sequence[Trajectory], robot: RobotModel, title: str 
     ref = _joint_values(robot, runs[0].q_ref)
     for j, ax in enumerate(axes):
         for i, run in enumerate(runs):
-            ax.plot(run.t, angles[i][:, j], label=run.label, **_style(i))
+            ax.plot(run.t, angles[i][:, j], label=legend_label(run.label), **_style(i))
         ax.plot(runs[0].t, ref[:, j], color="k", linewidth=0.8, linestyle="--", label="reference")
         ax.set_ylabel(f"{names[j]} [rad]")
         ax.grid(True, alpha=0.3)
-    axes[0].legend(loc="best", fontsize="small")
+    _legend(axes[0], len(runs))
     return fig
 
 
@@ -92,13 +121,13 @@ def plot_torques(
     names = runs[0].joint_names
     for j, ax in enumerate(axes):
         for i, run in enumerate(runs):
-            ax.plot(run.t, run.tau[:, j], label=run.label, **_style(i))
+            ax.plot(run.t, run.tau[:, j], label=legend_label(run.label), **_style(i))
         if limits is not None and np.isfinite(limits[j]):
             for sign in (-1, 1):
                 ax.axhline(sign * limits[j], color="0.5", linewidth=0.8, linestyle=":")
         ax.set_ylabel(f"tau {names[j]} [N m]")
         ax.grid(True, alpha=0.3)
-    axes[0].legend(loc="best", fontsize="small")
+    _legend(axes[0], len(runs))
     return fig
 
 
@@ -109,11 +138,11 @@ def plot_errors(runs: Sequence[Trajectory], tracking: bool = False, title: str =
     names = runs[0].joint_names
     for j, ax in enumerate(axes):
         for i, run in enumerate(runs):
-            ax.plot(run.t, run.error[:, j], label=run.label, **_style(i))
+            ax.plot(run.t, run.error[:, j], label=legend_label(run.label), **_style(i))
         ax.set_yscale("symlog", linthresh=1e-3)
         ax.set_ylabel(f"e {names[j]} [rad]")
         ax.grid(True, alpha=0.3)
-    axes[0].legend(loc="best", fontsize="small")
+    _legend(axes[0], len(runs))
     return fig
 
 
@@ -136,7 +165,7 @@ def plot_end_effector(runs: Sequence[Trajectory], robot: RobotModel, title: str 
     ax = fig.subplots()
     fig.suptitle(title or "end-effector path")
     for i, (run, p) in enumerate(zip(runs, paths, strict=True)):
-        ax.plot(p[:, a], p[:, b], label=run.label, **_style(i))
+        ax.plot(p[:, a], p[:, b], label=legend_label(run.label), **_style(i))
     ax.plot([paths[0][0, a]], [paths[0][0, b]], "o", color="0.3", label="start")
     ax.plot([target[a]], [target[b]], "*", markersize=14, color=TARGET_COLOR,
             linestyle="none", label="final target")  # fmt: skip
@@ -144,7 +173,7 @@ def plot_end_effector(runs: Sequence[Trajectory], robot: RobotModel, title: str 
     ax.set_ylabel(f"{axis[b]} [m]")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize="small")
+    _legend(ax, len(runs))
     return fig
 
 
