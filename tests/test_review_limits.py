@@ -251,3 +251,69 @@ def test_continuous_runs_too_stiff_for_the_step_bound_are_refused_up_front():
         with pytest.raises(ScenarioError, match="integrator steps") as caught:
             prepare(scenario_from_dict(data))
     assert caught.value.key == "simulation.duration"
+
+
+# ------------------------------------------------------------------ Ctrl-C inside IPOPT
+_CLI_SCRIPT = """
+import sys
+import casadi, twolink_pin.studies.min_time  # loaded before 'ready'
+from twolink_pin.cli import main
+print("ready", flush=True)
+sys.exit(main(["min-time", "--gravity", "10", "--tau-max", "1", "--nodes", "60"]))
+"""
+_API_SCRIPT = """
+import numpy as np
+from twolink_pin.models import robots
+from twolink_pin.studies.min_time import minimum_time
+robot = robots.load_robot("two_link", gravity=10.0)
+print("ready", flush=True)
+minimum_time(robot, [-np.pi / 2, np.pi / 2], [np.pi / 2, -np.pi / 2], 1.0, nodes=60)
+print("returned", flush=True)
+"""
+#: The infeasible maneuver above runs IPOPT to its 3000 iterations (~2 minutes).
+#: Seconds after "ready": the problem is built and IPOPT iterates.
+SIGNAL_DELAY = 2.0
+#: Seconds a stop signal may take to end the solve (IPOPT stops at its next iteration).
+STOP_SECONDS = 15.0
+
+
+def _interrupt(script: str, signum):
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    try:
+        assert proc.stdout.readline().strip() == "ready"
+        time.sleep(SIGNAL_DELAY)
+        proc.send_signal(signum)
+        sent = time.perf_counter()
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    return proc.returncode, out, err, time.perf_counter() - sent
+
+
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+def test_a_stop_signal_inside_ipopt_ends_min_time_at_once(signame):
+    """Exit 128 + signum with the one 'interrupted' line: no CasADi warning, no result."""
+    import signal
+
+    signum = getattr(signal, signame)
+    status, out, err, took = _interrupt(_CLI_SCRIPT, signum)
+    assert status == 128 + signum, err
+    assert err.strip().splitlines() == ["twolink-pin: interrupted"], err
+    assert out == ""
+    assert took < STOP_SECONDS
+
+
+def test_ctrl_c_inside_ipopt_from_python_raises_keyboard_interrupt():
+    import signal
+
+    status, out, err, took = _interrupt(_API_SCRIPT, signal.SIGINT)
+    assert status != 0 and "KeyboardInterrupt" in err, err
+    assert "returned" not in out and "CasADi" not in err
+    assert took < STOP_SECONDS
