@@ -28,7 +28,6 @@ robot of the registry whose configuration is a vector (``nq == nv``).
 from __future__ import annotations
 
 import math
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..exceptions import ParameterError
 from ..limits import check_shooting_size
 from ..models.robot_model import RobotModel
+from .shooting_callbacks import shooting_callback, stop_callback, stop_requests
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
@@ -109,9 +109,10 @@ class _RK4Shooting:
     """``(x, tau, h) -> x(h)`` by RK4 substeps of Pinocchio's ABA, with its Jacobian."""
 
     #: A Ctrl-C (or SIGTERM/SIGHUP) raised inside a CasADi callback (by a signal
-    #: handler other than the ones :func:`_stop_requests` holds). CasADi would catch
-    #: it and let IPOPT report a failure: the callbacks keep it here and return NaN,
-    #: IPOPT is stopped at its next iteration, and :func:`minimum_time` raises it.
+    #: handler other than those that ``shooting_callbacks.stop_requests`` holds).
+    #: CasADi would catch it and let IPOPT report a failure: the callbacks keep it
+    #: here and return NaN, IPOPT is stopped at its next iteration, and
+    #: :func:`minimum_time` raises it.
     interrupt: BaseException | None = None
 
     def __init__(self, robot: RobotModel, substeps: int) -> None:
@@ -170,157 +171,6 @@ class _RK4Shooting:
         return x, dx
 
 
-def _callbacks(shooting: _RK4Shooting):
-    """CasADi functions for the shooting map and its Jacobian (kept alive by the caller)."""
-    import casadi as ca
-
-    n = shooting.n
-
-    class Jacobian(ca.Callback):
-        def __init__(self) -> None:
-            ca.Callback.__init__(self)
-            self.construct("shooting_jac", {"enable_fd": False})
-
-        def get_n_in(self):
-            return 4
-
-        def get_n_out(self):
-            return 3
-
-        def get_sparsity_in(self, i):
-            return ca.Sparsity.dense([2 * n, n, 1, 2 * n][i], 1)
-
-        def get_sparsity_out(self, i):
-            return ca.Sparsity.dense(2 * n, [2 * n, n, 1][i])
-
-        def eval(self, args):
-            if shooting.interrupt is not None:
-                return [np.full((2 * n, m), np.nan) for m in (2 * n, n, 1)]
-            try:
-                x, tau, h = (np.array(a).reshape(-1) for a in args[:3])
-                _, d = shooting.step(x, tau, float(h[0]), jacobian=True)
-            except KeyboardInterrupt as interrupt:  # see _RK4Shooting.interrupt
-                shooting.interrupt = interrupt
-                return [np.full((2 * n, m), np.nan) for m in (2 * n, n, 1)]
-            return [d[:, : 2 * n], d[:, 2 * n : 3 * n], d[:, 3 * n :]]
-
-    class Step(ca.Callback):
-        def __init__(self) -> None:
-            ca.Callback.__init__(self)
-            self.jacobians: list = []  # CasADi keeps no reference: keep them alive
-            self.construct("shooting", {"enable_fd": False})
-
-        def get_n_in(self):
-            return 3
-
-        def get_n_out(self):
-            return 1
-
-        def get_sparsity_in(self, i):
-            return ca.Sparsity.dense([2 * n, n, 1][i], 1)
-
-        def get_sparsity_out(self, i):
-            return ca.Sparsity.dense(2 * n, 1)
-
-        def eval(self, args):
-            if shooting.interrupt is not None:
-                return [np.full(2 * n, np.nan)]
-            try:
-                x, tau, h = (np.array(a).reshape(-1) for a in args)
-                return [shooting.step(x, tau, float(h[0]), jacobian=False)[0]]
-            except KeyboardInterrupt as interrupt:  # see _RK4Shooting.interrupt
-                shooting.interrupt = interrupt
-                return [np.full(2 * n, np.nan)]
-
-        def has_jacobian(self):
-            return True
-
-        def get_jacobian(self, name, inames, onames, opts):
-            self.jacobians.append(Jacobian())
-            return self.jacobians[-1]
-
-    return Step()
-
-
-def _stop_callback(stop_requested, sizes: dict[str, int]):
-    """A CasADi iteration callback that stops IPOPT once ``stop_requested()`` is true.
-
-    ``sizes``: the lengths of the solver's outputs ``x``, ``g`` (and ``p``).
-    """
-    import casadi as ca
-
-    class Stop(ca.Callback):
-        def __init__(self) -> None:
-            ca.Callback.__init__(self)
-            self.construct("stop_on_signal", {})
-
-        def get_n_in(self):
-            return ca.nlpsol_n_out()
-
-        def get_n_out(self):
-            return 1
-
-        def get_name_in(self, i):
-            return ca.nlpsol_out(i)
-
-        def get_name_out(self, i):
-            return "ret"
-
-        def get_sparsity_in(self, i):
-            name = ca.nlpsol_out(i)
-            if name == "f":
-                return ca.Sparsity.scalar()
-            return ca.Sparsity.dense(sizes[name.removeprefix("lam_")])
-
-        def eval(self, args):
-            return [1 if stop_requested() else 0]
-
-    return Stop()
-
-
-@contextmanager
-def _stop_requests(shooting: _RK4Shooting):
-    """Hold stop signals during the solve; yields whether one arrived; raises it afterwards.
-
-    CasADi checks for Python signals between IPOPT iterations and turns the
-    ``KeyboardInterrupt`` of a Ctrl-C into a warning line and a failed solve. Here
-    the command line's handlers only record the signal (:func:`interrupts.deferred`),
-    or, from Python with the default SIGINT handler, a recording handler replaces
-    it; an iteration callback then stops IPOPT, and the signal is raised once the
-    solve has returned (exit status 130 from the command line, ``KeyboardInterrupt``
-    in Python).
-    """
-    import signal
-    import threading
-
-    from .. import interrupts
-
-    caught: list[int] = []
-    own = (
-        threading.current_thread() is threading.main_thread()
-        and signal.getsignal(signal.SIGINT) is signal.default_int_handler
-    )
-    previous = (
-        signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum)) if own else None
-    )
-    try:
-        with interrupts.deferred():  # raises a recorded stop signal at its end
-            yield (
-                lambda: (
-                    bool(caught)
-                    or shooting.interrupt is not None
-                    or (interrupts.pending() is not None)
-                )
-            )
-    finally:
-        if own:
-            signal.signal(signal.SIGINT, previous)
-    if shooting.interrupt is not None:
-        raise shooting.interrupt
-    if caught:
-        raise KeyboardInterrupt
-
-
 def minimum_time(
     robot: RobotModel,
     q0: ArrayLike,
@@ -375,7 +225,7 @@ def minimum_time(
         raise ParameterError("initial_time", initial_time, "a finite number > 0 [s]")
 
     shooting = _RK4Shooting(robot, substeps)
-    step = _callbacks(shooting)
+    step = shooting_callback(shooting)
     X = ca.MX.sym("X", 2 * n, nodes + 1)
     U = ca.MX.sym("U", n, nodes)
     T = ca.MX.sym("T")
@@ -402,7 +252,7 @@ def minimum_time(
         "show_eval_warnings": False,  # a NaN in a trial step is IPOPT's to handle, not a line
     }
     stopped = {"requested": lambda: False}
-    stop = _stop_callback(lambda: stopped["requested"](), {"x": w.numel(), "g": g.numel(), "p": 0})
+    stop = stop_callback(lambda: stopped["requested"](), {"x": w.numel(), "g": g.numel(), "p": 0})
     opts["iteration_callback"] = stop  # kept alive by this frame for the solve
     solver = ca.nlpsol("min_time", "ipopt", nlp, opts)
     # Initial guess: a quintic rest-to-rest blend, its inverse-dynamics torques clipped.
@@ -418,7 +268,7 @@ def minimum_time(
     w0 = np.concatenate([np.hstack([Qg, Vg]).ravel(), Ug.ravel(), [initial_time]])
     lbw = np.concatenate([np.full(2 * n * (nodes + 1), -np.inf), np.tile(-tau_max, nodes), [1e-3]])
     ubw = np.concatenate([np.full(2 * n * (nodes + 1), np.inf), np.tile(tau_max, nodes), [1e3]])
-    with _stop_requests(shooting) as requested, np.errstate(all="ignore"):
+    with stop_requests(shooting) as requested, np.errstate(all="ignore"):
         stopped["requested"] = requested  # overflowing trial steps: IPOPT backs off or says
         sol = solver(x0=w0, lbx=lbw, ubx=ubw, lbg=0.0, ubg=0.0)
     stats = solver.stats()
