@@ -128,3 +128,18 @@ def test_every_example_scenario_sweeps_on_a_small_grid(tmp_path):
         assert len(result) == 2 * len(s.controllers), path.name
         for row in result.rows:
             assert row.status in ("ok", "diverged"), (path.name, row.status, row.reason)
+
+
+def test_figures_of_a_sweep_whose_rows_all_diverged_draw_without_warnings():
+    """Every MPC row diverges (w0 = 1e4 rad/s): robustness.png had an all-NaN warning."""
+    import warnings
+
+    from twolink_pin.studies.sweep_report import render_figures
+
+    base = scenario([{"kind": "mpc", "label": "MPC", "w0": 1e4}], duration=0.5)
+    result = sweep(base, ["plant.payload=0,0.5", "controllers.MPC.zeta=0.9,1"], jobs=1)
+    assert {r.status for r in result.rows} == {"diverged"}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        figures = render_figures(result, base)
+    assert "robustness.png" in figures and figures["robustness.png"].startswith(b"\x89PNG")

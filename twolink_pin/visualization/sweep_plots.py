@@ -221,7 +221,7 @@ def plot_robustness(
             ax.axvline(nominal, color="0.4", linestyle=":", linewidth=1.0)
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
-    if key == "steady_state_error" and any(np.nanmax(s.steady_state_error) > 0 for s in series):
+    if key == "steady_state_error" and any(np.any(s.steady_state_error > 0) for s in series):
         positive = [s.steady_state_error[s.steady_state_error > 0] for s in series]
         if all(p.size for p in positive) and max(p.max() for p in positive) > 100 * min(
             p.min() for p in positive
