@@ -172,3 +172,77 @@ def test_compare_failing_after_making_its_folders_leaves_none(tmp_path, capsys):
     status = main(["compare", str(path), "--out", str(existing / "sub"), "--no-replay"])
     capsys.readouterr()
     assert status == 2 and existing.is_dir() and not any(existing.iterdir())
+
+
+# ------------------------------------------------------------------ scenarios built in Python
+def _python_cases():
+    from twolink_pin.studies.controller_specs import CMPCSpec, LQSpec, MPCSpec, PDSpec
+    from twolink_pin.studies.scenario import (
+        FrictionSection,
+        NoiseSection,
+        PlantSection,
+        ReferenceSection,
+        SimulationSection,
+    )
+
+    mpc = (MPCSpec(),)
+    return [
+        ({"plant": PlantSection(payload=-1.0), "controllers": mpc}, "plant.payload"),
+        ({"plant": PlantSection(payload=float("nan")), "controllers": mpc}, "plant.payload"),
+        ({"plant": PlantSection(friction=FrictionSection(viscous=-1.0)), "controllers": mpc},
+         "plant.friction.viscous"),
+        ({"plant": PlantSection(noise=NoiseSection(q_std=-1.0)), "controllers": mpc},
+         "plant.noise.q_std"),
+        ({"plant": PlantSection(torque_limit="abc"), "controllers": mpc}, "plant.torque_limit"),
+        ({"reference": ReferenceSection(kind="spline"), "controllers": mpc}, "reference.kind"),
+        ({"reference": ReferenceSection(kind="sine", amplitude=0.1), "controllers": mpc},
+         "reference.frequency"),
+        ({"simulation": SimulationSection(settling_band=0.0), "controllers": mpc},
+         "simulation.settling_band"),
+        ({"controllers": (LQSpec(R=0.0),)}, "controllers[0].R"),
+        ({"controllers": (MPCSpec(h=0.1),)}, "controllers[0].rho"),
+        ({"controllers": (PDSpec(kp="a", kd=1.0),)}, "controllers[0].kp"),
+        ({"controllers": (CMPCSpec(horizon=0),)}, "controllers[0].horizon"),
+    ]  # fmt: skip
+
+
+@pytest.mark.parametrize(("kwargs", "key"), _python_cases())
+def test_a_scenario_built_in_python_is_checked_like_a_file(kwargs, key):
+    """Before the review these ran: a payload of -1 kg and negative friction gave 'ok' runs,
+    the others ended in TypeError or ZeroDivisionError inside the run."""
+    from twolink_pin.studies.scenario import Scenario
+
+    with pytest.raises(ScenarioError) as caught:
+        Scenario(**kwargs)
+    assert caught.value.key == key, str(caught.value)
+
+
+def test_a_scenario_built_in_python_takes_the_readers_types():
+    from twolink_pin.studies.controller_specs import MPCSpec
+    from twolink_pin.studies.scenario import RobotSection, Scenario
+
+    scenario = Scenario(robot=RobotSection(gravity="10"), controllers=(MPCSpec(w0=[3.0, 4.0]),))
+    assert scenario.robot.gravity == 10.0 and isinstance(scenario.robot.gravity, float)
+    assert scenario.controllers[0].w0 == (3.0, 4.0)
+    assert scenario.controllers[0].label == "MPC (w0 = [3, 4], zeta = 0.9)"
+
+
+def test_sweep_rows_are_not_checked_again(monkeypatch):
+    """A row sets values checked once each: making it must not re-run the readers."""
+    from twolink_pin.studies import scenario as scenario_module
+    from twolink_pin.studies.grid import Grid
+    from twolink_pin.studies.sweep import validate_values, variant
+
+    base = scenario_from_dict(data(controllers=[{"kind": "mpc", "label": "MPC"}]))
+    grid = Grid.parse(["controllers.MPC.w0=2,3", "plant.payload=0,0.5"])
+    values = validate_values(base, grid)
+    calls = []
+    original = scenario_module.scenario_from_dict
+    monkeypatch.setattr(
+        scenario_module, "scenario_from_dict", lambda *a, **k: calls.append(1) or original(*a, **k)
+    )
+    rows = [variant(base, row, values) for row in grid.plan(base)]
+    assert calls == []
+    assert [(r.controllers[0].w0, r.plant.payload) for r in rows] == [
+        (2.0, 0.0), (2.0, 0.5), (3.0, 0.0), (3.0, 0.5)
+    ]  # fmt: skip

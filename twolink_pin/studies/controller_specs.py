@@ -34,9 +34,12 @@ DEFAULT_R: float = 1.0 / 150.0
 
 
 def _fmt(value: Tuning | None) -> str:
-    if isinstance(value, tuple):
-        return "[" + ", ".join(f"{x:.4g}" for x in value) + "]"
-    return f"{value:.4g}"
+    try:
+        if isinstance(value, tuple):
+            return "[" + ", ".join(f"{x:.4g}" for x in value) + "]"
+        return f"{value:.4g}"
+    except (TypeError, ValueError):  # a value not checked yet (a spec built in Python)
+        return str(value)
 
 
 @dataclass(frozen=True)
@@ -72,7 +75,7 @@ class ControllerSpec:
     def to_dict(self) -> dict:
         """The TOML/JSON form (``kind`` first, absent tunings left out)."""
         out: dict = {"kind": self.kind}
-        if self.label != self.default_label():  # a default label follows the tuning
+        if self.label and self.label != self.default_label():  # a default one follows the tuning
             out["label"] = self.label
         for key, value in asdict(self).items():
             if key not in ("label", "kind") and value is not None:
@@ -215,7 +218,7 @@ class CMPCSpec(ControllerSpec):
     def default_label(self) -> str:
         parts = [
             f"N = {self.horizon}" if self.horizon else "",
-            f"dt = {self.dt:g}" if self.dt else "",
+            f"dt = {_fmt(self.dt)}" if self.dt else "",
         ]
         detail = ", ".join(p for p in parts if p)
         return f"CMPC ({detail})" if detail else "CMPC"

@@ -28,6 +28,8 @@ Paths are relative to the scenario file. A sweep varies a scenario with
 
 from __future__ import annotations
 
+import contextvars
+from contextlib import contextmanager
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
@@ -173,6 +175,14 @@ class Scenario:
                 f"at most {MAX_CONTROLLERS} controllers in one scenario, got "
                 f"{len(self.controllers)} (a sweep varies one controller over many values)"
             )
+        if not _TRUSTED.get():
+            # Built in Python (not by the readers): every value goes through the same
+            # checks as a file's, and takes the type the readers give it.
+            with trusted():
+                valid = scenario_from_dict(self.to_dict(), source=self.source)
+            for name in ("robot", "plant", "reference", "simulation", "controllers"):
+                object.__setattr__(self, name, getattr(valid, name))
+            return
         labelled = tuple(_labelled(c) for c in self.controllers)
         seen: dict[str, int] = {}
         for i, spec in enumerate(labelled):
@@ -229,7 +239,8 @@ class Scenario:
             key = index
         node[key] = list(value) if isinstance(value, tuple) else value
         new = scenario_from_dict(data, source=self.source, base=None)
-        return replace(new, sweep=self.sweep)
+        with trusted():
+            return replace(new, sweep=self.sweep)
 
     def numeric_paths(self) -> tuple[str, ...]:
         """Every numeric value a sweep may vary, as dotted paths.
@@ -263,6 +274,26 @@ class Scenario:
 
 
 _NON_NUMERIC = {"name", "urdf", "package_dirs", "lock", "ee_frame", "kind", "feedforward"}
+
+
+#: True while scenarios are made from values already checked (by the readers, or a
+#: sweep's values checked once each): their ``__post_init__`` skips the full check.
+_TRUSTED: contextvars.ContextVar[bool] = contextvars.ContextVar("trusted", default=False)
+
+
+@contextmanager
+def trusted():
+    """Scenarios made in the block are not checked again (their values were checked).
+
+    For code that builds variants of a validated scenario from checked values
+    (:func:`twolink_pin.studies.sweep.variant`); a scenario built from unchecked
+    values must not be made inside it.
+    """
+    token = _TRUSTED.set(True)
+    try:
+        yield
+    finally:
+        _TRUSTED.reset(token)
 
 
 def _check_label(label: str, where: Where) -> None:
@@ -383,7 +414,8 @@ def scenario_from_dict(
         raise cw.error("no controller: add a [[controllers]] table")
     specs = tuple(controller_from_table(e, cw.child(i)) for i, e in enumerate(entries))
     sweep = f.table(data, "sweep", where) or {}
-    return Scenario(robot, plant, reference, simulation, specs, source, tuple(sweep.items()))
+    with trusted():
+        return Scenario(robot, plant, reference, simulation, specs, source, tuple(sweep.items()))
 
 
 def _robot(t: dict, w: Where, base: Path | None) -> RobotSection:
@@ -507,4 +539,5 @@ __all__ = [
     "SimulationSection",
     "load_scenario",
     "scenario_from_dict",
+    "trusted",
 ]

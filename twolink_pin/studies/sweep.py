@@ -66,7 +66,7 @@ from controllers.exceptions import ControllerError
 
 from ..exceptions import OutputPathError, ParameterError, ScenarioError, TwoLinkPinError
 from .grid import Grid, GridRow, canonical_path, controller_of
-from .scenario import Scenario, split_index
+from .scenario import Scenario, split_index, trusted
 from .sweep_results import (
     SweepResult,
     SweepRow,
@@ -137,7 +137,8 @@ def validate_values(scenario: Scenario, grid: Grid) -> dict[tuple[str, Any], tup
         path = canonical_path(axis.path, scenario)
         owner = controller_of(axis.path, scenario)
         spec = next(s for s in scenario.controllers if owner in (None, s.label))
-        base = scenario.with_controllers((spec,))
+        with trusted():
+            base = scenario.with_controllers((spec,))
         for value in axis.values:
             try:
                 # The variant's one controller by position: a label that follows the
@@ -171,12 +172,13 @@ def _check_axes(scenario: Scenario, grid: Grid, checked: Mapping) -> None:
 def variant(base: Scenario, row: GridRow, values: Mapping) -> Scenario | Invalid:
     """The scenario of ``row``: its one controller, with the row's typed values set."""
     spec = next(s for s in base.controllers if s.label == row.controller)
-    scenario = base.with_controllers((spec,))
-    for key in row.values:
-        path, typed = values[key]
-        if isinstance(typed, Invalid):
-            return typed
-        scenario = _set_path(scenario, path, typed)
+    with trusted():  # each value was checked once by validate_values
+        scenario = base.with_controllers((spec,))
+        for key in row.values:
+            path, typed = values[key]
+            if isinstance(typed, Invalid):
+                return typed
+            scenario = _set_path(scenario, path, typed)
     return scenario
 
 
