@@ -246,3 +246,18 @@ def test_sweep_rows_are_not_checked_again(monkeypatch):
     assert [(r.controllers[0].w0, r.plant.payload) for r in rows] == [
         (2.0, 0.0), (2.0, 0.5), (3.0, 0.0), (3.0, 0.5)
     ]  # fmt: skip
+
+
+def test_payload_bound_is_one_constant_for_the_file_and_the_python_api():
+    from twolink_pin.exceptions import ParameterError
+    from twolink_pin.limits import MAX_PAYLOAD
+    from twolink_pin.models import robots
+    from twolink_pin.models.payload import add_payload
+
+    arm = robots.load_robot("two_link")
+    with pytest.raises(ParameterError, match="payload"):
+        add_payload(arm, 1e300)  # accepted before the review
+    heavy = add_payload(arm, MAX_PAYLOAD)
+    assert heavy.model.inertias[2].mass == pytest.approx(arm.model.inertias[2].mass + MAX_PAYLOAD)
+    with pytest.raises(ScenarioError, match=f"<= {MAX_PAYLOAD:g}"):
+        scenario_from_dict(data(plant={"payload": 1.5 * MAX_PAYLOAD}))

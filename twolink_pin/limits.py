@@ -52,6 +52,7 @@ __all__ = [
     "MAX_ANIMATION_KEYS",
     "MAX_CONTROL_PERIODS",
     "MAX_INTEGRATION_STEPS",
+    "MAX_PAYLOAD",
     "MAX_QP_SECONDS",
     "MAX_REPLAY_SECONDS",
     "MAX_SAMPLES",
@@ -108,6 +109,10 @@ STEPS_PER_SINE_PERIOD: float = 18.0
 #: step is stable up to ``h |s| ~ 3.3`` on the negative real axis; measured 1 step per 3.3
 #: (overdamped, zeta = 1e4) to 5.6 (w0 = 1e4) rad of the fastest pole.
 STEPS_PER_RADIAN: float = 1.0 / 3.3
+
+#: Heaviest payload [kg] of a plant (``plant.payload``, ``--payload``, ``add_payload``):
+#: ten tonnes, beyond any arm.
+MAX_PAYLOAD: float = 1e4
 
 # ------------------------------------------------------------- constrained MPC
 #: Seconds of one constrained-MPC step, ``a + b N + c (N nv)^3`` for a horizon of ``N``

@@ -21,6 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import ParameterError
+from ..limits import MAX_PAYLOAD
 from .robot_model import RobotModel
 
 
@@ -29,20 +30,23 @@ def add_payload(model: RobotModel, mass: float, frame: str | None = None) -> Rob
 
     Args:
         model: the robot (not modified).
-        mass: the payload [kg], a finite number >= 0 (0 gives an equal copy).
+        mass: the payload [kg], in ``[0, MAX_PAYLOAD]`` (0 gives an equal copy).
         frame: the frame that carries it; default ``model.ee_frame``.
 
     Returns:
         A new RobotModel with its own Pinocchio model and data.
 
     Raises:
-        ParameterError: ``mass`` is negative or not finite, or ``frame`` does
+        ParameterError: ``mass`` is negative, above :data:`~twolink_pin.limits.MAX_PAYLOAD` or not
+            finite, or ``frame`` does
             not exist (the message lists the frames).
     """
     if isinstance(mass, bool) or not (
-        isinstance(mass, (int, float, np.floating)) and math.isfinite(mass) and mass >= 0.0
+        isinstance(mass, (int, float, np.floating))
+        and math.isfinite(mass)
+        and 0.0 <= mass <= MAX_PAYLOAD
     ):
-        raise ParameterError("payload", mass, "a finite mass >= 0 [kg]")
+        raise ParameterError("payload", mass, f"a finite mass in [0, {MAX_PAYLOAD:g}] [kg]")
     frame_id = model.frame_id(model.ee_frame if frame is None else frame)
     pin_model = model.model.copy()
     placement = pin_model.frames[frame_id].placement

@@ -37,6 +37,7 @@ from typing import Any
 import tomllib
 
 from ..exceptions import ScenarioError
+from ..limits import MAX_PAYLOAD
 from . import fields as f
 from .controller_specs import CONTROLLER_KINDS, ControllerSpec, controller_from_table
 from .controller_specs import with_default_label as _labelled
@@ -450,7 +451,7 @@ def _plant(t: dict, w: Where, base: Path | None) -> PlantSection:
     return PlantSection(
         urdf=f.path(t, "urdf", w, base),
         package_dirs=f.paths(t, "package_dirs", w, base),
-        payload=f.number(t, "payload", w, 0.0, minimum=0.0, maximum=1e4),
+        payload=f.number(t, "payload", w, 0.0, minimum=0.0, maximum=MAX_PAYLOAD),
         mass_scale=f.number(t, "mass_scale", w, 1.0, minimum=1e-3, maximum=1e3),
         gravity=f.number(t, "gravity", w, None, minimum=0.0, maximum=MAX_GRAVITY),
         friction=FrictionSection(
