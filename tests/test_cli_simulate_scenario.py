@@ -108,3 +108,8 @@ def test_plant_urdf_that_does_not_exist(capsys, tmp_path):
     missing = Path(tmp_path / "none.urdf")
     status, _, err = run(capsys, "simulate", "--duration", "0.5", "--plant-urdf", str(missing))
     assert_user_error(status, err, "--plant-urdf", "none.urdf")
+
+
+def test_cmpc_period_too_small_names_mpc_dt(capsys):
+    status, _, err = run(capsys, "simulate", "--controller", "cmpc", "--mpc-dt", "1e-9")
+    assert_user_error(status, err, "--mpc-dt 1e-09", "dt >= 1e-05 s")

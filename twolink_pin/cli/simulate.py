@@ -6,7 +6,7 @@ import json
 import sys
 from pathlib import Path
 
-from ..exceptions import ScenarioError, TwoLinkPinError
+from ..exceptions import ParameterError, ScenarioError, TwoLinkPinError
 from . import say_wrote
 from ._args import UsageError, flags, number, number_in, one_or_list, positive
 from .scenario_args import (
@@ -175,6 +175,7 @@ def run_simulate(args) -> int:
 
 def _run_simulate(args) -> int:
     from ..limits import (
+        MAX_CONTROL_PERIODS,
         check_control_periods,
         check_integration_steps,
         check_sample_memory,
@@ -210,13 +211,21 @@ def _run_simulate(args) -> int:
         args.duration, output_dt, robot.nq, robot.nv, file_suffix=suffix,
         duration_name="--duration", step_name="--output-step",
     )  # fmt: skip
-    rate = args.control_rate
+    rate, rate_name = args.control_rate, "--control-rate"
     if rate is None and outer is None:  # the constrained MPC runs at 1 / --mpc-dt
-        rate = 1.0 / (args.mpc_dt or 0.01)
-    if rate is not None and args.duration > 0:
-        check_control_periods(
-            args.duration, rate, rate_name="--control-rate", duration_name="--duration"
-        )
+        rate, rate_name = 1.0 / (args.mpc_dt or 0.01), "--mpc-dt"
+    if rate is not None and args.duration > 0 and rate_name == "--mpc-dt":
+        try:
+            check_control_periods(args.duration, rate, duration_name="--duration")
+        except ParameterError:  # the period, not the rate, is what was typed
+            raise UsageError(
+                f"--mpc-dt {args.mpc_dt:g}: the constrained MPC runs every dt: "
+                f"{args.duration * rate:.3g} control periods in --duration {args.duration:g} s, "
+                f"at most {MAX_CONTROL_PERIODS:.0e} (each costs ~20 us of Python); expected "
+                f"dt >= {args.duration / MAX_CONTROL_PERIODS:.3g} s"
+            ) from None
+    elif rate is not None and args.duration > 0:
+        check_control_periods(args.duration, rate, rate_name=rate_name, duration_name="--duration")
     elif args.duration > 0 and outer is not None:  # continuous control: the integrator's steps
         tuning = [f"--{n}" for n in ("w0", "zeta", "h", "rho", "R", "kp", "kd") if getattr(args, n)]
         check_integration_steps(
