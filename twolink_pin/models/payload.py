@@ -59,15 +59,18 @@ def add_payload(model: RobotModel, mass: float, frame: str | None = None) -> Rob
         )
     point = pin.Inertia(float(mass), placement.translation.copy(), np.zeros((3, 3)))
     pin_model.inertias[joint] = pin_model.inertias[joint] + point
-    # Same robot otherwise: the constructor recreates data and sets gravity. The
-    # full (unreduced) model and lock values only serve the visual geometry.
-    return RobotModel(
-        pin_model,
-        urdf_path=model.urdf_path,
-        package_dirs=model.package_dirs,
-        ee_frame=model.ee_frame,
-        gravity=model.gravity,
-        locked_joints=model.locked_joints,
-        full_model=model._full_model,  # noqa: SLF001 - same package, geometry only
-        lock_configuration=model._lock_configuration,  # noqa: SLF001
-    )
+    return model.with_model(pin_model)
+
+
+def scale_masses(model: RobotModel, scale: float) -> RobotModel:
+    """``model`` with every body's mass and rotational inertia times ``scale`` (> 0).
+
+    The centres of mass stay where they are; the original is not modified.
+    """
+    pin_model = model.model.copy()
+    for i in range(1, pin_model.njoints):
+        inertia = pin_model.inertias[i]
+        pin_model.inertias[i] = pin.Inertia(
+            inertia.mass * scale, inertia.lever, inertia.inertia * scale
+        )
+    return model.with_model(pin_model)

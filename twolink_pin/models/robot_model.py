@@ -131,6 +131,23 @@ class RobotModel:
         self.is_euclidean = model.nq == model.nv
         self._pool: pin.ModelPool | None = None
 
+    def with_model(self, model: pin.Model) -> RobotModel:
+        """The same robot (file, frames, gravity, locks, visual geometry) on ``model``.
+
+        ``model`` is a copy of :attr:`model` with other inertias (a payload, scaled
+        masses): the structure must be the same; this robot is not modified.
+        """
+        return RobotModel(
+            model,
+            urdf_path=self.urdf_path,
+            package_dirs=self.package_dirs,
+            ee_frame=self.ee_frame,
+            gravity=self.gravity,
+            locked_joints=self.locked_joints,
+            full_model=self._full_model,
+            lock_configuration=self._lock_configuration,
+        )
+
     # ------------------------------------------------------------------ loading
     @classmethod
     def from_urdf(

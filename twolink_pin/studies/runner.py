@@ -28,7 +28,6 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from controllers import ConstantReference, Controller, QuinticReference, Reference
@@ -36,6 +35,7 @@ from controllers import ConstantReference, Controller, QuinticReference, Referen
 from ..exceptions import ParameterError, ScenarioError, SimulationDiverged, UrdfError
 from ..models import robots
 from ..models.assets import TWO_LINK_URDF
+from ..models.payload import add_payload, scale_masses
 from ..models.robot_model import RobotModel
 from ..simulation.integrator import IntegratorSettings
 from ..simulation.metrics import step_metrics
@@ -139,24 +139,6 @@ def registry_spec(section: RobotSection) -> robots.RobotSpec | None:
     return None
 
 
-def scaled_masses(robot: RobotModel, scale: float) -> RobotModel:
-    """A copy of ``robot`` whose every body has ``scale`` times its mass and inertia."""
-    model = pin.Model(robot.model)
-    for i in range(1, model.njoints):
-        inertia = model.inertias[i]
-        model.inertias[i] = pin.Inertia(
-            inertia.mass * scale, inertia.lever, inertia.inertia * scale
-        )
-    return RobotModel(
-        model,
-        urdf_path=robot.urdf_path,
-        package_dirs=robot.package_dirs,
-        ee_frame=robot.ee_frame,
-        gravity=robot.gravity,
-        locked_joints=robot.locked_joints,
-    )
-
-
 def _plant(scenario: Scenario, model: RobotModel) -> Plant:
     section = scenario.plant
     gravity = scenario.robot.gravity if section.gravity is None else section.gravity
@@ -167,10 +149,8 @@ def _plant(scenario: Scenario, model: RobotModel) -> Plant:
     else:
         body = model
     if section.mass_scale != 1.0:
-        body = scaled_masses(body, section.mass_scale)
+        body = scale_masses(body, section.mass_scale)
     if section.payload > 0.0:
-        from ..models.payload import add_payload
-
         body = add_payload(body, section.payload)
     friction = None
     if section.friction.active:
