@@ -195,7 +195,6 @@ def _run_simulate(args) -> int:
     robot = load_robot(args)
     outer = None if args.controller == "cmpc" else build_outer_loop(args)
     check_tuning(args, robot)
-    spec = robot_spec_of(args)
     if args.q0 is not None:
         robot.configuration(args.q0, "q0")
     if args.qref is not None:
@@ -233,19 +232,19 @@ def _run_simulate(args) -> int:
             tuning=", ".join(tuning) or "the tuning",
         )  # fmt: skip
     saturation_limits(args, robot)  # --saturate on a robot without effort limits
-    del spec
     # The same scenario a TOML file would give, through the same runner as compare,
     # reproduce and sweep.
     scenario = scenario_from_args(args, controller_entry(args, outer))
     try:
-        prepared = prepare(scenario)
-        run = run_controller(prepared, scenario.controllers[0])
+        prepared = prepare(scenario, model=robot)  # the robot loaded above, not again
+        controller = build_controller(prepared, scenario.controllers[0])
+        run = run_controller(prepared, scenario.controllers[0], controller)
     except ScenarioError as error:
         raise as_usage_error(error) from None
     if not run.ok:
         raise SimulationFailed(run.reason)
     traj, metrics = run.trajectory, run.metrics
-    options = options_for(prepared, build_controller(prepared, scenario.controllers[0]))
+    options = options_for(prepared, controller)
     report = controller_report(args.controller, outer, robot.nv) if outer else run.report
     # Every output is made in memory first, then written all or nothing
     # (outputs.write_outputs), and only then is anything printed.

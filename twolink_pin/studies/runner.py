@@ -269,15 +269,20 @@ def _torque_limits(scenario: Scenario, plant: Plant) -> Vector | None:
     return _per_joint(scenario, "plant.torque_limit", value, plant.nv)
 
 
-def prepare(scenario: Scenario) -> Prepared:
+def prepare(scenario: Scenario, model: RobotModel | None = None) -> Prepared:
     """Load the models and build plant, reference, ``q0`` and options of ``scenario``.
+
+    Args:
+        scenario: the study.
+        model: the controller's model when the caller has already loaded the robot that
+            ``[robot]`` describes (``simulate`` does, for its flag checks): not loaded twice.
 
     Raises:
         ScenarioError: joint counts or names that do not fit the robot.
         UrdfError: a URDF that does not load.
     """
     try:
-        model = load_model(scenario.robot)
+        model = load_model(scenario.robot) if model is None else model
     except ParameterError as error:  # a registry name, end-effector frame... of [robot]
         raise ScenarioError(scenario.name, _key_of(error.name, "robot"), _reason(error)) from None
     except UrdfError as error:
@@ -432,9 +437,14 @@ def build_controller(prepared: Prepared, spec: ControllerSpec) -> Controller:
     return spec.build(prepared.model)
 
 
-def run_controller(prepared: Prepared, spec: ControllerSpec) -> Run:
-    """Simulate one controller of the prepared scenario (divergence becomes a run's status)."""
-    controller = build_controller(prepared, spec)
+def run_controller(
+    prepared: Prepared, spec: ControllerSpec, controller: Controller | None = None
+) -> Run:
+    """Simulate one controller of the prepared scenario (divergence becomes a run's status).
+
+    ``controller``: the one :func:`build_controller` made for ``spec``, if the caller has it.
+    """
+    controller = build_controller(prepared, spec) if controller is None else controller
     try:
         trajectory = simulate(
             prepared.plant,
