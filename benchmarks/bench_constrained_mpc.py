@@ -4,7 +4,7 @@ Scenario: the paper's maneuver (g = 10 m/s^2, q0 = (-pi/2, pi/2),
 q_ref = (pi/2, -pi/2)), 5 s, control at 100 Hz with a zero-order hold, the
 applied torque clipped at 100 N m by the simulator.
 
-- **cmpc**: :class:`controllers.ConstrainedMPC` (N = 30, dt = 10 ms, the
+- **cmpc**: :class:`twolink_pin.controllers.ConstrainedMPC` (N = 30, dt = 10 ms, the
   tuning of the tests, proxsuite, M and bias along the prediction);
 - **cmpc_current**: the same with M and bias at the measured state for all stages;
 - **baseline**: the analytic MPC (w0 = 10, zeta = 1) under computed torque,
@@ -28,7 +28,7 @@ import time
 
 import numpy as np
 
-from controllers import AnalyticMPC, ComputedTorque, ConstrainedMPC, ConstrainedMPCSettings
+from twolink_pin.controllers import AnalyticMPC, ComputedTorque, ConstrainedMPC, ConstrainedMPCSettings
 from twolink_pin.simulation.metrics import step_metrics
 from twolink_pin.simulation.simulator import SimulationOptions, simulate
 from twolink_pin.studies.min_time import minimum_time

@@ -41,7 +41,7 @@ Vector = NDArray[np.float64]
 #: Smallest damping for which the tuning of Eqs. (22)-(26) has a real horizon.
 MIN_DAMPING: float = float(np.sqrt(2.0) / 2.0)
 #: Accepted horizons ``h`` [s] and velocity-error weights ``rho`` [s^2]; the gains
-#: they give must also be in the ranges of :mod:`controllers.outer_loop`.
+#: they give must also be in the ranges of :mod:`twolink_pin.controllers.outer_loop`.
 H_RANGE: tuple[float, float] = (1e-6, 1e4)
 RHO_RANGE: tuple[float, float] = (1e-12, 1e8)
 

@@ -50,7 +50,7 @@ class ComputedTorque(Controller):
         """``(k1, k2)`` [1/s^2, 1/s] for ``nv`` joints when the law is exactly
         ``tau = ID(q, qd, a_d + k1 e + k2 de)`` (Eqs. 8 and 11), else ``None``.
 
-        That is the case for a :class:`~controllers.outer_loop.LinearOuterLoop`
+        That is the case for a :class:`~twolink_pin.controllers.outer_loop.LinearOuterLoop`
         (MPC, LQ, PD) whose synthetic control is not overridden, under this
         class's own :meth:`torque`. A simulator may then evaluate the whole law
         in one expression with the same arithmetic, without the calls between.

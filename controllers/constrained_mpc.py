@@ -102,9 +102,9 @@ class ConstrainedMPCSettings:
             (``"prediction"`` or ``"current"``, see the module docstring).
         solver: ``"proxsuite"`` or ``"osqp"``.
         eps_abs: absolute tolerance of the QP solver; ``None``: the solver's
-            default (:data:`controllers.qp.DEFAULT_EPS_ABS`: 1e-9 for proxsuite).
+            default (:data:`twolink_pin.controllers.qp.DEFAULT_EPS_ABS`: 1e-9 for proxsuite).
         max_iter: iteration cap of the QP solver; ``None``: the solver's default
-            (:data:`controllers.qp.DEFAULT_MAX_ITER`).
+            (:data:`twolink_pin.controllers.qp.DEFAULT_MAX_ITER`).
         torque_margin: the torque bounds of the QP are tightened by this much
             plus ``2 eps_abs`` [N m] (>= 0), so that the solver's primal residue
             never pushes the output past a limit.

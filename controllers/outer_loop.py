@@ -14,9 +14,9 @@ Eqs. 11 and 17 to moving references) it reads
     v = a_d + k_1 e + k_2 \\dot e ,
 
 and differs only in how ``k1`` [1/s^2] and ``k2`` [1/s] are chosen: directly
-(:class:`~controllers.pd.PD`), from the one-step predictive cost
-(:class:`~controllers.analytic_mpc.AnalyticMPC`, Eqs. 14-16) or from the
-Riccati equation (:class:`~controllers.lq_regulator.LQRegulator`, Eqs. 33-37).
+(:class:`~twolink_pin.controllers.pd.PD`), from the one-step predictive cost
+(:class:`~twolink_pin.controllers.analytic_mpc.AnalyticMPC`, Eqs. 14-16) or from the
+Riccati equation (:class:`~twolink_pin.controllers.lq_regulator.LQRegulator`, Eqs. 33-37).
 For a constant reference ``de = -qd`` and ``a_d = 0``, which is Eq. (15)/(17).
 The closed loop of each joint is then ``e'' + k2 e' + k1 e = 0`` (Eq. 19).
 """

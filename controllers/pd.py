@@ -21,7 +21,7 @@ class PD(LinearOuterLoop):
 
     Args:
         kp: proportional gain ``k1`` [1/s^2], scalar or per joint, in
-            ``[MIN_K1, MAX_K1]`` (:mod:`controllers.outer_loop`).
+            ``[MIN_K1, MAX_K1]`` (:mod:`twolink_pin.controllers.outer_loop`).
         kd: derivative gain ``k2`` [1/s], scalar or per joint, in ``(0, MAX_K2]``.
 
     Attributes:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from controllers import MIN_DAMPING, AnalyticMPC, InvalidParameterError, mpc_gains, mpc_tuning
+from twolink_pin.controllers import MIN_DAMPING, AnalyticMPC, InvalidParameterError, mpc_gains, mpc_tuning
 from twolink_pin.studies.paper import SECTION5_MPC_GAINS, TABLE1
 
 # Table 1 prints h and rho to 4 decimals.

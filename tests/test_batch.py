@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers import (
+from twolink_pin.controllers import (
     PD,
     AnalyticMPC,
     ComputedTorque,

@@ -1,4 +1,4 @@
-"""Issue 10, sections 2, 4 and 5: each bad input ends in one line naming what the user typed.
+"""Each bad input ends in one line naming what the user typed.
 
 Every case: exit status 2, exactly one stderr line naming the flag or file and
 what is accepted, no traceback, no RuntimeWarning (warnings are errors here),

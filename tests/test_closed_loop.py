@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from controllers import (
+from twolink_pin.controllers import (
     PD,
     AnalyticMPC,
     ComputedTorque,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers import PD, ComputedTorque, ConstantReference, ReferenceSample, RobotDynamics
+from twolink_pin.controllers import PD, ComputedTorque, ConstantReference, ReferenceSample, RobotDynamics
 from twolink_pin.models import closed_form as cf
 
 

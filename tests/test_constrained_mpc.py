@@ -7,7 +7,7 @@ import pytest
 import scipy.integrate
 import scipy.linalg
 
-from controllers import (
+from twolink_pin.controllers import (
     AnalyticMPC,
     ConstrainedMPC,
     ConstrainedMPCSettings,
@@ -293,7 +293,7 @@ def test_describe_and_stats_are_json_ready(robot):
 # ------------------------------------------------------------------ any robot: UR5
 def test_ur5_large_step_stays_within_the_effort_limits():
     """1 rad on every joint: cmpc never exceeds a URDF limit; the analytic MPC would."""
-    from controllers import ComputedTorque
+    from twolink_pin.controllers import ComputedTorque
     from twolink_pin.models import robots
 
     ur5 = robots.load_robot("ur5")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers import PD, DimensionError, InvalidParameterError
+from twolink_pin.controllers import PD, DimensionError, InvalidParameterError
 
 
 def test_law_with_reference_velocity_and_feedforward():

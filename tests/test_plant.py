@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from controllers import AnalyticMPC, ComputedTorque, ReferenceSample
+from twolink_pin.controllers import AnalyticMPC, ComputedTorque, ReferenceSample
 from twolink_pin import (
     IntegratorSettings,
     ParameterError,

@@ -16,7 +16,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
 
-from controllers import (
+from twolink_pin.controllers import (
     PD,
     AnalyticMPC,
     ComputedTorque,

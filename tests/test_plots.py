@@ -159,7 +159,7 @@ def test_save_into_a_file_is_an_output_path_error(tmp_path, runs):
 @pytest.fixture(scope="module")
 def api_runs(robot):
     """Runs made from the Python API with no label given: the labels are the controllers'."""
-    from controllers import AnalyticMPC, ComputedTorque, LQRegulator
+    from twolink_pin.controllers import AnalyticMPC, ComputedTorque, LQRegulator
     from twolink_pin import SimulationOptions, simulate
 
     options = SimulationOptions(duration=1.0)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers import (
+from twolink_pin.controllers import (
     ConstantReference,
     InvalidParameterError,
     QuinticReference,

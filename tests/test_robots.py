@@ -11,7 +11,7 @@ import pytest
 from example_robot_data import robots_loader
 from example_robot_data.robots_loader import ROBOTS as LOADERS
 
-from controllers import AnalyticMPC, ComputedTorque, LQRegulator
+from twolink_pin.controllers import AnalyticMPC, ComputedTorque, LQRegulator
 from twolink_pin import IntegratorSettings, ParameterError, SimulationOptions, UrdfError, simulate
 from twolink_pin.models.robots import (
     EXAMPLE_ROBOT_DATA,

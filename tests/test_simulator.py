@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from controllers import (
+from twolink_pin.controllers import (
     PD,
     AnalyticMPC,
     ComputedTorque,

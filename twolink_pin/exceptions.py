@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from controllers.exceptions import InvalidParameterError
+from twolink_pin.controllers.exceptions import InvalidParameterError
 
 
 class TwoLinkPinError(Exception):
@@ -20,7 +20,7 @@ class TwoLinkPinError(Exception):
 class ParameterError(TwoLinkPinError, InvalidParameterError):
     """A parameter has a value outside what is accepted.
 
-    The same error as :class:`controllers.InvalidParameterError` (so either
+    The same error as :class:`twolink_pin.controllers.InvalidParameterError` (so either
     ``except`` clause catches it), raised by this package.
 
     Attributes:

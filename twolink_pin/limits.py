@@ -23,7 +23,7 @@ Budgets (constants below):
   :data:`MAX_REPLAY_SECONDS`, and at most :data:`MAX_ANIMATION_FRAMES` key
   frames and :data:`MAX_ANIMATION_KEYS` key transforms: longer replays get
   fewer key frames per second (:func:`animation_fps`);
-- constrained MPC: at most :data:`controllers.constrained_mpc.MAX_QP_UNKNOWNS`
+- constrained MPC: at most :data:`twolink_pin.controllers.constrained_mpc.MAX_QP_UNKNOWNS`
   unknowns ``N nv`` in its dense QP, and a closed loop expected to take at most
   :data:`MAX_QP_SECONDS` (:func:`check_qp_size`, :func:`check_qp_time`);
 - minimum-time problems: at most :data:`MAX_SHOOTING_STEPS` Runge-Kutta steps
@@ -449,14 +449,14 @@ def qp_step_seconds(horizon: int, nv: int) -> float:
 def check_qp_size(horizon: int, nv: int, *, horizon_name: str = "horizon") -> int:
     """Refuse a constrained-MPC QP of more than ``MAX_QP_UNKNOWNS`` unknowns ``N nv``.
 
-    The QP is dense (:mod:`controllers.constrained_mpc`): its Hessian and its
+    The QP is dense (:mod:`twolink_pin.controllers.constrained_mpc`): its Hessian and its
     constraint matrix hold ``(N nv)^2`` floats each, built before the first
     step. Returns the number of unknowns.
 
     Raises:
         ParameterError: named ``horizon_name``, with the longest horizon that fits.
     """
-    from controllers.constrained_mpc import MAX_QP_UNKNOWNS
+    from twolink_pin.controllers.constrained_mpc import MAX_QP_UNKNOWNS
 
     unknowns = int(horizon) * int(nv)
     if unknowns <= MAX_QP_UNKNOWNS:

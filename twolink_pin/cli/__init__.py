@@ -174,7 +174,7 @@ def _run(argv: Sequence[str] | None) -> int:
     with interrupts.deferred():
         import re
 
-        from controllers import ControllerError
+        from twolink_pin.controllers import ControllerError
 
         from ..exceptions import TwoLinkPinError
         from ._args import UsageError

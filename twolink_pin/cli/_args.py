@@ -21,7 +21,7 @@ import re
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 
-from controllers.exceptions import InvalidParameterError
+from twolink_pin.controllers.exceptions import InvalidParameterError
 
 from ..exceptions import ParameterError
 from ..numbers import MAX_TEXT_LENGTH, NumberSyntaxError, parse_number

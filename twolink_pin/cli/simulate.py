@@ -22,7 +22,7 @@ TYPE_CHECKING = False
 if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
 
-    from controllers import LinearOuterLoop
+    from twolink_pin.controllers import LinearOuterLoop
 
     from ..models import robots
     from ..models.robot_model import RobotModel
@@ -398,7 +398,7 @@ def default_qref(robot: RobotModel, q0: np.ndarray) -> np.ndarray:
 
 def build_outer_loop(args) -> LinearOuterLoop:
     """The outer loop selected by ``--controller`` and its tuning flags."""
-    from controllers import PD, AnalyticMPC, LQRegulator
+    from twolink_pin.controllers import PD, AnalyticMPC, LQRegulator
 
     from ..studies.paper import SECTION5_R, SECTION5_W0, ZETA
 
@@ -441,7 +441,7 @@ def controller_report(name: str, outer: LinearOuterLoop, nv: int) -> dict:
     """``{"name", "k1": [...], "k2": [...], and h, rho or R}`` with one entry per joint."""
     import numpy as np
 
-    from controllers import AnalyticMPC, LQRegulator
+    from twolink_pin.controllers import AnalyticMPC, LQRegulator
 
     k1, k2 = outer.gains(nv)
     report: dict = {"name": name, "k1": k1.tolist(), "k2": k2.tolist()}

@@ -1,6 +1,6 @@
 """A robot loaded from a URDF into Pinocchio.
 
-:class:`RobotModel` implements :class:`controllers.RobotDynamics` with
+:class:`RobotModel` implements :class:`twolink_pin.controllers.RobotDynamics` with
 Pinocchio's algorithms:
 
 - ``M(q)``: composite rigid-body algorithm (``pin.crba``, full symmetric matrix);

@@ -3,12 +3,12 @@
 :func:`simulate_batch` runs ``B`` variants of one scenario at once: computed
 torque (Guechi et al., Eq. 8) on a shared controller model around the linear
 outer loop that every law of the paper is (Eq. 11 and its feed-forward form,
-``v = a_d + k1 e + k2 de``: :class:`~controllers.AnalyticMPC`,
-:class:`~controllers.LQRegulator`, :class:`~controllers.PD`), with per-variant
+``v = a_d + k1 e + k2 de``: :class:`~twolink_pin.controllers.AnalyticMPC`,
+:class:`~twolink_pin.controllers.LQRegulator`, :class:`~twolink_pin.controllers.PD`), with per-variant
 
 - gains ``k1`` [1/s^2], ``k2`` [1/s] (``LinearOuterLoop.gains(nv)``),
 - initial state ``q0``, ``v0`` and constant target ``q_d`` (or one shared
-  :class:`~controllers.Reference`),
+  :class:`~twolink_pin.controllers.Reference`),
 - actuator limits (``tau`` clipped to ``[-limit, limit]`` [N m]) and viscous
   friction ``b`` [N m s/rad] of the plant (``qdd = ABA(q, qd, tau - b qd)``).
 
@@ -38,7 +38,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from controllers import ConstantReference, Reference
+from twolink_pin.controllers import ConstantReference, Reference
 
 from ..exceptions import ParameterError
 from ..models.robot_model import RobotModel
@@ -111,9 +111,9 @@ def simulate_batch(
         plant: the simulated robot, or a :class:`Plant` with (viscous) friction.
         gains: ``(k1 [1/s^2], k2 [1/s])``, each a scalar, ``(nv,)`` or ``(B, nv)``
             (finite; negative gains are allowed and make unstable loops).
-        reference: a shared :class:`~controllers.Reference`, or constant targets
+        reference: a shared :class:`~twolink_pin.controllers.Reference`, or constant targets
             ``q_d`` [rad]: ``(nq,)`` or ``(B, nq)``, or one Reference per variant
-            when they are all :class:`~controllers.ConstantReference` (or all
+            when they are all :class:`~twolink_pin.controllers.ConstantReference` (or all
             the same object).
         q0: initial configurations [rad], ``(nq,)`` or ``(B, nq)``.
         v0: initial velocities [rad/s], ``(nv,)`` or ``(B, nv)`` (default zero).

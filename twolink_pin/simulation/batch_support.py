@@ -19,7 +19,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from controllers import ComputedTorque, Controller, LinearOuterLoop
+from twolink_pin.controllers import ComputedTorque, Controller, LinearOuterLoop
 
 from ..exceptions import ParameterError
 from ..models.robot_model import RobotModel
@@ -38,8 +38,8 @@ def model_signature(robot: RobotModel) -> str:
 def batch_gains(controller: Controller, nv: int) -> tuple[Vector, Vector] | None:
     """``(k1, k2)`` of a computed-torque controller around a linear outer loop, else ``None``.
 
-    Only a :class:`~controllers.ComputedTorque` whose outer loop is a stateless
-    :class:`~controllers.LinearOuterLoop` that keeps its law
+    Only a :class:`~twolink_pin.controllers.ComputedTorque` whose outer loop is a stateless
+    :class:`~twolink_pin.controllers.LinearOuterLoop` that keeps its law
     ``v = a_d + k1 e + k2 de`` (MPC, LQ, PD) can be batched.
     """
     if not isinstance(controller, ComputedTorque) or not controller.stateless:

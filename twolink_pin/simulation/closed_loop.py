@@ -14,7 +14,7 @@ Pinocchio call costs about as much as a numpy call on a 2-vector, so the layers
 between the integrator and Pinocchio (reference sample, outer loop, argument
 checks) cost more than the dynamics.
 
-For the common case -- :class:`controllers.ComputedTorque` around a linear outer
+For the common case -- :class:`twolink_pin.controllers.ComputedTorque` around a linear outer
 loop (MPC, LQ, PD: ``v = a_d + k1 e + k2 de``, Guechi et al., Eqs. 8 and 11) on
 a :class:`~twolink_pin.models.robot_model.RobotModel` -- :func:`closed_loop_acceleration`
 returns one function that calls ``pin.rnea`` (the controller's model) and
@@ -26,7 +26,7 @@ returns one function that calls ``pin.rnea`` (the controller's model) and
 - ``tau = RNEA(q, qd, v)``, then ``qdd = ABA(q, qd, tau)``, or the plant's own
   forward dynamics when it has friction.
 
-Any other controller is evaluated through its :meth:`~controllers.Controller.torque`.
+Any other controller is evaluated through its :meth:`~twolink_pin.controllers.Controller.torque`.
 At the output samples, :func:`law_at_samples` evaluates the same law on all
 samples at once.
 """
@@ -39,7 +39,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from controllers import ConstantReference, Controller, Reference
+from twolink_pin.controllers import ConstantReference, Controller, Reference
 
 from ..models.robot_model import RobotModel
 

@@ -1,4 +1,4 @@
-"""Closed-loop simulation of a Pinocchio plant under any :class:`controllers.Controller`.
+"""Closed-loop simulation of a Pinocchio plant under any :class:`twolink_pin.controllers.Controller`.
 
 The plant is integrated with its forward dynamics (ABA),
 ``qdd = M(q)^-1 (tau - C(q, qd) - G(q))``, by the adaptive Dormand-Prince
@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from controllers import ConstantReference, Controller, Reference
+from twolink_pin.controllers import ConstantReference, Controller, Reference
 
 from ..exceptions import ParameterError, SimulationDiverged
 from ..limits import (  # the resource limits (MAX_SAMPLES re-exported for old imports)
@@ -120,7 +120,7 @@ def simulate(
         plant: the simulated robot: a model, or a :class:`Plant` (model,
             friction, measurement noise).
         controller: the control law (its own model may differ from the plant).
-        reference: a :class:`controllers.Reference`, or a target configuration
+        reference: a :class:`twolink_pin.controllers.Reference`, or a target configuration
             (constant reference).
         q0: initial configuration [rad], ``plant.nq`` values.
         v0: initial velocity [rad/s], ``plant.nv`` values (default zero).

@@ -20,8 +20,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields
 from typing import ClassVar
 
-from controllers import PD, AnalyticMPC, ComputedTorque, Controller, LinearOuterLoop, LQRegulator
-from controllers.exceptions import ControllerError
+from twolink_pin.controllers import PD, AnalyticMPC, ComputedTorque, Controller, LinearOuterLoop, LQRegulator
+from twolink_pin.controllers.exceptions import ControllerError
 
 from ..exceptions import ScenarioError
 from . import fields as f
@@ -159,13 +159,13 @@ class PDSpec(ControllerSpec):
 class CMPCSpec(ControllerSpec):
     """``kind = "cmpc"``: receding-horizon MPC with torque limits through a QP.
 
-    See :class:`controllers.ConstrainedMPC`: ``horizon`` steps of ``dt`` [s],
+    See :class:`twolink_pin.controllers.ConstrainedMPC`: ``horizon`` steps of ``dt`` [s],
     weights ``q_weight`` [1/rad^2], ``v_weight`` [s^2/rad^2], ``a_weight``
     [s^4/rad^2], ``terminal`` (``"lq"`` or ``"none"``), ``tau_max`` [N m]
     (default: the model's URDF effort limits), ``v_max`` [rad/s], ``solver``
     (``"proxsuite"`` or ``"osqp"``). It keeps state between steps, so it runs
     at ``simulation.control_rate``, or at ``1/dt`` when the file gives none.
-    Unset values take :class:`controllers.ConstrainedMPCSettings`' defaults.
+    Unset values take :class:`twolink_pin.controllers.ConstrainedMPCSettings`' defaults.
     """
 
     horizon: int | None = None
@@ -189,8 +189,8 @@ class CMPCSpec(ControllerSpec):
         return cls.tuning_keys
 
     def settings(self, model=None):
-        """The :class:`controllers.ConstrainedMPCSettings` (limits from ``model`` by default)."""
-        from controllers import ConstrainedMPCSettings
+        """The :class:`twolink_pin.controllers.ConstrainedMPCSettings` (limits from ``model`` by default)."""
+        from twolink_pin.controllers import ConstrainedMPCSettings
 
         values = {k: getattr(self, k) for k in (*self.tuning_keys, *self.text_keys)}
         values = {k: v for k, v in values.items() if v is not None}
@@ -205,7 +205,7 @@ class CMPCSpec(ControllerSpec):
         return ConstrainedMPCSettings(**values)
 
     def build(self, model) -> Controller:
-        from controllers import ConstrainedMPC
+        from twolink_pin.controllers import ConstrainedMPC
 
         try:
             return ConstrainedMPC(model, self.settings(model))
@@ -225,7 +225,7 @@ class CMPCSpec(ControllerSpec):
 
     @classmethod
     def from_table(cls, entry: dict, where: Where) -> CMPCSpec:
-        from controllers.constrained_mpc import MAX_QP_UNKNOWNS
+        from twolink_pin.controllers.constrained_mpc import MAX_QP_UNKNOWNS
 
         f.check_keys(
             entry, ("kind", "label", "feedforward", *cls.tuning_keys, *cls.text_keys), where

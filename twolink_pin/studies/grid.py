@@ -1,6 +1,6 @@
 """The grid of a sweep: which numeric values of a scenario vary, and the rows they make.
 
-An **axis** is one dotted path of the scenario (``controllers.mpc.w0``,
+An **axis** is one dotted path of the scenario (``twolink_pin.controllers.mpc.w0``,
 ``plant.payload``, ``plant.noise.seed``) and the values it takes, written as
 
 - ``path=a:b:step``: ``a, a + step, ...`` up to ``b`` *inclusive* when ``b``
@@ -68,7 +68,7 @@ class Axis:
     """One varied value of the scenario.
 
     Attributes:
-        path: dotted path (``controllers.mpc.w0``).
+        path: dotted path (``twolink_pin.controllers.mpc.w0``).
         values: the values it takes, in order (at least one, no repeats).
         text: how the values were written (``1:8:0.25``), for messages.
     """
@@ -209,7 +209,7 @@ class Grid:
         """A grid from a scenario's ``[sweep]`` table.
 
         Keys are dotted paths (nested TOML tables are flattened, so
-        ``controllers.mpc.w0 = ...`` and ``"controllers.mpc.w0" = ...`` agree);
+        ``twolink_pin.controllers.mpc.w0 = ...`` and ``"controllers.mpc.w0" = ...`` agree);
         values are a number, a list of numbers (or of strings such as ``"1/150"``),
         or a string ``"a:b:step"`` / ``"a,b,c"``.
         """

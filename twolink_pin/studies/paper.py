@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers import AnalyticMPC, LQRegulator
+from twolink_pin.controllers import AnalyticMPC, LQRegulator
 
 from ..exceptions import SimulationDiverged
 from ..models.assets import PAPER_GRAVITY, load_two_link

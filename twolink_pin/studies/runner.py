@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from controllers import ConstantReference, Controller, QuinticReference, Reference
+from twolink_pin.controllers import ConstantReference, Controller, QuinticReference, Reference
 
 from ..exceptions import ParameterError, ScenarioError, SimulationDiverged, UrdfError
 from ..models import robots
@@ -85,7 +85,7 @@ class Prepared:
             feedforward = self.scenario.reference.feedforward
         if feedforward:
             return self.reference
-        from controllers import WithoutFeedforward
+        from twolink_pin.controllers import WithoutFeedforward
 
         return WithoutFeedforward(self.reference)
 
@@ -239,7 +239,7 @@ def _reference(scenario: Scenario, model: RobotModel, q0: Vector, target: Vector
                 f"'{kind}' needs joints whose configuration is a vector; {model.name} has "
                 'continuous joints (use kind = "step")',
             )
-        from controllers import RampReference, SineReference
+        from twolink_pin.controllers import RampReference, SineReference
 
         if kind == "ramp":
             velocity = _per_joint(scenario, "reference.velocity", section.velocity, model.nv)

@@ -62,7 +62,7 @@ from dataclasses import replace as dc_replace
 from pathlib import Path
 from typing import Any
 
-from controllers.exceptions import ControllerError
+from twolink_pin.controllers.exceptions import ControllerError
 
 from ..exceptions import OutputPathError, ParameterError, ScenarioError, TwoLinkPinError
 from .grid import Grid, GridRow, canonical_path, controller_of
@@ -309,7 +309,7 @@ def _batch_group(prepared, controller, signatures: dict) -> tuple | None:
     The models' fingerprints (:func:`~twolink_pin.simulation.batch.batch_key`'s
     key) are computed once per model object of the chunk (``signatures``).
     """
-    from controllers import ConstantReference
+    from twolink_pin.controllers import ConstantReference
 
     from ..simulation.batch import batch_incompatibility, model_signature
     from ..simulation.plant import Plant

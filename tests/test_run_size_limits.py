@@ -1,9 +1,9 @@
-"""Review of the new commands as a demanding user: sizes refused before anything is allocated.
+"""Problem sizes are refused before anything is allocated, naming the key or flag.
 
-Each case was a hang, a traceback or a message without the key before the review:
-the constrained MPC's QP size and run time, minimum-time problems of 1e9 intervals,
-sweeps of 1e7 rows with ``--yes``, axes of millions of values, and scenario errors
-raised by the models or the simulator that named neither the file nor the key.
+The constrained MPC's QP size and run time, minimum-time problems of 1e9
+intervals, sweeps of 1e7 rows with ``--yes`` and axes of millions of values
+must be refused up front (not hang or fail with a traceback), and errors raised
+by the models or the simulator must name the scenario file and key.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from _cli import assert_user_error, deadline, peak_traced_bytes
 
-from controllers import ConstrainedMPC, ConstrainedMPCSettings, InvalidParameterError
-from controllers.constrained_mpc import MAX_QP_UNKNOWNS
+from twolink_pin.controllers import ConstrainedMPC, ConstrainedMPCSettings, InvalidParameterError
+from twolink_pin.controllers.constrained_mpc import MAX_QP_UNKNOWNS
 from twolink_pin import limits
 from twolink_pin.cli import main
 from twolink_pin.exceptions import ParameterError, ScenarioError

@@ -1,4 +1,4 @@
-"""The command line under faults (issue 10, sections 1, 3 and 5): no lost file, no traceback.
+"""The command line under faults (full disk, signals, closed pipes): no lost file, no traceback.
 
 Each case runs the real command (in a subprocess where a signal, a full disk
 or an unwritable stdout is involved) and checks the exit status, that stderr

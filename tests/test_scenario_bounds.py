@@ -1,12 +1,10 @@
-"""Review of scenario files and ``compare`` as a demanding user: absurd values, labels, folders.
+"""Scenario files and ``compare`` refuse physically absurd values, labels and folders.
 
-Each case below ran before the review: a joint target of 1e300 rad (a run that
-"diverged"), a quintic of 1e-300 s (numpy warnings on stderr), a mass scale of
-1e-300, tolerances of 1e-300, a seed of 1e300, labels of 100000 characters or
-with control characters (a file name too long for the file system, glyph
-warnings), 2000 controllers, a 1 kHz sine for 1e5 s (hours of integration),
-``--speed 1e9`` refused only after the whole run, and an empty ``--out`` folder
-left behind by a failed run.
+Refused with the range they break: a joint target of 1e300 rad, a quintic of
+1e-300 s, a mass scale of 1e-300, tolerances of 1e-300, a seed of 1e300, labels
+of 100000 characters or with control characters, 2000 controllers, a 1 kHz sine
+for 1e5 s (hours of integration); ``--speed`` is checked before the run, and a
+failed run leaves no ``--out`` folder behind.
 """
 
 from __future__ import annotations

@@ -1,10 +1,9 @@
-"""Review of ``sweep`` as a demanding user: list values, default labels, axes that cannot run.
+"""Sweep axes: list values, default labels, and axes that cannot run.
 
-Before the review: a constrained MPC whose label equals its default label
-("CMPC") ended the sweep with a StopIteration traceback once its horizon was
-varied; ``--param reference.q0=0,1`` ran a grid of rows that were all invalid;
-and one element of a list value (one joint's gain, one joint's target) could
-not be varied at all.
+A controller whose label equals its default label can be swept; an axis whose
+every value the scenario refuses (``--param reference.q0=0,1``) is refused up
+front; one element of a list value (one joint's gain, one joint's target) is an
+axis of its own.
 """
 
 from __future__ import annotations
