@@ -27,8 +27,13 @@ import statistics
 import time
 
 import numpy as np
+from twolink_pin.controllers import (
+    AnalyticMPC,
+    ComputedTorque,
+    ConstrainedMPC,
+    ConstrainedMPCSettings,
+)
 
-from twolink_pin.controllers import AnalyticMPC, ComputedTorque, ConstrainedMPC, ConstrainedMPCSettings
 from twolink_pin.simulation.metrics import step_metrics
 from twolink_pin.simulation.simulator import SimulationOptions, simulate
 from twolink_pin.studies.min_time import minimum_time

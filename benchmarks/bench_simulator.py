@@ -35,8 +35,8 @@ import time
 import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
-
 from twolink_pin.controllers import AnalyticMPC, ComputedTorque
+
 from twolink_pin import PAPER_GRAVITY, SimulationOptions, Trajectory, load_two_link, simulate
 from twolink_pin.simulation.metrics import step_metrics
 

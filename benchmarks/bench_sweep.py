@@ -42,8 +42,8 @@ from multiprocessing import get_context
 import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
-
 from twolink_pin.controllers import AnalyticMPC, ComputedTorque, mpc_gains, mpc_tuning
+
 from twolink_pin import PAPER_GRAVITY, SimulationOptions, load_two_link, simulate, step_metrics
 from twolink_pin.simulation.batch import simulate_batch
 

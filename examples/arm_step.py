@@ -22,8 +22,8 @@ import argparse
 import sys
 
 import numpy as np
-
 from twolink_pin.controllers import AnalyticMPC, ComputedTorque, ControllerError, LQRegulator
+
 from twolink_pin import SimulationOptions, TwoLinkPinError, simulate, step_metrics
 from twolink_pin.models.robots import default_q0, default_qref, load_robot, robot_spec
 from twolink_pin.simulation.metrics import metrics_table

@@ -26,8 +26,8 @@ import sys
 
 import numpy as np
 import pinocchio as pin
-
 from twolink_pin.controllers import AnalyticMPC, ComputedTorque, ControllerError
+
 from twolink_pin import SimulationOptions, TwoLinkPinError, simulate, step_metrics
 from twolink_pin.models.robots import load_robot
 from twolink_pin.simulation.metrics import metrics_table

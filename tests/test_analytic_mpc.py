@@ -5,8 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
+from twolink_pin.controllers import (
+    MIN_DAMPING,
+    AnalyticMPC,
+    InvalidParameterError,
+    mpc_gains,
+    mpc_tuning,
+)
 
-from twolink_pin.controllers import MIN_DAMPING, AnalyticMPC, InvalidParameterError, mpc_gains, mpc_tuning
 from twolink_pin.studies.paper import SECTION5_MPC_GAINS, TABLE1
 
 # Table 1 prints h and rho to 4 decimals.

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-
 from twolink_pin.controllers import (
     PD,
     AnalyticMPC,
@@ -15,6 +14,7 @@ from twolink_pin.controllers import (
     OuterLoop,
     QuinticReference,
 )
+
 from twolink_pin import (
     IntegrationCounters,
     IntegratorSettings,

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-
 from twolink_pin.controllers import (
     PD,
     AnalyticMPC,
@@ -16,6 +15,7 @@ from twolink_pin.controllers import (
     OuterLoop,
     SineReference,
 )
+
 from twolink_pin import SimulationOptions, load_robot, load_two_link, simulate
 from twolink_pin.simulation.closed_loop import _fused_computed_torque, closed_loop_acceleration
 from twolink_pin.simulation.plant import Friction, Plant

@@ -3,8 +3,14 @@
 from __future__ import annotations
 
 import numpy as np
+from twolink_pin.controllers import (
+    PD,
+    ComputedTorque,
+    ConstantReference,
+    ReferenceSample,
+    RobotDynamics,
+)
 
-from twolink_pin.controllers import PD, ComputedTorque, ConstantReference, ReferenceSample, RobotDynamics
 from twolink_pin.models import closed_form as cf
 
 

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 import scipy.integrate
 import scipy.linalg
-
 from twolink_pin.controllers import (
     AnalyticMPC,
     ConstrainedMPC,
@@ -14,6 +13,7 @@ from twolink_pin.controllers import (
     InvalidParameterError,
     ReferenceSample,
 )
+
 from twolink_pin.simulation.metrics import step_metrics
 from twolink_pin.simulation.simulator import SimulationOptions, simulate
 from twolink_pin.simulation.trajectory import Trajectory
@@ -294,6 +294,7 @@ def test_describe_and_stats_are_json_ready(robot):
 def test_ur5_large_step_stays_within_the_effort_limits():
     """1 rad on every joint: cmpc never exceeds a URDF limit; the analytic MPC would."""
     from twolink_pin.controllers import ComputedTorque
+
     from twolink_pin.models import robots
 
     ur5 = robots.load_robot("ur5")

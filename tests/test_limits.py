@@ -6,8 +6,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from _cli import deadline, peak_traced_bytes
-
 from twolink_pin.controllers import AnalyticMPC, ComputedTorque
+
 from twolink_pin import (
     ParameterError,
     RobotModel,
@@ -245,6 +245,7 @@ def test_fastest_pole_is_the_largest_root_of_the_closed_loops(k1, k2):
 def test_step_estimate_is_within_a_factor_two_of_the_integrator(paper_arm, w0, zeta, duration):
     """For stiff tunings the stable step sets the count: the estimate is that count, roughly."""
     from twolink_pin.controllers import PD
+
     from twolink_pin import IntegrationCounters
 
     outer = PD.from_natural_frequency(w0, zeta)

@@ -5,9 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-
-from twolink_pin.controllers import InvalidParameterError, LQRegulator, closed_form_solution, riccati_solution
+from twolink_pin.controllers import (
+    InvalidParameterError,
+    LQRegulator,
+    closed_form_solution,
+    riccati_solution,
+)
 from twolink_pin.controllers.lq_regulator import A, B
+
 from twolink_pin.studies.paper import SECTION5_LQ_GAINS, TABLE2
 
 RICCATI_RTOL = 1e-9

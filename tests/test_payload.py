@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from twolink_pin.controllers import AnalyticMPC, ComputedTorque
+
 from twolink_pin import (
     IntegratorSettings,
     ParameterError,

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-
 from twolink_pin.controllers import AnalyticMPC, ComputedTorque, ReferenceSample
+
 from twolink_pin import (
     IntegratorSettings,
     ParameterError,

@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
-
 from twolink_pin.controllers import (
     PD,
     AnalyticMPC,
@@ -24,6 +23,7 @@ from twolink_pin.controllers import (
     SineReference,
     WithoutFeedforward,
 )
+
 from twolink_pin import (
     TWO_LINK_URDF,
     IntegratorSettings,

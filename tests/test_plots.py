@@ -160,6 +160,7 @@ def test_save_into_a_file_is_an_output_path_error(tmp_path, runs):
 def api_runs(robot):
     """Runs made from the Python API with no label given: the labels are the controllers'."""
     from twolink_pin.controllers import AnalyticMPC, ComputedTorque, LQRegulator
+
     from twolink_pin import SimulationOptions, simulate
 
     options = SimulationOptions(duration=1.0)

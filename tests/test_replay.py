@@ -341,6 +341,7 @@ def test_target_of_each_distinct_reference(robot):
 def test_replay_of_a_robot_with_meshes():
     """UR5: each of its mesh visuals is embedded in the page (no file is referenced)."""
     from twolink_pin.controllers import PD, ComputedTorque
+
     from twolink_pin import SimulationOptions, load_robot, simulate
     from twolink_pin.visualization.replay import replay_page
 

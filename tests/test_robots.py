@@ -10,8 +10,8 @@ import pinocchio as pin
 import pytest
 from example_robot_data import robots_loader
 from example_robot_data.robots_loader import ROBOTS as LOADERS
-
 from twolink_pin.controllers import AnalyticMPC, ComputedTorque, LQRegulator
+
 from twolink_pin import IntegratorSettings, ParameterError, SimulationOptions, UrdfError, simulate
 from twolink_pin.models.robots import (
     EXAMPLE_ROBOT_DATA,

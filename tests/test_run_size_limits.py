@@ -14,9 +14,9 @@ import time
 import numpy as np
 import pytest
 from _cli import assert_user_error, deadline, peak_traced_bytes
-
 from twolink_pin.controllers import ConstrainedMPC, ConstrainedMPCSettings, InvalidParameterError
 from twolink_pin.controllers.constrained_mpc import MAX_QP_UNKNOWNS
+
 from twolink_pin import limits
 from twolink_pin.cli import main
 from twolink_pin.exceptions import ParameterError, ScenarioError

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-
 from twolink_pin.controllers import (
     PD,
     AnalyticMPC,
@@ -16,6 +15,7 @@ from twolink_pin.controllers import (
     LQRegulator,
     QuinticReference,
 )
+
 from twolink_pin import (
     IntegratorSettings,
     ParameterError,

@@ -4,7 +4,8 @@
 torque (Guechi et al., Eq. 8) on a shared controller model around the linear
 outer loop that every law of the paper is (Eq. 11 and its feed-forward form,
 ``v = a_d + k1 e + k2 de``: :class:`~twolink_pin.controllers.AnalyticMPC`,
-:class:`~twolink_pin.controllers.LQRegulator`, :class:`~twolink_pin.controllers.PD`), with per-variant
+:class:`~twolink_pin.controllers.LQRegulator`,
+:class:`~twolink_pin.controllers.PD`), with per-variant
 
 - gains ``k1`` [1/s^2], ``k2`` [1/s] (``LinearOuterLoop.gains(nv)``),
 - initial state ``q0``, ``v0`` and constant target ``q_d`` (or one shared

@@ -1,4 +1,4 @@
-"""Closed-loop simulation of a Pinocchio plant under any :class:`twolink_pin.controllers.Controller`.
+"""Closed-loop simulation of a Pinocchio plant under any controller (``Controller``).
 
 The plant is integrated with its forward dynamics (ABA),
 ``qdd = M(q)^-1 (tau - C(q, qd) - G(q))``, by the adaptive Dormand-Prince

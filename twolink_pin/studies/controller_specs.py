@@ -20,7 +20,14 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields
 from typing import ClassVar
 
-from twolink_pin.controllers import PD, AnalyticMPC, ComputedTorque, Controller, LinearOuterLoop, LQRegulator
+from twolink_pin.controllers import (
+    PD,
+    AnalyticMPC,
+    ComputedTorque,
+    Controller,
+    LinearOuterLoop,
+    LQRegulator,
+)
 from twolink_pin.controllers.exceptions import ControllerError
 
 from ..exceptions import ScenarioError
@@ -189,7 +196,7 @@ class CMPCSpec(ControllerSpec):
         return cls.tuning_keys
 
     def settings(self, model=None):
-        """The :class:`twolink_pin.controllers.ConstrainedMPCSettings` (limits from ``model`` by default)."""
+        """The ``ConstrainedMPCSettings`` of the spec (limits from ``model`` by default)."""
         from twolink_pin.controllers import ConstrainedMPCSettings
 
         values = {k: getattr(self, k) for k in (*self.tuning_keys, *self.text_keys)}
