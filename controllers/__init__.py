@@ -34,6 +34,7 @@ if TYPE_CHECKING:  # pragma: no cover
         SineReference,
         WithoutFeedforward,
     )
+    from .regressor import RegressorDynamics
 
 #: Public name -> the module that defines it. Names are imported on first use
 #: (PEP 562): ``import controllers.exceptions`` (every error of the package)
@@ -66,6 +67,7 @@ _LAZY = {
     "RampReference": ".reference",
     "Reference": ".reference",
     "ReferenceSample": ".reference",
+    "RegressorDynamics": ".regressor",
     "RobotDynamics": ".dynamics",
     "SineReference": ".reference",
     "WithoutFeedforward": ".reference",
@@ -121,6 +123,7 @@ __all__ = [
     "RampReference",
     "Reference",
     "ReferenceSample",
+    "RegressorDynamics",
     "RobotDynamics",
     "SineReference",
     "WithoutFeedforward",
