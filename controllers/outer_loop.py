@@ -23,7 +23,6 @@ The closed loop of each joint is then ``e'' + k2 e' + k1 e = 0`` (Eq. 19).
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 
 import numpy as np
@@ -212,10 +211,3 @@ def broadcast(name: str, arr: Vector, nv: int) -> Vector:
 
 def _list(arr: Vector) -> list[float] | float:
     return arr.tolist() if arr.ndim else float(arr)
-
-
-def check_finite_positive(name: str, value: float, unit: str) -> float:
-    """A finite scalar > 0 or :class:`InvalidParameterError`."""
-    if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and value > 0):
-        raise InvalidParameterError(name, value, f"a finite number > 0 [{unit}]")
-    return float(value)

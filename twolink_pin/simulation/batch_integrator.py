@@ -1,14 +1,15 @@
 """Lock-step adaptive Dormand-Prince 5(4) for a batch of independent closed loops.
 
-The same method as :mod:`twolink_pin.simulation.integrator` (tableau, error
-norm, step-size controller, divergence checks, dense output), applied to ``B``
-variants at once: the states are the columns of one matrix, every stage is one
-batched evaluation of the closed-loop dynamics for all variants still running,
-and **each variant keeps its own step size** -- its error norm is its own,
-accepted and rejected steps are decided per column, and a variant that reached
-the end (or diverged) leaves the batch. A variant therefore takes exactly the
-steps it would take alone, and the batch reproduces a loop of single runs to
-rounding; a shared error norm would force every variant to the smallest step
+The same method as :mod:`twolink_pin.simulation.integrator` (the tableau of
+:mod:`.dormand_prince`, error norm, step-size controller, divergence checks,
+dense output), applied to ``B`` variants at once: the states are the columns
+of one matrix, every stage is one batched evaluation of the closed-loop
+dynamics for all variants still running, and **each variant keeps its own step
+size** -- its error norm is its own, accepted and rejected steps are decided
+per column, and a variant that reached the end (or diverged) leaves the batch.
+A variant therefore takes exactly the steps it would take alone, and the batch
+reproduces a loop of single runs to rounding; a shared error norm would force
+every variant to the smallest step
 (measured: see ``benchmarks/bench_sweep.py``).
 
 Layout: component-major, ``(n, A)`` for ``A`` active variants, so that the
@@ -26,7 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .integrator import _C, _E8, _P, _START, _STEP, IntegratorSettings, _divergence_reason
+from . import dormand_prince as dp
+from .integrator import IntegratorSettings, divergence_reason
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
@@ -115,10 +117,10 @@ def integrate_lockstep(
     reasons = [""] * B
     scaled = np.array([euclidean or k >= nv for k in range(n2)])[:, None]
     kept: list[tuple[NDArray[np.intp], Vector, Vector, Matrix, Matrix, NDArray[np.float64]]] = []
-    C = _C.tolist()
+    C = dp.C.tolist()
     while rows.size:
         h = np.where(t + h > t1 - eps, t1 - t, h)
-        M = h[None, None, :] * _STEP[:, :, None] + _START[:, :, None]  # (6, 8, A)
+        M = h[None, None, :] * dp.STEP[:, :, None] + dp.START[:, :, None]  # (6, 8, A)
         for i in range(5):
             xi = np.einsum("ka,kda->da", M[i], K)
             K[i + 1, :nv] = vi = xi[nv:]
@@ -130,7 +132,7 @@ def integrate_lockstep(
         K[6, nv:] = accel(t + h, q1, v1, rows)
         evaluations[rows] += 6
         with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-            est = np.einsum("k,kda->da", _E8, K)
+            est = np.einsum("k,kda->da", dp.E8, K)
             mag = np.where(scaled, np.maximum(np.abs(x0), np.abs(x1)), 1.0)
             r = est * h / (atol + rtol * mag)
             total = (r * r).sum(axis=0)
@@ -144,7 +146,7 @@ def integrate_lockstep(
         blown = accept & ~np.all(np.abs(x1) <= bound, axis=0)
         for a in np.flatnonzero(blown):
             diverged_at[rows[a]] = t[a] + h[a]
-            reasons[rows[a]] = _divergence_reason(x1[:, a], nv, bound, euclidean)
+            reasons[rows[a]] = divergence_reason(x1[:, a], nv, bound, euclidean)
         good = accept & ~blown
         if good.any():
             kept.append((rows[good], t[good], h[good], q[:, good], x0[:, good], K[:7, :, good]))
@@ -190,7 +192,7 @@ def _collect(kept, B, nv, nq, diverged_at, reasons, steps, rejected, evaluations
     # Continuous extension: x(s) = x0 + h sum_i K_i (P[i] . [s, s^2, s^3, s^4]).
     poly = np.empty((5, 2 * nv, variant.size))
     poly[0] = state[:, order]
-    poly[1:] = np.einsum("ip,ida->pda", _P, stages[:, :, order]) * size[order]
+    poly[1:] = np.einsum("ip,ida->pda", dp.P, stages[:, :, order]) * size[order]
     return BatchSteps(
         variant=variant[order],
         start=start[order],

@@ -1,11 +1,12 @@
-"""Step-response metrics of many runs at once (vectorized :func:`~.metrics.step_metrics`).
+"""Step-response metrics of many runs at once: the one implementation of the metrics.
 
-The same definitions as :mod:`twolink_pin.simulation.metrics` -- settling time
+The definitions of :mod:`twolink_pin.simulation.metrics` -- settling time
 as the last exit from the absolute band with linear interpolation (Tables 1-2's
 ``t_r +-5 %``), overshoot in the step's direction, extreme torques, IAE, ISE,
 effort and work by the trapezoidal rule -- computed over arrays of shape
 ``(B, N, nv)`` (``B`` runs sharing the sample times ``t``) instead of one run.
-Row ``i`` of a :class:`BatchMetrics` equals ``step_metrics`` of run ``i``.
+Row ``i`` of a :class:`BatchMetrics` is ``step_metrics`` of run ``i``, which
+is this computation on one row.
 
 Missing values are NaN in the arrays (a settling time that never came, an
 overshoot percentage of a zero step, a torque fraction without a limit, and
@@ -22,9 +23,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import ParameterError
-from .metrics import DEFAULT_BAND, StepMetrics, _trapezoid
+from .metrics_record import DEFAULT_BAND, StepMetrics
 
 Array = NDArray[np.float64]
+
+# numpy >= 2 names the trapezoidal rule ``trapezoid``; numpy 1.x ``trapz``.
+_trapezoid = getattr(np, "trapezoid", None) or np.trapz  # noqa: NPY201
 
 #: Metrics whose NaN means ``None`` in :class:`StepMetrics` (not "diverged").
 OPTIONAL_METRICS: frozenset[str] = frozenset(

@@ -7,9 +7,9 @@ one-degree-of-freedom joints of fixed-base arms (revolute, prismatic,
 continuous) the map ``dq -> q_n (+) dq`` is a translation of the joint angles,
 so this is exactly the ODE; for ordinary joints it is plain RK on ``(q, v)``.
 
-The method is the Dormand-Prince pair (5th-order solution, 4th-order error
-estimate, first-same-as-last), with its 4th-order continuous extension for
-output between steps. Step sizes follow the usual controller
+The method is the Dormand-Prince pair of :mod:`.dormand_prince` (5th-order
+solution, 4th-order error estimate, first-same-as-last), with its 4th-order
+continuous extension for output between steps. Step sizes follow the usual controller
 ``h <- h min(5, max(0.2, 0.9 err^-1/5))`` on the RMS of the error scaled by
 ``atol + rtol |x|``.
 
@@ -29,45 +29,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import SimulationDiverged
+from . import dormand_prince as dp
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
-
-# Butcher tableau of Dormand-Prince 5(4) (rows of _A_FULL padded with zeros to 7 stages).
-_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
-_A = [
-    np.array([1 / 5]),
-    np.array([3 / 40, 9 / 40]),
-    np.array([44 / 45, -56 / 15, 32 / 9]),
-    np.array([19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729]),
-    np.array([9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]),
-]
-_A_FULL = np.zeros((5, 7))
-for _i, _row in enumerate(_A):
-    _A_FULL[_i, : _row.size] = _row
-_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
-# Difference between the 5th- and 4th-order weights (7 stages, FSAL).
-_E = np.array([71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
-# Per-step coefficient matrix M = h _STEP + _START over [K (7 stages); x0]:
-# rows 0-4 give the stage values x_2..x_6, row 5 the 5th-order solution x1.
-_STEP = np.zeros((6, 8))
-_STEP[:5, :7] = _A_FULL
-_STEP[5, :6] = _B
-_START = np.zeros((6, 8))
-_START[:, 7] = 1.0
-_E8 = np.append(_E, 0.0)  # the error estimate ignores the x0 row
-# Continuous extension: x(t + s h) = x + h K^T P [s, s^2, s^3, s^4].
-_P = np.array(
-    [
-        [1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
-        [0.0, 0.0, 0.0, 0.0],
-        [0.0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799],
-        [0.0, -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072],
-        [0.0, 127303824393 / 49829197408, -318862633887 / 49829197408, 701980252875 / 199316789632],
-        [0.0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
-        [0.0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423],
-    ]
-)
 
 Accel = Callable[[float, Vector, Vector], Vector]
 Integrate = Callable[[Vector, Vector], Vector]
@@ -163,12 +128,12 @@ def integrate_interval(
     K_dq = [K[j, :nv] for j in range(8)]
     K_a = [K[j, nv:] for j in range(8)]
     K0, K6, K7 = K[0], K[6], K[7]
-    # The step's coefficients h _STEP + _START, written in place: rows 0-4 give
+    # The step's coefficients h STEP + START, written in place: rows 0-4 give
     # the stage values x_2..x_6, row 5 the 5th-order solution x1.
-    M = _START.copy()
+    M = dp.START.copy()
     m1, m2, m3, m4, m5, m6 = M
     M_step = M[:, :7]
-    A_step = _STEP[:, :7]
+    A_step = dp.STEP[:, :7]
     # Ordinary joints: x = (q, v). Manifold: x = (dq, v) around the step's start q.
     x0 = np.concatenate([q if euclidean else np.zeros(nv), v])
     K_dq[0][...] = v
@@ -178,12 +143,12 @@ def integrate_interval(
     evaluations = steps = rejected = 0
     eps = 1e-12 * max(1.0, abs(t1))
     h_min = eps
-    c1, c2, c3, c4, c5 = _C[1:].tolist()
+    c1, c2, c3, c4, c5 = dp.C[1:].tolist()
     n2 = 2 * nv
     # Error scale per component: positions on a manifold are scaled by 1 rad.
     scaled = [euclidean or k >= nv for k in range(n2)]
     all_scaled = all(scaled)
-    error_row = _E8
+    error_row = dp.E8
     try:
         while t1 - t > eps:
             if t + h > t1 - eps:
@@ -225,7 +190,7 @@ def integrate_interval(
             if err <= 1.0:
                 # NaN fails every comparison, so this also catches a non-finite state.
                 if not all(abs(x) <= bound for x in a1):
-                    raise SimulationDiverged(t + h, _divergence_reason(x1, nv, bound, euclidean))
+                    raise SimulationDiverged(t + h, divergence_reason(x1, nv, bound, euclidean))
                 starts.append(t)
                 sizes.append(h)
                 configs.append(q)
@@ -290,7 +255,7 @@ def _dense_output(
     s = (t_out - T[idx]) / np.asarray(sizes)[idx]
     np.clip(s, 0.0, 1.0, out=s)
     powers = np.stack([s, s**2, s**3, s**4], axis=1)  # (N, 4)
-    weights = powers @ _P.T  # (N, 7)
+    weights = powers @ dp.P.T  # (N, 7)
     xs = np.empty((n, x_end.shape[0]))
     bounds = cuts.tolist()
     for j, (a, b) in enumerate(zip(bounds[:-1], bounds[1:])):
@@ -310,7 +275,8 @@ def _dense_output(
     return Q, xs[:, nv:].copy()
 
 
-def _divergence_reason(x: Vector, nv: int, bound: float, euclidean: bool) -> str:
+def divergence_reason(x: Vector, nv: int, bound: float, euclidean: bool) -> str:
+    """Why the state ``x = (dq or q, v)`` left the bound, in :class:`SimulationDiverged`'s words."""
     if not np.all(np.isfinite(x)):
         return "the state is not finite"
     dq, v = np.abs(x[:nv]), np.abs(x[nv:])

@@ -45,9 +45,8 @@ from numpy.typing import ArrayLike, NDArray
 from twolink_pin.controllers import ConstantReference, Controller, Reference
 
 from ..exceptions import ParameterError, SimulationDiverged
-from ..limits import (  # the resource limits (MAX_SAMPLES re-exported for old imports)
+from ..limits import (
     MAX_CONTROL_PERIODS,
-    MAX_SAMPLES,  # noqa: F401
     check_control_periods,
     check_sample_count,
     check_sample_memory,
