@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 import umsgpack
 from _browser import QD, listening_sockets, synthetic_run
+from _signals import ctrl_c_raises
 
 from twolink_pin.exceptions import OutputPathError, ParameterError, TrajectoryFileError
 from twolink_pin.models.assets import load_two_link
@@ -304,20 +305,32 @@ def test_serve_live_stops_on_event_from_a_thread(runs, robot):
 
 
 def test_serve_live_stops_on_keyboard_interrupt(runs, robot):
+    """Ctrl-C (``KeyboardInterrupt`` in the main thread) ends ``serve_live``, sockets closed.
+
+    SIGINT raises ``KeyboardInterrupt`` for the test even where the test runner
+    ignores it (``nohup``); the stop event ends the server, and fails the test,
+    if the interrupt never arrives.
+    """
     before = listening_sockets()
     out = io.StringIO()
+    backstop, returned = threading.Event(), threading.Event()
 
     def interrupt_when_serving():
         _wait_for_url(out)
         time.sleep(0.2)
         _thread.interrupt_main()
+        if not returned.wait(THREAD_TIMEOUT_S):
+            backstop.set()  # still serving: the interrupt was lost
 
     trigger = threading.Thread(target=interrupt_when_serving)
-    trigger.start()
-    try:
-        serve_live(runs, robot, out=out, port=0)  # returns: Ctrl-C is the normal way out
-    finally:
-        trigger.join(THREAD_TIMEOUT_S)
+    with ctrl_c_raises():
+        trigger.start()
+        try:
+            serve_live(runs, robot, stop_event=backstop, out=out, port=0)  # returns on Ctrl-C
+        finally:
+            returned.set()
+            trigger.join(THREAD_TIMEOUT_S)
+    assert not backstop.is_set(), "serve_live did not stop on KeyboardInterrupt"
     assert "stopped" in out.getvalue()
     assert listening_sockets() == before
 
@@ -344,9 +357,10 @@ def test_replay_of_a_robot_with_meshes():
 
     from twolink_pin import SimulationOptions, load_robot, simulate
     from twolink_pin.visualization.replay import replay_page
+    from twolink_pin.visualization.robot_visuals import visual_model
 
     ur5 = load_robot("ur5")
-    n_meshes = sum(1 for g in ur5.visual_model().geometryObjects if g.meshPath)
+    n_meshes = sum(1 for g in visual_model(ur5).geometryObjects if g.meshPath)
     assert n_meshes >= 6
     q0 = ur5.neutral()
     traj = simulate(ur5, ComputedTorque(ur5, PD(25.0, 10.0)), q0 + 0.3, q0,

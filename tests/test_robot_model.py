@@ -184,7 +184,7 @@ def test_batch_forms_fall_back_for_multi_dof_joints():
     )
     model.addFrame(pin.Frame("ee", 1, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
     robot = RobotModel(model, ee_frame="ee")
-    assert robot._unbounded_joints is None
+    assert robot.batch.layout is None
     q0 = np.array([pin.randomConfiguration(model) for _ in range(5)])
     q1 = np.array([pin.randomConfiguration(model) for _ in range(5)])
     expected = np.array([pin.difference(model, a, b) for a, b in zip(q0, q1)])

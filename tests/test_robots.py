@@ -24,6 +24,7 @@ from twolink_pin.models.robots import (
     robot_spec,
 )
 from twolink_pin.models.urdf_builder import validate_urdf
+from twolink_pin.visualization.robot_visuals import visual_model
 
 #: Closed loop against the closed-form error response (issue 4: 1e-6).
 RESPONSE_TOL = 1e-6
@@ -152,7 +153,7 @@ def test_ur5_facts():
     robot = load_robot("ur5")
     assert (robot.nq, robot.nv, robot.ee_frame) == (6, 6, "tool0")
     np.testing.assert_allclose(robot.torque_limits, [150, 150, 150, 28, 28, 28])
-    geom = robot.visual_model()  # meshes resolve offline
+    geom = visual_model(robot)  # meshes resolve offline
     assert geom.ngeoms == 7
     assert all(Path(g.meshPath).is_file() for g in geom.geometryObjects)
 

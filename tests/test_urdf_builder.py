@@ -26,6 +26,7 @@ from twolink_pin.models.urdf_builder import (
     validate_urdf,
     write_two_link,
 )
+from twolink_pin.visualization.robot_visuals import visual_model
 
 #: M, C, G of the generated arm against the closed form (the tip inertia is 1e-9 kg m^2).
 DYNAMICS_TOL = 1e-8
@@ -99,7 +100,7 @@ def test_default_parameters_rebuild_the_bundled_urdf(tmp_path):
     np.testing.assert_allclose(
         ours.nonlinear_effects(q, v), theirs.nonlinear_effects(q, v), atol=SAME_MODEL_TOL
     )
-    assert ours.visual_model().ngeoms == theirs.visual_model().ngeoms
+    assert visual_model(ours).ngeoms == visual_model(theirs).ngeoms
 
 
 def test_round_trip_through_yourdfpy_gives_the_same_robot(tmp_path):

@@ -1,7 +1,8 @@
 """Inverse dynamics of many states at once (numpy over the states, no Python loop per state).
 
 A simulation records the torque at every output sample: 5001 states for a 5-s
-run at 1 ms. Pinocchio's RNEA costs about 0.4 us per state for the two-link arm
+run at 1 ms. Pinocchio's RNEA costs about 0.3 us per state for the two-link arm
+(:data:`~twolink_pin.measured_costs.PINOCCHIO_RNEA_US` per state and joint)
 even in its batched form (``pin.rneaInParallel``), most of it in the
 generality of its joint and spatial-algebra types. For fixed-base trees of
 one-degree-of-freedom joints (revolute, continuous or prismatic, about any
@@ -26,13 +27,29 @@ one) and ``(I, u q)`` for a prismatic one, and the inertia
 ``I (nu, w) = (m (nu - c x w), I_c w + c x m (nu - c x w))`` of a body of mass
 ``m``, centre of mass ``c`` and rotational inertia ``I_c`` about it
 (R. Featherstone, *Rigid Body Dynamics Algorithms*, Springer 2008, Table 5.1).
-The results agree with ``pin.rnea`` to rounding (``tests/test_batch_dynamics.py``).
 
 The recursion is run once per model on symbols, with the model's numbers
-folded in, and what is left -- the operations on per-state values, 65 of them
-for the paper's arm -- is compiled into one straight-line function of the rows
-of ``q``, ``v`` and ``a`` (kept as :attr:`BatchInverseDynamics.source`). A pass
-then costs those numpy operations and nothing else.
+folded in, and what is left -- the operations on per-state values, 40 of them
+for the paper's arm, 579 for a UR5 (:attr:`BatchInverseDynamics.array_ops`) --
+is compiled into one straight-line function of the rows of ``q``, ``v`` and
+``a`` (kept as :attr:`BatchInverseDynamics.source`). A pass then costs those
+numpy operations and nothing else.
+
+The torques agree with ``pin.rnea`` state by state to 1e-12 of the largest
+torque (``RNEA_RTOL`` in ``tests/test_batch_dynamics.py``: UR5, Panda, Z1, the
+pendulums and a random tree of unaligned, prismatic and continuous joints with
+armature and an angular gravity); where the products come in another order
+than Pinocchio's the last bits differ. On the paper's arm, whose joints turn
+about coordinate axes, the pass makes the same floating-point operations in
+the same order as Pinocchio 4.1.0 from PyPI, and the bits are identical; a
+Pinocchio built with FMA contraction may differ in the last bits, which only
+that separate, named test notices.
+
+It is a fast path (:mod:`twolink_pin.fast_paths`): the robot's batch forms
+(:class:`~twolink_pin.models.batch_forms.BatchForms`) take it only when the
+fast paths are enabled and :meth:`BatchInverseDynamics.pays_off` (the cost
+model of :mod:`twolink_pin.measured_costs`) expects it to beat
+``pin.rneaInParallel``.
 """
 
 from __future__ import annotations
@@ -44,6 +61,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..exceptions import ParameterError
+from ..measured_costs import PINOCCHIO_RNEA_US, TRACED_ARRAY_OP_US, TRACED_ELEMENT_NS
 from .kinematics import CONTINUOUS, PRISMATIC, joint_kind
 from .tracing import (
     Tape,
@@ -70,12 +88,6 @@ Matrix = NDArray[np.float64]
 PASS_BYTES: int = 2**20
 #: Fewest and most states per pass.
 CHUNK_RANGE: tuple[int, int] = (1024, 8192)
-#: Cost of one numpy operation on per-state arrays [us], beside its elements.
-ARRAY_OP_US: float = 0.5
-#: Cost of one element of a numpy operation [ns].
-ELEMENT_NS: float = 1.0
-#: Cost of Pinocchio's batched RNEA per state and joint [us].
-PINOCCHIO_US: float = 0.14
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,8 +160,7 @@ class BatchInverseDynamics:
             _vec(-np.asarray(model.gravity.angular)),
         )
         #: The compiled pass: states per chunk, its Python source and its
-        #: number of array operations (what the pass costs per state, against
-        #: Pinocchio's ~0.15 us per state and joint).
+        #: number of array operations (what the pass costs, see :meth:`pays_off`).
         self.chunk: int
         self.source: str
         self.array_ops: int
@@ -158,14 +169,14 @@ class BatchInverseDynamics:
     def pays_off(self, n: int) -> bool:
         """True when a pass over ``n`` states is expected to beat Pinocchio's batched RNEA.
 
-        Cost model measured on the project's machine (x86_64, numpy 2): an array
-        operation costs :data:`ARRAY_OP_US` plus :data:`ELEMENT_NS` per state,
-        Pinocchio :data:`PINOCCHIO_US` per state and joint. The paper's arm
-        (40 operations) pays off from about 80 states, a UR5 (579) from about
-        1100; a Panda (1230) never does under this model.
+        The cost model of :mod:`twolink_pin.measured_costs` (where its constants
+        were measured): an array operation costs ``TRACED_ARRAY_OP_US`` plus
+        ``TRACED_ELEMENT_NS`` per state, Pinocchio ``PINOCCHIO_RNEA_US`` per
+        state and joint. The paper's arm (40 operations) pays off from 84
+        states, a UR5 (579) from 1110; a Panda (1230) never does.
         """
-        numpy_us = self.array_ops * (ARRAY_OP_US + ELEMENT_NS * 1e-3 * n)
-        return numpy_us < PINOCCHIO_US * n * self.nv
+        numpy_us = self.array_ops * (TRACED_ARRAY_OP_US + TRACED_ELEMENT_NS * 1e-3 * n)
+        return numpy_us < PINOCCHIO_RNEA_US * n * self.nv
 
     @staticmethod
     def supports(model: pin.Model) -> bool:

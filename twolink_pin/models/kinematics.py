@@ -235,3 +235,64 @@ def _rotate(
 def frame_positions(model: pin.Model, frame_id: int, q: Matrix) -> Matrix:
     """World positions ``(N, 3)`` [m] of a frame for ``N`` configurations (rows of ``q``)."""
     return FrameKinematics(model, frame_id).positions(q)
+
+
+# ------------------------------------------------------- configurations in rows
+@dataclass(frozen=True, eq=False)
+class JointLayout:
+    """Where the joints of a model of 1-DOF joints sit in ``q`` and ``v``.
+
+    Continuous (unbounded revolute) joints store ``(cos, sin)`` at
+    ``q[angle_q]``, ``q[angle_q + 1]`` and move ``v[angle_v]``; the other
+    joints (revolute, prismatic) are plain coordinates ``q[plain_q] <-> v[plain_v]``.
+    With it, Pinocchio's Lie-group operations on ``N`` configurations are a few
+    array operations (:meth:`difference`, :meth:`integrate`), with the same
+    formulas as ``pin.difference`` and ``pin.integrate``.
+    """
+
+    angle_q: NDArray[np.intp]
+    angle_v: NDArray[np.intp]
+    plain_q: NDArray[np.intp]
+    plain_v: NDArray[np.intp]
+
+    @staticmethod
+    def of(model: pin.Model) -> JointLayout | None:
+        """The layout of ``model``, or ``None`` when a joint has more than one
+        degree of freedom (a spherical or free-flyer joint)."""
+        angle_q, angle_v, plain_q, plain_v = [], [], [], []
+        for j in range(1, model.njoints):
+            joint = model.joints[j]
+            if joint.nv == 0:
+                continue
+            if joint.nv != 1 or joint.nq not in (1, 2):
+                return None
+            if joint.nq == 2:
+                angle_q.append(joint.idx_q)
+                angle_v.append(joint.idx_v)
+            else:
+                plain_q.append(joint.idx_q)
+                plain_v.append(joint.idx_v)
+        return JointLayout(
+            *(np.array(ix, dtype=np.intp) for ix in (angle_q, angle_v, plain_q, plain_v))
+        )
+
+    def difference(self, q0: Matrix, q1: Matrix) -> Matrix:
+        """Tangent vectors ``(N, nv)`` from the rows of ``q0`` to those of ``q1``:
+        ``atan2(c0 s1 - s0 c1, c0 c1 + s0 s1)`` for a continuous joint, ``q1 - q0`` otherwise."""
+        out = np.empty((len(q0), len(self.angle_v) + len(self.plain_v)))
+        a = self.angle_q
+        c0, s0, c1, s1 = q0[:, a], q0[:, a + 1], q1[:, a], q1[:, a + 1]
+        out[:, self.angle_v] = np.arctan2(c0 * s1 - s0 * c1, c0 * c1 + s0 * s1)
+        out[:, self.plain_v] = q1[:, self.plain_q] - q0[:, self.plain_q]
+        return out
+
+    def integrate(self, q: Matrix, dq: Matrix) -> Matrix:
+        """Configurations ``(N, nq)`` reached from the rows of ``q`` along those of ``dq``:
+        ``(cos, sin)`` turned by ``dq`` for a continuous joint, ``q + dq`` otherwise."""
+        out = np.empty_like(q)
+        a = self.angle_q
+        c, s = q[:, a], q[:, a + 1]
+        cd, sd = np.cos(dq[:, self.angle_v]), np.sin(dq[:, self.angle_v])
+        out[:, a], out[:, a + 1] = c * cd - s * sd, s * cd + c * sd
+        out[:, self.plain_q] = q[:, self.plain_q] + dq[:, self.plain_v]
+        return out

@@ -1,5 +1,9 @@
-"""Building the Pinocchio model of a URDF: the steps behind ``RobotModel.from_urdf``.
+"""Loading a URDF into a Pinocchio model: :func:`load_urdf`, behind ``RobotModel.from_urdf``.
 
+- the file is bounded before anything parses it (size and links,
+  :func:`twolink_pin.limits.check_urdf_file`), then checked by
+  :func:`~twolink_pin.models.urdf_check.validate_urdf` (lxml and yourdfpy) so
+  that a broken file is reported in one line naming the link or joint at fault;
 - the parser's diagnostics, printed by urdfdom on the C-level stderr, are
   captured so that a failure becomes one line (:func:`captured_stderr`);
 - frames the URDF lacks (a tool tip) are added (:class:`ExtraFrame`);
@@ -9,14 +13,19 @@
 - what the controllers cannot drive is refused with the joint or link named:
   joints of more than one degree of freedom (a floating or planar root joint,
   :func:`check_joint_types`) and masses or inertias beyond
-  :data:`MAX_LINK_MASS`/:data:`MAX_LINK_INERTIA` (:func:`check_inertias`).
+  :data:`MAX_LINK_MASS`/:data:`MAX_LINK_INERTIA` (:func:`check_inertias`), and a
+  mass matrix that is singular (:func:`check_mass_matrix`);
+- what the model came from (file, mesh folders, locks, the model before
+  locking) is kept as a :class:`UrdfOrigin`, from which the visual geometry is
+  built (:mod:`twolink_pin.visualization.robot_visuals`).
 """
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,7 +34,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from ..exceptions import ParameterError, UrdfError
+from ..exceptions import ParameterError, UrdfError, UrdfNotFoundError
+from ..limits import check_urdf_file
 
 Vector = NDArray[np.float64]
 
@@ -35,6 +45,8 @@ DEFAULT_EE_FRAMES: tuple[str, ...] = ("ee", "tool0", "ee_link", "end_effector", 
 MAX_LINK_MASS: float = 1e6
 #: Largest principal moment of inertia of one body about its centre of mass [kg m^2].
 MAX_LINK_INERTIA: float = 1e6
+#: Largest gravity accepted [m/s^2] (the Sun's surface has 274).
+MAX_GRAVITY: float = 1000.0
 #: How Pinocchio's joint models read in URDF words.
 _JOINT_KINDS: dict[str, str] = {
     "JointModelFreeFlyer": "floating",
@@ -64,6 +76,125 @@ class ExtraFrame:
         if t.size != 3 or not np.all(np.isfinite(t)):
             raise ParameterError("translation", self.translation, "3 finite numbers [m]")
         object.__setattr__(self, "translation", tuple(float(x) for x in t))
+
+
+@dataclass(frozen=True, eq=False)
+class UrdfOrigin:
+    """What a robot model was built from: enough to build its visual geometry again.
+
+    Attributes:
+        path: the URDF file (``None`` for a model built in memory).
+        package_dirs: folders searched for ``package://`` meshes.
+        locked_joints: names of the joints locked at their reference value.
+        full_model: the model before locking (the robot's own model when nothing is locked).
+        lock_configuration: the configuration of ``full_model`` at which the joints are locked.
+    """
+
+    path: Path | None
+    package_dirs: tuple[Path, ...]
+    locked_joints: tuple[str, ...]
+    full_model: pin.Model
+    lock_configuration: Vector | None
+
+
+@dataclass(frozen=True, eq=False)
+class LoadedUrdf:
+    """The result of :func:`load_urdf`: the model to drive and where it came from."""
+
+    model: pin.Model
+    origin: UrdfOrigin
+
+
+def load_urdf(
+    path: str | Path,
+    *,
+    package_dirs: Iterable[str | Path] = (),
+    locked_joints: Iterable[str] = (),
+    lock_values: Mapping[str, float] | None = None,
+    extra_frames: Iterable[ExtraFrame] = (),
+    validate: bool = True,
+) -> LoadedUrdf:
+    """Check and parse a URDF file, add frames, lock joints (the module docstring's steps).
+
+    The arguments are :meth:`RobotModel.from_urdf
+    <twolink_pin.models.robot_model.RobotModel.from_urdf>`'s, which documents them.
+
+    Raises:
+        UrdfNotFoundError: the file does not exist.
+        UrdfError: the file is too large, does not parse, describes no usable
+            robot (no movable joint, a floating or planar joint, a mass beyond
+            ``MAX_LINK_MASS``), or names an unknown joint to lock or an unknown
+            parent frame.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise UrdfError(path, "it is a folder, expected a .urdf file")
+    if not path.is_file():
+        raise UrdfNotFoundError(path)
+    check_urdf_file(path)
+    locked = list(dict.fromkeys(locked_joints))
+    if validate:
+        from .urdf_check import validate_urdf  # loads yourdfpy: only when a file is checked
+
+        validate_urdf(path, locked_joints=locked)
+    with captured_stderr() as captured:
+        try:
+            full = pin.buildModelFromUrdf(str(path))
+            error = None
+        except (RuntimeError, ValueError) as caught:
+            error = caught
+    if error is not None:
+        detail = first_line(captured()) or first_line(str(error)) or "parse error"
+        raise UrdfError(path, f"Pinocchio cannot parse it ({detail})") from error
+    if full.nv == 0:
+        raise UrdfError(path, "it has no movable joint")
+    check_joint_types(full, path)
+    check_inertias(full, path)
+    for frame in extra_frames:
+        add_frame(full, frame, path)
+    model, q_lock = lock_joints(full, locked, path, lock_values or {})
+    origin = UrdfOrigin(
+        path=path,
+        package_dirs=tuple(Path(p) for p in package_dirs),
+        locked_joints=tuple(locked),
+        full_model=full,
+        lock_configuration=q_lock,
+    )
+    return LoadedUrdf(model, origin)
+
+
+def check_gravity(gravity: float) -> float:
+    """``gravity`` [m/s^2] as a float in ``[0, MAX_GRAVITY]``, or :class:`ParameterError`."""
+    ok = isinstance(gravity, (int, float)) and not isinstance(gravity, bool)
+    if not (ok and math.isfinite(gravity) and 0.0 <= gravity <= MAX_GRAVITY):
+        raise ParameterError("gravity", gravity, f"a number in [0, {MAX_GRAVITY:g}] [m/s^2]")
+    return float(gravity)
+
+
+def check_mass_matrix(model: pin.Model, path: Path | None) -> None:
+    """Raise :class:`UrdfError` naming the link whose missing inertia makes M singular.
+
+    M (``pin.crba``) is checked at one generic configuration: the neutral one
+    moved by ``0.3 sin(sqrt(2) k)`` rad on joint ``k`` (no special angle;
+    numpy.random, 10 ms of every command's start-up, is not needed for it).
+    """
+    dq = 0.3 * np.sin(math.sqrt(2.0) * np.arange(1, model.nv + 1))
+    q = pin.integrate(model, pin.neutral(model), dq)
+    eig = np.linalg.eigvalsh(pin.crba(model, model.createData(), q))
+    if eig.min() > 1e-12 * max(1.0, eig.max()):
+        return
+    for j in range(1, model.njoints):
+        if model.inertias[j].mass <= 0.0 and not has_massive_descendant(model, j):
+            raise UrdfError(
+                path,
+                f"the mass matrix is singular: link '{body_name(model, j)}' (moved by joint "
+                f"'{model.names[j]}') and the links after it have no mass/inertia",
+            )
+    raise UrdfError(
+        path,
+        f"the mass matrix is singular to machine precision (eigenvalues from "
+        f"{eig.min():.3g} to {eig.max():.3g})",
+    )
 
 
 def link_frame_names(model: pin.Model) -> list[str]:

@@ -28,7 +28,7 @@ trajectory by time (``pin.interpolate`` between samples). Animation time runs
 ``speed`` times slower than trajectory time, so with ``speed = 1`` the replay
 lasts exactly as long as the (longest) trajectory; the last key sits exactly at
 the end, not at the next whole frame. Sizes are bounded before anything is made
-(:mod:`twolink_pin.limits`): the speed lies in ``SPEED_RANGE``, the animation
+(:mod:`.replay_limits`): the speed lies in ``SPEED_RANGE``, the animation
 lasts at most ``MAX_REPLAY_SECONDS``, and a long animation gets fewer key frames
 per second so that it has at most ``MAX_ANIMATION_FRAMES`` frames and
 ``MAX_ANIMATION_KEYS`` key transforms (``ReplayScene.fps`` says how many it got).
@@ -57,15 +57,23 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..exceptions import ParameterError, TrajectoryFileError
-from ..limits import animation_fps, check_replay_duration, check_speed
 from ..simulation.trajectory import Trajectory
+from .replay_limits import animation_fps, check_rates, check_replay_duration
+from .robot_visuals import rgba, split_geometry, visual_model
+from .scene_geometry import CAMERA_FOV_DEG, camera_placement, trace_object
 
 if TYPE_CHECKING:
     import meshcat
 
     from ..models.robot_model import RobotModel
 
-__all__ = ["PALETTE", "ReplayScene", "build_replay_scene", "check_replay_inputs"]
+__all__ = [
+    "CAMERA_FOV_DEG",
+    "PALETTE",
+    "ReplayScene",
+    "build_replay_scene",
+    "check_replay_inputs",
+]
 
 Array = NDArray[np.float64]
 
@@ -79,16 +87,8 @@ TARGET_RADIUS: float = 0.045
 #: Opacity of the first robot copy and of the others.
 OPACITY_FIRST: float = 1.0
 OPACITY_OTHERS: float = 0.55
-#: Vertical field of view of Meshcat's default camera [deg].
-CAMERA_FOV_DEG: float = 75.0
-#: Margin around the motion's bounding box, as a fraction of its largest side.
-VIEW_MARGIN: float = 0.15
-#: Camera elevation [deg] when the motion is not planar (0 when it is).
-ELEVATION_3D_DEG: float = 20.0
 #: At most this many points per end-effector trace (longer traces are thinned).
 MAX_TRACE_POINTS: int = 4000
-#: Highest accepted frame rate [frames/s].
-MAX_FPS: float = 240.0
 
 ROOT = "replay"
 
@@ -169,15 +169,6 @@ def _check_against_robot(traj: Trajectory, index: int, robot: RobotModel) -> Non
         raise TrajectoryFileError(name, "its times or joint positions hold NaN or infinite values")
 
 
-def _check_rates(speed: float, fps: float) -> tuple[float, float]:
-    speed = check_speed(speed)
-    if isinstance(fps, bool) or not isinstance(fps, (int, float)):
-        raise ParameterError("fps", fps, f"a number in (0, {MAX_FPS:g}] [frames/s]")
-    if not (math.isfinite(fps) and 0.0 < fps <= MAX_FPS):
-        raise ParameterError("fps", fps, f"a number in (0, {MAX_FPS:g}] [frames/s]")
-    return float(speed), float(fps)
-
-
 def _slugs(trajectories: Sequence[Trajectory]) -> list[str]:
     out: list[str] = []
     for i, traj in enumerate(trajectories):
@@ -227,70 +218,6 @@ def _ee_points(traj: Trajectory, robot: RobotModel) -> Array:
     return np.asarray(ee, dtype=float)
 
 
-# ----------------------------------------------------------------- geometry
-def _split_geometry(geom: pin.GeometryModel) -> tuple[pin.GeometryModel, pin.GeometryModel]:
-    """(world-fixed geometry, moving geometry)."""
-    fixed, moving = pin.GeometryModel(), pin.GeometryModel()
-    for obj in geom.geometryObjects:
-        (fixed if obj.parentJoint == 0 else moving).addGeometryObject(obj)
-    return fixed, moving
-
-
-def _rgba(color: int, opacity: float) -> list[float]:
-    return [((color >> 16) & 255) / 255, ((color >> 8) & 255) / 255, (color & 255) / 255, opacity]
-
-
-def _trace_object(points: Array, color: int, dashed: bool, dash: float) -> meshcat.geometry.Line:
-    import meshcat.geometry as mg
-
-    class _TraceGeometry(mg.PointsGeometry):
-        """A polyline's vertices plus the ``lineDistance`` attribute dashes need."""
-
-        def __init__(self, position: NDArray[np.float32], distance: NDArray[np.float32]):
-            super().__init__(position)
-            self.distance = distance
-
-        def lower(self, object_data: dict) -> dict:
-            data = super().lower(object_data)
-            data["data"]["attributes"]["lineDistance"] = mg.pack_numpy_array(self.distance)
-            return data
-
-    class _LineDashedMaterial(mg.GenericMaterial):
-        _type = "LineDashedMaterial"
-
-    position = np.ascontiguousarray(points.T, dtype=np.float32)
-    steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    distance = np.concatenate([[0.0], np.cumsum(steps)]).astype(np.float32)
-    if dashed:
-        material = _LineDashedMaterial(
-            color=color, linewidth=2.0, dashSize=dash, gapSize=0.7 * dash, scale=1.0
-        )
-    else:
-        material = mg.LineBasicMaterial(color=color, linewidth=2.0)
-    return mg.Line(_TraceGeometry(position, distance), material)
-
-
-def _camera(points: Array) -> tuple[Array, Array]:
-    """(target, position) of a camera that sees every point of ``points`` (world) [m]."""
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    center = 0.5 * (lo + hi)
-    size = hi - lo
-    largest = max(float(size.max()), 0.2)
-    half = 0.5 * size + VIEW_MARGIN * largest
-    # Look along the horizontal axis in which the motion is thinnest.
-    axis = 1 if size[1] <= size[0] else 0
-    planar = size[axis] <= 0.01 * largest
-    across = 0 if axis == 1 else 1
-    tan_half = math.tan(math.radians(CAMERA_FOV_DEG) / 2.0)
-    distance = max(half[across], half[2]) / tan_half + half[axis]
-    elevation = 0.0 if planar else math.radians(ELEVATION_3D_DEG)
-    direction = np.zeros(3)
-    # Looking along +y from -y puts +x to the right; along -x from +x puts +y to the right.
-    direction[axis] = -math.cos(elevation) if axis == 1 else math.cos(elevation)
-    direction[2] = math.sin(elevation)
-    return center, center + distance * direction
-
-
 def check_replay_inputs(
     trajectories: Trajectory | Sequence[Trajectory],
     robot: RobotModel | None,
@@ -308,7 +235,7 @@ def check_replay_inputs(
             replay would last longer than ``MAX_REPLAY_SECONDS``.
     """
     items = _as_list(trajectories)
-    speed, fps = _check_rates(speed, fps)
+    speed, fps = check_rates(speed, fps)
     longest = max(range(len(items)), key=lambda i: items[i].duration)
     check_replay_duration(
         items[longest].duration, speed, items[longest].label or f"trajectory {longest + 1}"
@@ -356,7 +283,7 @@ def build_replay_scene(
 
     model = robot.model
     data = model.createData()
-    fixed_geom, moving_geom = _split_geometry(robot.visual_model())
+    fixed_geom, moving_geom = split_geometry(visual_model(robot))
     moving_data = moving_geom.createData()
     slugs = _slugs(items)
     colors = tuple(PALETTE[i % len(PALETTE)] for i in range(len(items)))
@@ -384,7 +311,7 @@ def build_replay_scene(
         opacity = OPACITY_FIRST if i == 0 else OPACITY_OTHERS
         copy = MeshcatVisualizer(model, None, moving_geom, data=data, visual_data=moving_data)
         copy.initViewer(viewer=scene_root)
-        copy.loadViewerModel(rootNodeName=f"{slug}/robot", visual_color=_rgba(color, opacity))
+        copy.loadViewerModel(rootNodeName=f"{slug}/robot", visual_color=rgba(color, opacity))
         names = [obj.name for obj in moving_geom.geometryObjects]
         nodes = [scene_root[f"{slug}/robot/visuals/{name}"] for name in names]
         scales = [np.diag([*obj.meshScale, 1.0]) for obj in moving_geom.geometryObjects]
@@ -407,7 +334,7 @@ def build_replay_scene(
         points = _ee_points(traj, robot)
         bbox_points.append(points)
         scene_root[f"{slug}/trace"].set_object(
-            _trace_object(points, color, dashed=i > 0, dash=0.02 * extent)
+            trace_object(points, color, dashed=i > 0, dash=0.02 * extent)
         )
         trace_paths.append(f"/meshcat/{ROOT}/{slug}/trace")
 
@@ -433,7 +360,7 @@ def build_replay_scene(
     # Meshcat's orbit controls always look at the viewer's origin (a transform on
     # /Cameras/default moves the camera, not the point it looks at), so the scene,
     # grid and axes are shifted to put the centre of the motion at that origin.
-    target, position = _camera(np.vstack(bbox_points))
+    target, position = camera_placement(np.vstack(bbox_points))
     shift = np.eye(4)
     shift[:3, 3] = -target
     for node in (scene_root, vis["/Grid"], vis["/Axes"]):
