@@ -370,3 +370,33 @@ def test_replay_of_a_robot_with_meshes():
     assert len(meshes) >= n_meshes
     # The mesh data itself is in the page (Collada text), not a path to a file.
     assert all(m["format"] == "dae" and len(m["data"]) > 1000 for m in meshes)
+
+
+# ------------------------------------------------------- what a replay may cost
+@pytest.mark.parametrize("speed", [1e-6, 0.0, -1.0, 1e4, float("nan"), True])
+def test_replay_speed_outside_its_range_is_refused_by_name(speed):
+    from twolink_pin.visualization import replay_limits
+
+    with pytest.raises(ParameterError, match=r"\[0.001, 1000\]") as caught:
+        replay_limits.check_speed(speed, "--speed")
+    assert caught.value.name == "--speed"
+
+
+def test_replay_frame_rate_is_kept_short_and_decimated_long():
+    """A long replay gets fewer key frames per second: the key budget, to rounding."""
+    from twolink_pin.visualization import replay_limits
+
+    assert replay_limits.animation_fps(10.0, 30.0, keys_per_frame=8) == 30.0
+    fps = replay_limits.animation_fps(1e4, 30.0, keys_per_frame=8)
+    assert (1e4 * fps + 1) * 8 == pytest.approx(replay_limits.MAX_ANIMATION_KEYS, rel=1e-9)
+    fps = replay_limits.animation_fps(1e4, 30.0, keys_per_frame=1)
+    assert 1e4 * fps + 1 == pytest.approx(replay_limits.MAX_ANIMATION_FRAMES, rel=1e-9)
+
+
+def test_a_replay_longer_than_a_day_names_the_speed_that_fits():
+    from twolink_pin.visualization import replay_limits
+
+    assert replay_limits.check_replay_duration(10.0, 0.5, "run.csv") == 20.0
+    with pytest.raises(TrajectoryFileError, match="raise --speed to at least 2") as caught:
+        replay_limits.check_replay_duration(172_800.0, 1.0, "run.csv", speed_name="--speed")
+    assert "86400 s" in str(caught.value)

@@ -154,22 +154,28 @@ def test_one_joint_model_batch_shapes():
     np.testing.assert_allclose(batch, single, atol=1e-12)
 
 
+@pytest.mark.parametrize("fast", [True, False], ids=["fast_paths", "plain"])
 @pytest.mark.parametrize("name", ["double_pendulum_continuous", "panda", "two_link"])
-def test_batch_difference_and_integrate_equal_pinocchio(name):
-    """The vectorized forms (atan2 / rotation for continuous joints) against pin's own."""
+def test_batch_difference_and_integrate_equal_pinocchio(name, fast):
+    """The vectorized forms (atan2 / rotation for continuous joints) against pin's own,
+    and the plain forms (one pin call per row) with the fast paths disabled."""
+    import contextlib
+
     import pinocchio as pin
 
-    from twolink_pin import load_robot
+    from twolink_pin import fast_paths, load_robot
 
     robot = load_robot(name)
+    switch = contextlib.nullcontext() if fast else fast_paths.disabled()
     rng = np.random.default_rng(7)
     dq0, dq1 = rng.uniform(-4, 4, size=(2, 30, robot.nv))
     q0 = np.array([pin.integrate(robot.model, robot.neutral(), d) for d in dq0])
     q1 = np.array([pin.integrate(robot.model, robot.neutral(), d) for d in dq1])
     expected = np.array([pin.difference(robot.model, a, b) for a, b in zip(q0, q1)])
-    np.testing.assert_allclose(robot.difference_batch(q0, q1), expected, atol=1e-12)
     moved = np.array([pin.integrate(robot.model, a, d) for a, d in zip(q0, dq1)])
-    np.testing.assert_allclose(robot.integrate_batch(q0, dq1), moved, atol=1e-12)
+    with switch:
+        np.testing.assert_allclose(robot.difference_batch(q0, q1), expected, atol=1e-12)
+        np.testing.assert_allclose(robot.integrate_batch(q0, dq1), moved, atol=1e-12)
 
 
 def test_batch_forms_fall_back_for_multi_dof_joints():
@@ -316,3 +322,40 @@ def test_a_heavy_but_plausible_link_loads(tmp_path):
 def test_gravity_outside_its_range_is_refused(gravity):
     with pytest.raises(ParameterError, match=r"\[0, 1000\] \[m/s\^2\]"):
         load_two_link(gravity=gravity)
+
+
+# ------------------------------------------------------------- the caller's model
+def test_the_constructor_never_changes_the_callers_model():
+    """RobotModel keeps a copy: the caller's pin.Model keeps its gravity and its numbers."""
+    import pinocchio as pin
+
+    theirs = pin.buildModelFromUrdf(str(TWO_LINK_URDF))
+    gravity = theirs.gravity.linear.copy()
+    mass = theirs.inertias[2].mass
+    robot = RobotModel(theirs, gravity=10.0)
+    np.testing.assert_array_equal(theirs.gravity.linear, gravity)  # (0, 0, -9.81)
+    np.testing.assert_array_equal(robot.model.gravity.linear, [0.0, 0.0, -10.0])
+    assert robot.model is not theirs
+    robot.model.inertias[2] = pin.Inertia(5.0 * mass, np.zeros(3), np.eye(3))
+    assert theirs.inertias[2].mass == mass
+    # with_model copies too: the payload's model is not the robot's.
+    heavier = robot.model.copy()
+    other = robot.with_model(heavier)
+    assert other.model is not heavier and other.gravity == 10.0
+
+
+def test_the_model_is_fixed_for_the_life_of_the_robot(paper_arm):
+    with pytest.raises(AttributeError):
+        paper_arm.model = paper_arm.model.copy()
+
+
+def test_visual_geometry_needs_a_urdf_file():
+    import pinocchio as pin
+
+    from twolink_pin.visualization.robot_visuals import visual_model
+
+    robot = RobotModel(pin.buildModelFromUrdf(str(TWO_LINK_URDF)))
+    assert robot.urdf_path is None and robot.ee_frame == "ee"
+    with pytest.raises(UrdfError, match="no URDF file"):
+        visual_model(robot)
+    assert visual_model(load_two_link()).ngeoms > 0
