@@ -19,11 +19,19 @@ if TYPE_CHECKING:  # pragma: no cover
         MPCStep,
     )
     from .controller import Controller, ControlOutput
+    from .disturbance_observer import AccelerationDisturbanceObserver
     from .dynamics import RobotDynamics
     from .exceptions import ControllerError, DimensionError, InvalidParameterError
+    from .integral_computed_torque import (
+        IntegralActionSettings,
+        IntegralActionStats,
+        IntegralComputedTorque,
+    )
     from .lq_regulator import PAPER_Q, LQRegulator, closed_form_solution, riccati_solution
+    from .lqi import LQI, lqi_gains
     from .outer_loop import LinearOuterLoop, OuterLoop
     from .pd import PD
+    from .pid import PID, pid_gains
     from .qp import QP_SOLVERS, KKTResiduals, QPProblem, QPResult, make_qp_solver
     from .reference import (
         ConstantReference,
@@ -41,10 +49,13 @@ if TYPE_CHECKING:  # pragma: no cover
 #: then costs nothing, and the constrained MPC and its QP layer load only for
 #: the code that uses them.
 _LAZY = {
+    "LQI": ".lqi",
     "MIN_DAMPING": ".analytic_mpc",
     "PAPER_Q": ".lq_regulator",
     "PD": ".pd",
+    "PID": ".pid",
     "QP_SOLVERS": ".qp",
+    "AccelerationDisturbanceObserver": ".disturbance_observer",
     "AnalyticMPC": ".analytic_mpc",
     "ComputedTorque": ".computed_torque",
     "ConstantReference": ".reference",
@@ -55,6 +66,9 @@ _LAZY = {
     "Controller": ".controller",
     "ControllerError": ".exceptions",
     "DimensionError": ".exceptions",
+    "IntegralActionSettings": ".integral_computed_torque",
+    "IntegralActionStats": ".integral_computed_torque",
+    "IntegralComputedTorque": ".integral_computed_torque",
     "InvalidParameterError": ".exceptions",
     "KKTResiduals": ".qp",
     "LQRegulator": ".lq_regulator",
@@ -72,9 +86,11 @@ _LAZY = {
     "SineReference": ".reference",
     "WithoutFeedforward": ".reference",
     "closed_form_solution": ".lq_regulator",
+    "lqi_gains": ".lqi",
     "make_qp_solver": ".qp",
     "mpc_gains": ".analytic_mpc",
     "mpc_tuning": ".analytic_mpc",
+    "pid_gains": ".pid",
     "riccati_solution": ".lq_regulator",
 }
 
@@ -97,10 +113,13 @@ def __dir__() -> list[str]:
 
 
 __all__ = [
+    "LQI",
     "MIN_DAMPING",
     "PAPER_Q",
     "PD",
+    "PID",
     "QP_SOLVERS",
+    "AccelerationDisturbanceObserver",
     "AnalyticMPC",
     "ComputedTorque",
     "ConstantReference",
@@ -111,6 +130,9 @@ __all__ = [
     "Controller",
     "ControllerError",
     "DimensionError",
+    "IntegralActionSettings",
+    "IntegralActionStats",
+    "IntegralComputedTorque",
     "InvalidParameterError",
     "KKTResiduals",
     "LQRegulator",
@@ -128,8 +150,10 @@ __all__ = [
     "SineReference",
     "WithoutFeedforward",
     "closed_form_solution",
+    "lqi_gains",
     "make_qp_solver",
     "mpc_gains",
     "mpc_tuning",
+    "pid_gains",
     "riccati_solution",
 ]
