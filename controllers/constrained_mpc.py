@@ -49,221 +49,62 @@ shifted by one step. When the solver fails (infeasible step, iteration cap),
 the step falls back to the saturated analytic law: ``v = a_d + w0^2 e +
 2 zeta w0 de`` (Eq. 17 with Eqs. 19-21) with its torque clipped to the
 limits; :attr:`ConstrainedMPC.stats` counts those events.
+
+**Offset-free** (``offset_free=True``). A model error leaves the plain MPC
+short of its target, like every law without integral action. The robot is
+then ``qdd = v + d`` with ``d`` the acceleration the model failed to predict,
+estimated by :class:`~twolink_pin.controllers.disturbance_observer.AccelerationDisturbanceObserver`
+(the model's own prediction over the last period against the measured
+velocity, low-pass filtered with ``disturbance_time_constant``). The QP then
+predicts with ``d^``: its unknowns become the net feedback accelerations
+``u = v + d^ - a_d`` that the joints really get (same prediction matrices,
+same cost, so the cost vanishes at the target with ``v = -d^``), and the
+torque constraints carry the compensation,
+
+.. math::
+
+    -\\tau_{max} \\le M(q_k) (a_d + u_k - \\hat d) + C + G \\le \\tau_{max} ,
+
+so the applied torque ``tau = M (a_d + u_0 - d^) + C + G`` still respects the
+limits. The steady-state error goes to zero whenever that torque is within
+them. With model = plant, ``d^`` stays at the integrators' tolerance and the
+controller is the plain one. The fallback law is compensated alike.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
-
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from .analytic_mpc import AnalyticMPC
+from .constrained_mpc_settings import (
+    MAX_QP_UNKNOWNS,
+    TERMINAL_COSTS,
+    TORQUE_MODELS,
+    ConstrainedMPCSettings,
+    ConstrainedMPCStats,
+    MPCStep,
+    _joints,
+)
 from .controller import Controller, ControlOutput
+from .disturbance_observer import AccelerationDisturbanceObserver
 from .dynamics import RobotDynamics
 from .exceptions import InvalidParameterError
-from .qp import DEFAULT_EPS_ABS, DEFAULT_MAX_ITER, QP_SOLVERS, QPProblem, QPResult, make_qp_solver
+from .qp import QPProblem, make_qp_solver
 from .reference import ReferenceSample
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
 
-#: Accepted values of :attr:`ConstrainedMPCSettings.terminal`.
-TERMINAL_COSTS: tuple[str | None, ...] = ("lq", None)
-#: Accepted values of :attr:`ConstrainedMPCSettings.torque_model`.
-TORQUE_MODELS: tuple[str, ...] = ("prediction", "current")
-#: Most unknowns ``N nv`` of the condensed QP. It is dense: the Hessian and the
-#: constraint matrix hold ``(N nv)^2`` floats each (8 MB each at 1000) and a solve
-#: costs about ``(N nv)^3`` (seconds per step at 1000), so larger ones are refused
-#: before anything is allocated.
-MAX_QP_UNKNOWNS: int = 1000
-
-PerJoint = float | tuple[float, ...]
-
-
-@dataclass(frozen=True)
-class ConstrainedMPCSettings:
-    """Parameters of :class:`ConstrainedMPC` (per-joint values: one number or one per joint).
-
-    Attributes:
-        horizon: number of prediction steps ``N`` (integer >= 1).
-        dt: prediction sample time [s] (> 0); normally the control period.
-        q_weight: weight ``q_w`` of the position error [1/rad^2] (> 0).
-        v_weight: weight ``v_w`` of the velocity error [s^2/rad^2] (>= 0); the default
-            0.01 damps the approach as a velocity error of 0.1 s would.
-        a_weight: weight ``a_w`` of the feedback acceleration [s^4/rad^2] (> 0).
-        terminal: ``"lq"`` (discrete Riccati cost-to-go) or ``None`` (``P = Q``).
-        tau_max: torque limits [N m] (> 0, ``inf`` allowed), or ``None``: none.
-        v_max: joint speed limits [rad/s] (> 0), or ``None``.
-        q_min, q_max: joint position limits [rad] (one per joint, ``q_min <
-            q_max``), or ``None``; only for robots whose configuration is a vector.
-        torque_model: where ``M`` and the bias of stages ``k >= 1`` are taken
-            (``"prediction"`` or ``"current"``, see the module docstring).
-        solver: ``"proxsuite"`` or ``"osqp"``.
-        eps_abs: absolute tolerance of the QP solver; ``None``: the solver's
-            default (:data:`twolink_pin.controllers.qp.DEFAULT_EPS_ABS`: 1e-9 for proxsuite).
-        max_iter: iteration cap of the QP solver; ``None``: the solver's default
-            (:data:`twolink_pin.controllers.qp.DEFAULT_MAX_ITER`).
-        torque_margin: the torque bounds of the QP are tightened by this much
-            plus ``2 eps_abs`` [N m] (>= 0), so that the solver's primal residue
-            never pushes the output past a limit.
-        fallback_w0: natural frequency of the fallback law [rad/s] (> 0).
-        fallback_zeta: damping of the fallback law (> sqrt(2)/2, Eqs. 22-26).
-
-    Raises:
-        InvalidParameterError: any field out of range (naming it, its value and
-            what was expected).
-    """
-
-    horizon: int = 30
-    dt: float = 0.01
-    q_weight: PerJoint = 1.0
-    v_weight: PerJoint = 0.01
-    a_weight: PerJoint = 1e-6
-    terminal: str | None = "lq"
-    tau_max: PerJoint | None = None
-    v_max: PerJoint | None = None
-    q_min: tuple[float, ...] | None = None
-    q_max: tuple[float, ...] | None = None
-    torque_model: str = "prediction"
-    solver: str = "proxsuite"
-    eps_abs: float | None = None
-    max_iter: int | None = None
-    torque_margin: float = 1e-7
-    fallback_w0: float = 10.0
-    fallback_zeta: float = 1.0
-
-    def __post_init__(self) -> None:
-        if isinstance(self.horizon, bool) or not isinstance(self.horizon, (int, np.integer)):
-            raise InvalidParameterError("horizon", self.horizon, "an integer >= 1 (steps)")
-        if not 1 <= self.horizon <= MAX_QP_UNKNOWNS:
-            raise InvalidParameterError(
-                "horizon",
-                self.horizon,
-                f"an integer in [1, {MAX_QP_UNKNOWNS}] (steps; at most {MAX_QP_UNKNOWNS} "
-                "QP unknowns, horizon x joints)",
-            )
-        _scalar("dt", self.dt, "s")
-        self._set("q_weight", _per_joint("q_weight", self.q_weight, "1/rad^2"))
-        self._set("v_weight", _per_joint("v_weight", self.v_weight, "s^2/rad^2", zero=True))
-        self._set("a_weight", _per_joint("a_weight", self.a_weight, "s^4/rad^2"))
-        if self.terminal not in TERMINAL_COSTS:
-            raise InvalidParameterError("terminal", self.terminal, "'lq' or None")
-        if self.tau_max is not None:
-            self._set("tau_max", _per_joint("tau_max", self.tau_max, "N m", inf=True))
-        if self.v_max is not None:
-            self._set("v_max", _per_joint("v_max", self.v_max, "rad/s", inf=True))
-        if (self.q_min is None) != (self.q_max is None):
-            raise InvalidParameterError(
-                "q_min" if self.q_min is None else "q_max", None, "q_min and q_max together"
-            )
-        if self.q_min is not None:
-            q_min = _finite_tuple("q_min", self.q_min)
-            q_max = _finite_tuple("q_max", self.q_max)
-            if len(q_min) != len(q_max) or any(a >= b for a, b in zip(q_min, q_max)):
-                raise InvalidParameterError(
-                    "q_max", q_max, f"as many values as q_min = {list(q_min)}, each above it"
-                )
-            self._set("q_min", q_min)
-            self._set("q_max", q_max)
-        if self.torque_model not in TORQUE_MODELS:
-            raise InvalidParameterError(
-                "torque_model", self.torque_model, f"one of {', '.join(TORQUE_MODELS)}"
-            )
-        if self.solver not in QP_SOLVERS:
-            raise InvalidParameterError("solver", self.solver, f"one of {', '.join(QP_SOLVERS)}")
-        if self.eps_abs is None:
-            self._set("eps_abs", DEFAULT_EPS_ABS[self.solver])
-        _scalar("eps_abs", self.eps_abs, "-")
-        if self.max_iter is None:
-            self._set("max_iter", DEFAULT_MAX_ITER[self.solver])
-        bad_int = isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int)
-        if bad_int or self.max_iter < 1:
-            raise InvalidParameterError("max_iter", self.max_iter, "an integer >= 1")
-        _scalar("torque_margin", self.torque_margin, "N m", zero=True)
-        _scalar("fallback_w0", self.fallback_w0, "rad/s")
-        AnalyticMPC.from_damping(zeta=self.fallback_zeta, w0=self.fallback_w0)
-
-    def _set(self, name: str, value: object) -> None:
-        object.__setattr__(self, name, value)
-
-    def as_dict(self) -> dict:
-        """The settings as JSON-serializable values (tuples as lists, ``inf`` as ``None``)."""
-        out: dict = {}
-        for name in self.__dataclass_fields__:
-            value = getattr(self, name)
-            if isinstance(value, tuple):
-                value = [None if math.isinf(x) else x for x in value]
-            elif isinstance(value, float) and math.isinf(value):
-                value = None
-            out[name] = value
-        return out
-
-
-@dataclass(frozen=True)
-class ConstrainedMPCStats:
-    """What the controller did since its last :meth:`ConstrainedMPC.reset`.
-
-    Attributes:
-        steps: control steps computed.
-        fallbacks: steps that used the saturated analytic law instead of the QP.
-        fallback_events: ``(t [s], solver status)`` of each fallback.
-        clipped: steps whose QP torque exceeded a limit (by a solver residue
-            beyond ``torque_margin``) and was clipped.
-        solve_times: wall time of each QP call [s] (update and solve).
-        iterations: solver iterations of each QP call.
-    """
-
-    steps: int
-    fallbacks: int
-    fallback_events: tuple[tuple[float, str], ...]
-    clipped: int
-    solve_times: Vector = field(repr=False)
-    iterations: NDArray[np.int64] = field(repr=False)
-
-    @property
-    def median_solve_time(self) -> float:
-        """Median QP time per step [s] (NaN before any step)."""
-        return float(np.median(self.solve_times)) if self.solve_times.size else math.nan
-
-    @property
-    def max_solve_time(self) -> float:
-        """Longest QP time [s] (NaN before any step)."""
-        return float(self.solve_times.max()) if self.solve_times.size else math.nan
-
-    def as_dict(self) -> dict:
-        """Counts and solve times [s] for reports."""
-        return {
-            "steps": self.steps,
-            "fallbacks": self.fallbacks,
-            "fallback_events": [list(e) for e in self.fallback_events],
-            "clipped": self.clipped,
-            "median_solve_time": self.median_solve_time,
-            "max_solve_time": self.max_solve_time,
-            "median_iterations": float(np.median(self.iterations)) if self.iterations.size else 0,
-        }
-
-
-@dataclass(frozen=True)
-class MPCStep:
-    """One control step, kept in :attr:`ConstrainedMPC.last_step` for inspection.
-
-    Attributes:
-        t: time of the step [s].
-        problem: the QP that was solved (stage-major unknowns ``u[k * nv + i]``).
-        result: the solver's answer.
-        fallback: True when the fallback law was applied instead.
-        u: the optimal feedback accelerations, shape ``(N, nv)`` [rad/s^2].
-        tau_predicted: ``M_k (a_d + u_k) + b_k`` with the constraint's model, ``(N, nv)``.
-    """
-
-    t: float
-    problem: QPProblem
-    result: QPResult
-    fallback: bool
-    u: Matrix
-    tau_predicted: Matrix
+__all__ = [
+    "MAX_QP_UNKNOWNS",
+    "TERMINAL_COSTS",
+    "TORQUE_MODELS",
+    "ConstrainedMPC",
+    "ConstrainedMPCSettings",
+    "ConstrainedMPCStats",
+    "MPCStep",
+]
 
 
 class ConstrainedMPC(Controller):
@@ -315,6 +156,9 @@ class ConstrainedMPC(Controller):
             self.q_min = _joints("q_min", s.q_min, n, broadcast=False)
             self.q_max = _joints("q_max", s.q_max, n, broadcast=False)
         self._fallback = AnalyticMPC.from_damping(zeta=s.fallback_zeta, w0=s.fallback_w0)
+        self.observer: AccelerationDisturbanceObserver | None = None
+        if s.offset_free:
+            self.observer = AccelerationDisturbanceObserver(model, s.disturbance_time_constant)
         self._build_matrices()
         self.reset()
 
@@ -393,6 +237,8 @@ class ConstrainedMPC(Controller):
         self._times: list[float] = []
         self._iters: list[int] = []
         self.last_step: MPCStep | None = None
+        if self.observer is not None:
+            self.observer.reset()
 
     @property
     def stats(self) -> ConstrainedMPCStats:
@@ -404,7 +250,15 @@ class ConstrainedMPC(Controller):
             clipped=self._clipped,
             solve_times=np.array(self._times),
             iterations=np.array(self._iters, dtype=np.int64),
+            disturbance=() if self.observer is None else tuple(self.disturbance.tolist()),
         )
+
+    @property
+    def disturbance(self) -> Vector:
+        """The current estimate ``d^`` [rad/s^2] (zeros unless ``offset_free``)."""
+        if self.observer is None:
+            return np.zeros(self.nv)
+        return self.observer.estimate.copy()
 
     def lq_gain(self) -> Matrix:
         """Discrete LQ gains ``K_j`` (shape ``(nv, 2)``): ``u = -K_j (p_j, w_j)``."""
@@ -412,11 +266,19 @@ class ConstrainedMPC(Controller):
 
     # ------------------------------------------------------------------ step
     def compute(self, t: float, q: Vector, v: Vector, ref: ReferenceSample) -> ControlOutput:
+        out = self._compute(t, q, v, ref)
+        if self.observer is not None:
+            self.observer.record(t, q, v, out.tau)
+        return out
+
+    def _compute(self, t: float, q: Vector, v: Vector, ref: ReferenceSample) -> ControlOutput:
         s, n, N = self.settings, self.nv, self.N
         model = self.model
         e = model.difference(q, ref.q)
         p0, w0 = -e, v - ref.v
         a_d = np.asarray(ref.a, dtype=float)
+        # The acceleration the model fails to predict; the unknowns are net accelerations.
+        d_hat = np.zeros(n) if self.observer is None else self.observer.update(t, q, v)
         M0 = model.mass_matrix(q)
         b0 = model.nonlinear_effects(q, v)
         u_ws, z_ws = self._warm_start(t, p0, w0)
@@ -424,7 +286,7 @@ class ConstrainedMPC(Controller):
         Ms, bs = self._stage_dynamics(q, v, p0, w0, ref, u_ws, M0, b0)
         C = self._C_template.copy()
         lo_parts, hi_parts = [], []
-        Ma = Ms @ a_d
+        Ma = Ms @ (a_d - d_hat)
         for k in range(N):
             C[k * n : (k + 1) * n, k * n : (k + 1) * n] = Ms[k]
         if self.tau_max is not None:
@@ -455,20 +317,20 @@ class ConstrainedMPC(Controller):
         self._t_prev = t
         if result.solved:
             u = result.x.reshape(N, n)
-            v_cmd = a_d + u[0]
+            v_cmd = a_d + u[0] - d_hat
             tau = M0 @ v_cmd + b0
             if self.tau_max is not None and np.any(np.abs(tau) > self.tau_max):
                 self._clipped += 1
                 tau = np.clip(tau, -self.tau_max, self.tau_max)
                 v_cmd = np.linalg.solve(M0, tau - b0)
             self._u_prev, self._z_prev = u, result.z
-            tau_pred = np.einsum("kij,kj->ki", Ms, a_d + u) + bs
+            tau_pred = np.einsum("kij,kj->ki", Ms, a_d - d_hat + u) + bs
             self.last_step = MPCStep(t, problem, result, False, u, tau_pred)
             return ControlOutput(tau=tau, v_cmd=v_cmd)
         # Fallback: the saturated analytic law; the next step starts cold.
         self._events.append((float(t), result.status))
         self._u_prev = self._z_prev = None
-        v_cmd = self._fallback.synthetic_control(e, ref.v - v, a_d)
+        v_cmd = self._fallback.synthetic_control(e, ref.v - v, a_d) - d_hat
         tau = M0 @ v_cmd + b0
         if self.tau_max is not None:
             tau = np.clip(tau, -self.tau_max, self.tau_max)
@@ -534,59 +396,3 @@ class ConstrainedMPC(Controller):
 
     def describe(self) -> dict:
         return {"name": type(self).__name__, **self.settings.as_dict()}
-
-
-# ---------------------------------------------------------------- validation
-def _scalar(name: str, value: object, unit: str, *, zero: bool = False) -> None:
-    ok = (
-        isinstance(value, (int, float, np.floating))
-        and not isinstance(value, bool)
-        and math.isfinite(value)
-        and (value >= 0 if zero else value > 0)
-    )
-    if not ok:
-        bound = ">= 0" if zero else "> 0"
-        raise InvalidParameterError(name, value, f"a finite number {bound} [{unit}]")
-
-
-def _per_joint(
-    name: str, value: ArrayLike, unit: str, *, zero: bool = False, inf: bool = False
-) -> PerJoint:
-    """A number or a tuple of numbers > 0 (``>= 0`` with ``zero``; ``inf`` only with ``inf``)."""
-    bound = ">= 0" if zero else "> 0"
-    what = f"a number {bound} or one per joint [{unit}]" + (" (inf: no limit)" if inf else "")
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as error:
-        raise InvalidParameterError(name, value, what) from error
-    if arr.ndim > 1 or arr.size == 0 or isinstance(value, bool):
-        raise InvalidParameterError(name, value, what)
-    bad = np.isnan(arr) | (arr < 0 if zero else arr <= 0)
-    if not inf:
-        bad |= np.isinf(arr)
-    if np.any(bad):
-        raise InvalidParameterError(name, value, what)
-    return float(arr) if arr.ndim == 0 else tuple(float(x) for x in arr)
-
-
-def _finite_tuple(name: str, value: object) -> tuple[float, ...]:
-    try:
-        arr = np.asarray(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError) as error:
-        raise InvalidParameterError(name, value, "one finite number per joint [rad]") from error
-    if arr.size == 0 or not np.all(np.isfinite(arr)):
-        raise InvalidParameterError(name, value, "one finite number per joint [rad]")
-    return tuple(float(x) for x in arr)
-
-
-def _joints(name: str, value: PerJoint, n: int, *, broadcast: bool = True) -> Vector:
-    """``value`` as ``n`` per-joint values (a scalar is broadcast)."""
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
-    if arr.size == 1 and broadcast:
-        return np.full(n, float(arr[0]))
-    if arr.size != n:
-        expected = f"{n} values (one per joint)"
-        if broadcast:
-            expected = "1 or " + expected
-        raise InvalidParameterError(name, arr.tolist(), expected)
-    return arr.copy()

@@ -48,8 +48,10 @@ from .exceptions import InvalidParameterError
 
 Vector = NDArray[np.float64]
 
-#: Longest RK4 step [s] of the model's prediction over one control period.
-MAX_PREDICTION_STEP: float = 2.5e-3
+#: Longest RK4 step [s] of the model's prediction over one control period: with an exact
+#: model the estimate then stays within about 1e-6 rad/s^2 of zero on the paper's maneuver
+#: (RK4's error falls as the fourth power of the step: 4e-5 at 2.5 ms).
+MAX_PREDICTION_STEP: float = 1e-3
 #: Most RK4 steps per prediction (a longer control period takes longer steps).
 MAX_PREDICTION_STEPS: int = 40
 
