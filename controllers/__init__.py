@@ -10,6 +10,7 @@ import importlib
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing (start-up time)
 if TYPE_CHECKING:  # pragma: no cover
+    from .adaptive import AdaptiveComputedTorque, AdaptiveSettings, AdaptiveStats
     from .analytic_mpc import MIN_DAMPING, AnalyticMPC, mpc_gains, mpc_tuning
     from .computed_torque import ComputedTorque
     from .constrained_mpc import (
@@ -56,6 +57,9 @@ _LAZY = {
     "PID": ".pid",
     "QP_SOLVERS": ".qp",
     "AccelerationDisturbanceObserver": ".disturbance_observer",
+    "AdaptiveComputedTorque": ".adaptive",
+    "AdaptiveSettings": ".adaptive",
+    "AdaptiveStats": ".adaptive",
     "AnalyticMPC": ".analytic_mpc",
     "ComputedTorque": ".computed_torque",
     "ConstantReference": ".reference",
@@ -120,6 +124,9 @@ __all__ = [
     "PID",
     "QP_SOLVERS",
     "AccelerationDisturbanceObserver",
+    "AdaptiveComputedTorque",
+    "AdaptiveSettings",
+    "AdaptiveStats",
     "AnalyticMPC",
     "ComputedTorque",
     "ConstantReference",
