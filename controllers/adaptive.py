@@ -127,6 +127,11 @@ class AdaptiveStats:
         """The last estimate (the initial one before any step)."""
         return self.theta[-1] if len(self.t) else self.initial
 
+    def columns(self) -> dict[str, Vector]:
+        """The trajectory as named columns (``t`` [s], then one per parameter), for a
+        CSV file or a figure of the estimate."""
+        return {"t": self.t, **{name: self.theta[:, i] for i, name in enumerate(self.names)}}
+
     def as_dict(self) -> dict:
         """The initial and final estimates by name, for reports (JSON-ready)."""
         return {

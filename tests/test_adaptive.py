@@ -91,6 +91,9 @@ def test_update_is_euler_of_gamma_y_transpose_s_then_projected(arm):
     law.compute(0.004, q, v, ref)
     np.testing.assert_allclose(law.theta, np.clip(0.004 * 3.0 * Y.T @ s, 0.0, 2.0), rtol=1e-14)
     np.testing.assert_array_equal(law.stats.t, [0.0, 0.004])
+    columns = law.stats.columns()
+    assert list(columns) == ["t", "payload.mass"]
+    np.testing.assert_array_equal(columns["payload.mass"], [0.0, law.theta[0]])
     law.reset()
     assert law.stats.t.size == 0 and law.theta[0] == 0.0
 
