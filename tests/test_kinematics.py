@@ -9,7 +9,7 @@ import pytest
 from twolink_pin import ParameterError, load_robot
 from twolink_pin.models.kinematics import FrameKinematics, frame_positions
 
-# Same products in another order: rounding only (the issue asks 1e-12).
+# Same products in another order: rounding only, well within 1e-12 m.
 FK_ATOL = 1e-12
 SAMPLES = 200
 

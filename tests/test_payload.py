@@ -19,7 +19,7 @@ from twolink_pin import (
 from twolink_pin.models import closed_form as cf
 from twolink_pin.models.payload import add_payload
 
-# The issue: a payload equals the --m2 (1 + m) arm to 1e-9 (M, G, trajectory).
+# A payload equals the --m2 (1 + m) arm to 1e-9 (M, G, trajectory).
 PAYLOAD_ATOL = 1e-9
 # The URDF's tip inertia (1e-9 kg m^2 per mass) against the point-mass closed form.
 CLOSED_FORM_ATOL = 5e-9

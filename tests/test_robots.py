@@ -26,7 +26,7 @@ from twolink_pin.models.robots import (
 from twolink_pin.models.urdf_builder import validate_urdf
 from twolink_pin.visualization.robot_visuals import visual_model
 
-#: Closed loop against the closed-form error response (issue 4: 1e-6).
+#: Closed loop against the closed-form error response [rad] (integrator at 1e-10).
 RESPONSE_TOL = 1e-6
 #: Tight integrator tolerances for the response tests.
 TIGHT = SimulationOptions(duration=3.0, integrator=IntegratorSettings(rtol=1e-10, atol=1e-10))
@@ -75,7 +75,7 @@ def test_second_order_helper_solves_the_ode():
 
 
 # ------------------------------------------------------------------ registry
-def test_registry_has_the_robots_of_the_issue():
+def test_registry_has_the_documented_robots():
     for name in ("ur5", "panda", "double_pendulum", "double_pendulum_continuous"):
         assert name in robot_names()
 

@@ -1,11 +1,12 @@
 """The argument checks of a robot's public methods: sizes and numbers, named in the error.
 
 A :class:`RobotModel <twolink_pin.models.robot_model.RobotModel>` method checks
-each vector where it enters, once, with :meth:`ArgumentCheck.vector` (one state)
-or :meth:`ArgumentCheck.rows` (``N`` states), then calls Pinocchio on the
-checked arrays. An argument that already is a float vector of the right size
-(what the simulator passes) costs an identity test and a shape comparison;
-anything else (a list, ints, another size) is converted or refused with a
+each vector where it enters, once, with :meth:`ArgumentCheck.q` or
+:meth:`ArgumentCheck.v` (one state) or :meth:`ArgumentCheck.rows` (``N``
+states), then calls Pinocchio on the checked arrays. An argument that already
+is a float vector of the right size (what the simulator passes) costs an
+identity test and a shape comparison (about 0.2 us here); anything else (a
+list, ints, another size) is converted or refused with a
 :class:`~twolink_pin.exceptions.ParameterError` that names the argument, says
 the size expected and the joints, and quotes what was given.
 """
@@ -23,6 +24,7 @@ Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
 
 _FLOAT64 = np.dtype(np.float64)
+_NDARRAY = np.ndarray
 #: Arrays up to this many entries are quoted in full in an error; larger ones by shape.
 QUOTED_ENTRIES: int = 12
 
@@ -36,25 +38,33 @@ class ArgumentCheck:
         joint_names: the movable joints, named in the errors.
     """
 
-    __slots__ = ("nq", "nv", "joint_names", "_shapes")
+    __slots__ = ("nq", "nv", "joint_names", "_q_shape", "_v_shape")
 
     def __init__(self, nq: int, nv: int, joint_names: Sequence[str]) -> None:
         self.nq, self.nv = int(nq), int(nv)
         self.joint_names = tuple(joint_names)
-        self._shapes = {self.nq: (self.nq,), self.nv: (self.nv,)}
+        self._q_shape, self._v_shape = (self.nq,), (self.nv,)
+
+    def q(self, value: ArrayLike, name: str = "q") -> Vector:
+        """``value`` as a configuration: a float vector of ``nq`` entries (:meth:`vector`)."""
+        if value.__class__ is _NDARRAY and value.shape == self._q_shape:
+            if value.dtype is _FLOAT64:  # type: ignore[union-attr]
+                return value  # type: ignore[return-value]
+        return self.vector(name, value, self.nq)
+
+    def v(self, value: ArrayLike, name: str = "v") -> Vector:
+        """``value`` as a velocity, acceleration or torque: ``nv`` floats (:meth:`vector`)."""
+        if value.__class__ is _NDARRAY and value.shape == self._v_shape:
+            if value.dtype is _FLOAT64:  # type: ignore[union-attr]
+                return value  # type: ignore[return-value]
+        return self.vector(name, value, self.nv)
 
     def vector(self, name: str, value: ArrayLike, size: int) -> Vector:
-        """``value`` as a float vector of ``size`` entries (``nq`` or ``nv``).
+        """``value`` as a float vector of ``size`` entries, converted if it is not one.
 
         Raises:
             ParameterError: ``value`` is not numbers, or has another shape.
         """
-        if (
-            value.__class__ is np.ndarray
-            and value.shape == self._shapes[size]
-            and value.dtype is _FLOAT64
-        ):
-            return value
         expected = self.expected_numbers(name, size)
         try:
             arr = np.asarray(value, dtype=float)

@@ -18,7 +18,13 @@ with ``X_i`` the joint's placement in its parent (``model.jointPlacements``),
 (Rodrigues: ``R = I + sin(theta) [u]x + (1 - cos(theta)) [u]x^2``), with
 ``(cos(theta), sin(theta))`` read directly from ``q`` for a continuous joint,
 and ``M_J = (I, u q)`` for a prismatic one. These are Pinocchio's own
-conventions, so the results agree with it to rounding (``tests/test_kinematics.py``).
+conventions, so the results agree with it to 1e-12 m (``FK_ATOL`` in
+``tests/test_kinematics.py``).
+
+The joints themselves: :class:`JointInfo` describes one movable joint, and
+:class:`JointLayout` places the joints of a model of 1-DOF joints in ``q`` and
+``v``, with which ``pin.difference`` and ``pin.integrate`` of ``N``
+configurations are a few array operations.
 """
 
 from __future__ import annotations
@@ -238,6 +244,25 @@ def frame_positions(model: pin.Model, frame_id: int, q: Matrix) -> Matrix:
 
 
 # ------------------------------------------------------- configurations in rows
+@dataclass(frozen=True)
+class JointInfo:
+    """One actuated joint of the (possibly reduced) model.
+
+    Attributes:
+        name: joint name in the URDF.
+        nq: number of configuration entries (2 for a continuous joint: cos, sin).
+        nv: number of velocity entries.
+        idx_q: first index in the configuration vector.
+        idx_v: first index in the velocity vector.
+    """
+
+    name: str
+    nq: int
+    nv: int
+    idx_q: int
+    idx_v: int
+
+
 @dataclass(frozen=True, eq=False)
 class JointLayout:
     """Where the joints of a model of 1-DOF joints sit in ``q`` and ``v``.

@@ -25,7 +25,6 @@ checks in :mod:`.arguments`, the forms over many states in :mod:`.batch_forms`
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..exceptions import ParameterError
 from .arguments import ArgumentCheck
 from .batch_forms import BatchForms
+from .kinematics import JointInfo
 from .model_loading import (
     MAX_GRAVITY,
     ExtraFrame,
@@ -57,25 +57,6 @@ __all__ = [
     "RobotModel",
     "UrdfOrigin",
 ]
-
-
-@dataclass(frozen=True)
-class JointInfo:
-    """One actuated joint of the (possibly reduced) model.
-
-    Attributes:
-        name: joint name in the URDF.
-        nq: number of configuration entries (2 for a continuous joint: cos, sin).
-        nv: number of velocity entries.
-        idx_q: first index in the configuration vector.
-        idx_v: first index in the velocity vector.
-    """
-
-    name: str
-    nq: int
-    nv: int
-    idx_q: int
-    idx_v: int
 
 
 class RobotModel:
@@ -153,14 +134,9 @@ class RobotModel:
         extra_frames: Iterable[ExtraFrame] = (),
         validate: bool = True,
     ) -> RobotModel:
-        """Load a URDF file (:func:`~twolink_pin.models.model_loading.load_urdf`).
-
-        The file's size and number of links are bounded before anything parses
-        it (:func:`twolink_pin.limits.check_urdf_file`). It is then checked by
-        :func:`twolink_pin.models.urdf_check.validate_urdf` (lxml and yourdfpy), so
-        that a broken file is reported in one line naming the link or joint at
-        fault; then Pinocchio builds the model (its parser's own messages on the
-        C stderr are captured into the error).
+        """Load a URDF file: :func:`~twolink_pin.models.model_loading.load_urdf` bounds its
+        size, checks it (lxml and yourdfpy, one line naming the link or joint at
+        fault) and parses it with Pinocchio (its messages captured into the error).
 
         Args:
             path: the URDF file.
@@ -205,19 +181,11 @@ class RobotModel:
         return RobotModel._on(model, self.origin, self.ee_frame, self.gravity)
 
     @classmethod
-    def _on(
-        cls, model: pin.Model, origin: UrdfOrigin, ee_frame: str | None, gravity: float
-    ) -> RobotModel:
-        return cls(
-            model,
-            urdf_path=origin.path,
-            package_dirs=origin.package_dirs,
-            ee_frame=ee_frame,
-            gravity=gravity,
-            locked_joints=origin.locked_joints,
-            full_model=origin.full_model,
-            lock_configuration=origin.lock_configuration,
-        )
+    def _on(cls, model: pin.Model, origin: UrdfOrigin, ee: str | None, g: float) -> RobotModel:
+        o = origin
+        return cls(model, urdf_path=o.path, package_dirs=o.package_dirs, ee_frame=ee, gravity=g,
+                   locked_joints=o.locked_joints, full_model=o.full_model,
+                   lock_configuration=o.lock_configuration)  # fmt: skip
 
     # --------------------------------------------------------------- properties
     @property
@@ -318,28 +286,28 @@ class RobotModel:
 
     def difference(self, q0: ArrayLike, q1: ArrayLike) -> Vector:
         """Tangent vector from ``q0`` to ``q1`` (``q1 - q0`` for ordinary joints)."""
-        q0, q1 = self._check.vector("q0", q0, self.nq), self._check.vector("q1", q1, self.nq)
+        q0, q1 = self._check.q(q0, "q0"), self._check.q(q1, "q1")
         return q1 - q0 if self.is_euclidean else pin.difference(self._model, q0, q1)
 
     def integrate(self, q: ArrayLike, dq: ArrayLike) -> Vector:
         """Configuration reached from ``q`` along the tangent vector ``dq``."""
-        q, dq = self._check.vector("q", q, self.nq), self._check.vector("dq", dq, self.nv)
+        q, dq = self._check.q(q), self._check.v(dq, "dq")
         return q + dq if self.is_euclidean else pin.integrate(self._model, q, dq)
 
     # ------------------------------------------------------ dynamics interface
     def mass_matrix(self, q: ArrayLike) -> Matrix:
         """Joint-space inertia matrix ``M(q)`` [kg m^2] (CRBA, full symmetric matrix)."""
-        q = self._check.vector("q", q, self.nq)
+        q = self._check.q(q)
         return pin.crba(self._model, self.data, q).copy()
 
     def nonlinear_effects(self, q: ArrayLike, v: ArrayLike) -> Vector:
         """``C(q, v) + G(q)`` [N m] (RNEA with zero acceleration)."""
-        q, v = self._check.vector("q", q, self.nq), self._check.vector("v", v, self.nv)
+        q, v = self._check.q(q), self._check.v(v)
         return pin.nonLinearEffects(self._model, self.data, q, v).copy()
 
     def gravity_torque(self, q: ArrayLike) -> Vector:
         """``G(q)`` [N m]: the torque that holds the robot still against gravity."""
-        q = self._check.vector("q", q, self.nq)
+        q = self._check.q(q)
         return pin.computeGeneralizedGravity(self._model, self.data, q).copy()
 
     def coriolis(self, q: ArrayLike, v: ArrayLike) -> Vector:
@@ -353,21 +321,21 @@ class RobotModel:
 
     def inverse_dynamics(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> Vector:
         """``M(q) a + C(q, v) + G(q)`` [N m] (RNEA)."""
-        check, nq, nv = self._check, self.nq, self.nv
-        q, v, a = check.vector("q", q, nq), check.vector("v", v, nv), check.vector("a", a, nv)
+        check = self._check
+        q, v, a = check.q(q), check.v(v), check.v(a, "a")
         return pin.rnea(self._model, self.data, q, v, a)
 
     def forward_dynamics(self, q: ArrayLike, v: ArrayLike, tau: ArrayLike) -> Vector:
         """``M(q)^-1 (tau - C(q, v) - G(q))`` [rad/s^2] (ABA)."""
-        check, nq, nv = self._check, self.nq, self.nv
-        q, v, tau = check.vector("q", q, nq), check.vector("v", v, nv), check.vector("tau", tau, nv)
+        check = self._check
+        q, v, tau = check.q(q), check.v(v), check.v(tau, "tau")
         return pin.aba(self._model, self.data, q, v, tau)
 
     # ---------------------------------------------------------------- kinematics
     def frame_position(self, q: ArrayLike, frame: str | None = None) -> Vector:
         """World position [m] of a frame (default: the end effector)."""
         fid = self.ee_frame_id if frame is None else self.frame_id(frame)
-        pin.forwardKinematics(self._model, self.data, self._check.vector("q", q, self.nq))
+        pin.forwardKinematics(self._model, self.data, self._check.q(q))
         return pin.updateFramePlacement(self._model, self.data, fid).translation.copy()
 
     def ee_position(self, q: ArrayLike) -> Vector:
