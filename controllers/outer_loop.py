@@ -77,7 +77,14 @@ class OuterLoop(ABC):
 
 
 class LinearOuterLoop(OuterLoop):
-    """``v = a_d + k1 e + k2 de`` with per-joint gains (Eq. 11).
+    """``v = a_d + k1 e + k2 de`` with per-joint gains (Eq. 11), through :func:`linear_law`.
+
+    The class declares its law with :meth:`linear_gains`: a simulator may then
+    evaluate ``v`` (and computed torque around it) without calling
+    :meth:`synthetic_control`. A subclass that writes its own
+    :meth:`synthetic_control` or :meth:`gains` is not declared linear (its
+    :meth:`linear_gains` returns ``None``) unless it defines :meth:`linear_gains`
+    itself.
 
     Args:
         k1: position gain [1/s^2], a scalar (all joints) or one value per joint.
@@ -86,6 +93,12 @@ class LinearOuterLoop(OuterLoop):
     Raises:
         InvalidParameterError: a gain is not finite or not positive.
     """
+
+    def __init_subclass__(cls, **kwargs: object) -> None:
+        super().__init_subclass__(**kwargs)
+        own = vars(cls)
+        if ("synthetic_control" in own or "gains" in own) and "linear_gains" not in own:
+            cls.linear_gains = _not_declared_linear  # type: ignore[method-assign]
 
     def __init__(
         self, k1: ArrayLike, k2: ArrayLike, *, names: tuple[str, str] = ("k1", "k2")
@@ -107,9 +120,18 @@ class LinearOuterLoop(OuterLoop):
             self._gains[nv] = cached
         return cached
 
+    def linear_gains(self, nv: int) -> tuple[Vector, Vector] | None:
+        """``(k1 [1/s^2], k2 [1/s])`` for ``nv`` joints when :meth:`synthetic_control` is
+        exactly ``linear_law(k1, k2, e, de, a_d)`` and keeps no state, else ``None``.
+
+        Raises:
+            DimensionError: per-joint gains of another size than ``nv``.
+        """
+        return self.gains(nv) if self.stateless else None
+
     def synthetic_control(self, e: Vector, de: Vector, a_ref: Vector) -> Vector:
         k1, k2 = self.gains(e.shape[-1])
-        return a_ref + k1 * e + k2 * de
+        return linear_law(k1, k2, e, de, a_ref)
 
     @property
     def natural_frequency(self) -> Vector:
@@ -123,6 +145,48 @@ class LinearOuterLoop(OuterLoop):
 
     def describe(self) -> dict:
         return {"name": type(self).__name__, "k1": _list(self.k1), "k2": _list(self.k2)}
+
+
+def linear_law(
+    k1: ArrayLike,
+    k2: ArrayLike,
+    e: ArrayLike,
+    de: ArrayLike | None = None,
+    a_ref: ArrayLike | None = None,
+    *,
+    qd: ArrayLike | None = None,
+) -> Vector:
+    """The outer law of every linear outer loop: ``v = a_d + k1 e + k2 de`` [rad/s^2] (Eq. 11).
+
+    The one place where the law is written: the outer loops, the fused closed
+    loop, the law at the output samples and the lock-step batch all call it, so
+    they give the same numbers. Elementwise, on any shapes that broadcast (one
+    state ``(nv,)``, samples ``(N, nv)``, a batch's columns ``(nv, B)``).
+
+    Args:
+        k1: position gain [1/s^2].
+        k2: velocity gain [1/s].
+        e: tangent-space error ``q_d (-) q`` [rad].
+        de: velocity error ``qd_d - qd`` [rad/s].
+        a_ref: reference acceleration ``a_d`` [rad/s^2]; ``None`` for ``a_d = 0``.
+        qd: instead of ``de`` and ``a_ref``, for a constant reference
+            (``qd_d = 0``, ``a_d = 0``): the joint velocity [rad/s], and then
+            ``v = k1 e - k2 qd`` (Eqs. 15 and 17), which is ``0 + k1 e + k2 (0 - qd)``
+            in floating point up to the sign of a zero.
+
+    Returns:
+        The synthetic control ``v`` [rad/s^2], evaluated as ``(a_d + k1 e) + k2 de``.
+    """
+    if qd is not None:
+        return k1 * e - k2 * qd
+    if a_ref is None:
+        return k1 * e + k2 * de
+    return a_ref + k1 * e + k2 * de
+
+
+def _not_declared_linear(self: LinearOuterLoop, nv: int) -> None:
+    """:meth:`LinearOuterLoop.linear_gains` of a subclass that writes its own law."""
+    return None
 
 
 def positive_array(

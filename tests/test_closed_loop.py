@@ -77,12 +77,9 @@ def test_fused_law_equals_the_layered_calls_bit_for_bit(outer, moving, limits, f
     reference = (
         SineReference(q_ref, amplitude=0.3, frequency=0.5) if moving else ConstantReference(q_ref)
     )
-    forward = (
-        Plant(robot, friction=Friction(viscous=0.2)).forward_dynamics_function()
-        if friction
-        else robot.forward_dynamics
-    )
-    fused = _fused_computed_torque(robot, forward, controller, reference, limits)
+    plant = Plant(robot, friction=Friction(viscous=0.2)) if friction else Plant(robot)
+    forward = plant.forward_dynamics_function()
+    fused = _fused_computed_torque(plant, forward, controller, reference, limits)
     assert fused is not None
     want = layered(robot, forward, controller, reference, limits)
     for t, q, v in states(robot):
@@ -93,7 +90,9 @@ def test_continuous_joints_use_the_tangent_error():
     robot = load_robot("double_pendulum_continuous")
     controller = ComputedTorque(robot, AnalyticMPC.from_damping(0.9, 3.5))
     reference = ConstantReference(robot.configuration([2.0, -1.0]), nv=robot.nv)
-    fused = _fused_computed_torque(robot, robot.forward_dynamics, controller, reference, None)
+    fused = _fused_computed_torque(
+        Plant(robot), robot.forward_dynamics, controller, reference, None
+    )
     assert fused is not None
     want = layered(robot, robot.forward_dynamics, controller, reference, None)
     for t, q, v in states(robot):
@@ -113,10 +112,11 @@ def test_other_laws_are_not_fused_but_evaluated_through_torque(controller):
     robot = load_two_link()
     reference = ConstantReference(np.array([1.0, 0.5]))
     assert controller.pd_gains(2) is None
+    plant = Plant(robot)
     assert (
-        _fused_computed_torque(robot, robot.forward_dynamics, controller, reference, None) is None
+        _fused_computed_torque(plant, robot.forward_dynamics, controller, reference, None) is None
     )
-    accel = closed_loop_acceleration(robot, robot.forward_dynamics, controller, reference, None)
+    accel = closed_loop_acceleration(plant, controller, reference, None)
     want = layered(robot, robot.forward_dynamics, controller, reference, None)
     for t, q, v in states(robot, 10):
         np.testing.assert_array_equal(accel(t, q, v), want(t, q, v))

@@ -40,9 +40,12 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from twolink_pin.controllers import ConstantReference, Reference
+from twolink_pin.controllers.outer_loop import linear_law
 
+from .. import fast_paths
 from ..exceptions import ParameterError
 from ..models.robot_model import RobotModel
+from .batch_each import simulate_each
 from .batch_integrator import BatchSteps, dense_output, integrate_lockstep, sample_steps
 from .batch_metrics import BatchMetrics, batch_step_metrics
 from .batch_result import STATUS_DIVERGED, STATUS_OK, BatchResult, SampleLaw
@@ -144,7 +147,8 @@ def simulate_batch(
             a sampled-control option, a Plant with noise or Coulomb friction.
     """
     options = options or SimulationOptions()
-    robot, plant_b = _plant_parts(plant)
+    plant = Plant.of(plant)
+    robot, plant_b = plant.model, _plant_parts(plant)
     model = robot if model is None else model
     nq, nv = robot.nq, robot.nv
     if (model.nq, model.nv) != (nq, nv):
@@ -181,11 +185,6 @@ def simulate_batch(
         name: np.ascontiguousarray(np.broadcast_to(a, (B, a.shape[1])).T)
         for name, a in inputs.items()
     }
-    loop = _ClosedLoop(robot, model, cols, shared_ref, threads)
-    steps = integrate_lockstep(
-        loop, cols["q0"], cols["v0"], options.duration, options.integrator,
-        robot.is_euclidean, _columns(robot.integrate_batch), shared_step,
-    )  # fmt: skip
     n_out = int(math.floor(options.duration / options.output_dt + 1e-9)) + 1
     t_out = np.arange(n_out) * options.output_dt
     if metric_limits is None and limits is not None:
@@ -194,6 +193,15 @@ def simulate_batch(
         metric_limits = np.broadcast_to(
             _per_variant("metric_limits", metric_limits, nv, positive=True), (B, nv)
         )
+    if not fast_paths.enabled():  # the plain path: one simulate() per variant
+        return simulate_each(
+            robot, model, cols, shared_ref, t_out, options, band, metric_limits, samples, labels
+        )
+    loop = _ClosedLoop(robot, model, cols, shared_ref, threads)
+    steps = integrate_lockstep(
+        loop, cols["q0"], cols["v0"], options.duration, options.integrator,
+        robot.is_euclidean, _columns(robot.integrate_batch), shared_step,
+    )  # fmt: skip
     return _outputs(
         steps, loop, robot, model, t_out, B, band, metric_limits, samples,
         options.record_ee and samples, labels,
@@ -234,13 +242,13 @@ class _ClosedLoop:
         if self.reference is None:
             q_ref = p["q_ref"]
             e = _difference(self.model, q, q_ref)
-            v_cmd = p["k1"] * e + p["k2"] * -v
+            v_cmd = linear_law(p["k1"], p["k2"], e, qd=v)
         else:
             q_ref, v_ref, a_ref = (
                 np.ascontiguousarray(x.T) for x in self.reference.sample_batch(t)
             )
             e = _difference(self.model, q, q_ref)
-            v_cmd = a_ref + p["k1"] * e + p["k2"] * (v_ref - v)
+            v_cmd = linear_law(p["k1"], p["k2"], e, v_ref - v, a_ref)
         tau = self.rnea(q, v, v_cmd)
         return tau, v_cmd, q_ref
 
@@ -302,9 +310,9 @@ def _outputs(
         q_ref = np.broadcast_to(p["q_ref"] if ref is None else ref[0], (nq, c, N))
         e = _difference3(model, Q3, q_ref)
         if ref is None:
-            v_cmd = p["k1"] * e + p["k2"] * -V3
+            v_cmd = linear_law(p["k1"], p["k2"], e, qd=V3)
         else:
-            v_cmd = ref[2] + p["k1"] * e + p["k2"] * (ref[1] - V3)
+            v_cmd = linear_law(p["k1"], p["k2"], e, ref[1] - V3, ref[2])
         tau = loop.rnea(Q, V, v_cmd.reshape(nv, c * N)).reshape(nv, c, N)
         finite = np.isfinite(tau).all(axis=0)  # (c, N)
         lim = p.get("torque_limits")
@@ -373,22 +381,18 @@ def _reference(reference: object) -> tuple[Reference | None, ArrayLike | None]:
     return None, reference
 
 
-def _plant_parts(plant: RobotModel | Plant) -> tuple[RobotModel, Vector | None]:
-    """The plant's robot and viscous coefficients; refuse what a batch cannot run."""
-    if isinstance(plant, RobotModel):
-        return plant, None
-    if not isinstance(plant, Plant):
-        raise ParameterError("plant", type(plant).__name__, "a RobotModel or a Plant")
+def _plant_parts(plant: Plant) -> Vector | None:
+    """The plant's viscous coefficients; refuse what a batch cannot run."""
     if plant.noise is not None:
         raise ParameterError("plant.noise", plant.noise, "None in a batch (use simulate)")
     if plant.friction is None:
-        return plant.model, None
+        return None
     b, tau_c = plant.friction.per_joint(plant.nv)
     if np.any(tau_c > 0.0):
         raise ParameterError(
             "plant.friction.coulomb", tau_c.tolist(), "0 in a batch (stick-slip: use simulate)"
         )
-    return plant.model, (b if np.any(b > 0.0) else None)
+    return b if np.any(b > 0.0) else None
 
 
 def _per_variant(

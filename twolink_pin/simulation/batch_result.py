@@ -4,7 +4,8 @@ The sampled arrays have a leading batch axis and otherwise the shapes of a
 :class:`~twolink_pin.simulation.trajectory.Trajectory` (``(B, N, nq or nv)``).
 The configurations, velocities and applied torques are stored; the tracking
 error ``q_ref (-) q`` and the synthetic control ``v = a_d + k1 e + k2 de``
-(Eq. 11) follow from them and the gains, and are computed when first asked
+(Eq. 11, :func:`~twolink_pin.controllers.outer_loop.linear_law`) follow from
+them and the gains, and are computed when first asked
 for (the full arrays) or per row (:meth:`BatchResult.trajectory`), with the
 formulas the engine and ``simulate`` use.
 """
@@ -16,6 +17,8 @@ from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
+
+from twolink_pin.controllers.outer_loop import linear_law
 
 from ..exceptions import ParameterError
 from ..models.robot_model import RobotModel
@@ -64,8 +67,8 @@ class SampleLaw:
             k1, k2 = k1[:, None, :], k2[:, None, :]
         e = self.error(self.model, q, q_ref)
         if self.v_ref is None:
-            return k1 * e + k2 * -v
-        return self.a_ref + k1 * e + k2 * (self.v_ref - v)
+            return linear_law(k1, k2, e, qd=v)
+        return linear_law(k1, k2, e, self.v_ref - v, self.a_ref)
 
 
 @dataclass(frozen=True, eq=False)

@@ -19,8 +19,10 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from twolink_pin.controllers import ComputedTorque, Controller, LinearOuterLoop
+from twolink_pin.controllers import Controller
+from twolink_pin.controllers.computed_torque import LinearComputedTorque
 
+from .. import fast_paths
 from ..exceptions import ParameterError
 from ..models.robot_model import RobotModel
 from .plant import Plant
@@ -38,18 +40,14 @@ def model_signature(robot: RobotModel) -> str:
 def batch_gains(controller: Controller, nv: int) -> tuple[Vector, Vector] | None:
     """``(k1, k2)`` of a computed-torque controller around a linear outer loop, else ``None``.
 
-    Only a :class:`~twolink_pin.controllers.ComputedTorque` whose outer loop is a stateless
-    :class:`~twolink_pin.controllers.LinearOuterLoop` that keeps its law
-    ``v = a_d + k1 e + k2 de`` (MPC, LQ, PD) can be batched.
+    Only a controller that declares itself a linear computed-torque law
+    (:class:`~twolink_pin.controllers.computed_torque.LinearComputedTorque`, e.g.
+    :class:`~twolink_pin.controllers.ComputedTorque` around MPC, LQ or PD) and
+    whose :meth:`~LinearComputedTorque.linear_gains` are known can be batched.
     """
-    if not isinstance(controller, ComputedTorque) or not controller.stateless:
+    if not isinstance(controller, LinearComputedTorque):
         return None
-    outer = controller.outer_loop
-    if not isinstance(outer, LinearOuterLoop) or not outer.stateless:
-        return None
-    if type(outer).synthetic_control is not LinearOuterLoop.synthetic_control:
-        return None
-    return outer.gains(nv)
+    return controller.linear_gains(nv)
 
 
 def batch_key(
@@ -61,11 +59,9 @@ def batch_key(
     ``None`` for sampled control, a controller that is not computed torque
     around a linear outer loop, or a plant with Coulomb friction or noise.
     """
-    robot = plant.model if isinstance(plant, Plant) else plant
     if batch_incompatibility(plant, controller, options) is not None:
         return None
-    model = getattr(controller, "model", None)
-    return model_signature(robot), model_signature(model)
+    return model_signature(Plant.of(plant).model), model_signature(controller.model)
 
 
 def can_batch(
@@ -89,17 +85,18 @@ def batch_incompatibility(
     plant: RobotModel | Plant, controller: Controller, options: SimulationOptions
 ) -> str | None:
     """Why this variant cannot be batched (one line), or ``None`` if it can."""
+    if not fast_paths.enabled():
+        return f"fast paths are off ({fast_paths.ENVIRONMENT_VARIABLE}=0): one variant at a time"
     if options.control_rate is not None:
         return "sampled control (control_rate) runs one variant at a time"
-    if isinstance(plant, Plant):
-        if plant.noise is not None:
-            return "measurement noise runs one variant at a time"
-        if plant.friction is not None and any(plant.friction.coulomb):
-            return "Coulomb (stick-slip) friction runs one variant at a time"
-    robot = plant.model if isinstance(plant, Plant) else plant
-    if batch_gains(controller, robot.nv) is None:
+    plant = Plant.of(plant)
+    if plant.noise is not None:
+        return "measurement noise runs one variant at a time"
+    if plant.friction is not None and any(plant.friction.coulomb):
+        return "Coulomb (stick-slip) friction runs one variant at a time"
+    if batch_gains(controller, plant.nv) is None:
         return f"{type(controller).__name__} is not computed torque around a linear outer loop"
-    if not isinstance(getattr(controller, "model", None), RobotModel):
+    if type(controller.model) is not RobotModel:  # type: ignore[attr-defined]
         return "the controller's model is not a RobotModel"
     return None
 

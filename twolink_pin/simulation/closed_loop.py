@@ -14,11 +14,16 @@ Pinocchio call costs about as much as a numpy call on a 2-vector, so the layers
 between the integrator and Pinocchio (reference sample, outer loop, argument
 checks) cost more than the dynamics.
 
-For the common case -- :class:`twolink_pin.controllers.ComputedTorque` around a linear outer
-loop (MPC, LQ, PD: ``v = a_d + k1 e + k2 de``, Guechi et al., Eqs. 8 and 11) on
-a :class:`~twolink_pin.models.robot_model.RobotModel` -- :func:`closed_loop_acceleration`
+For a controller that declares itself a linear computed-torque law
+(:class:`~twolink_pin.controllers.computed_torque.LinearComputedTorque`:
+:class:`twolink_pin.controllers.ComputedTorque` around MPC, LQ or PD,
+``v = a_d + k1 e + k2 de``, Guechi et al., Eqs. 8 and 11) on a
+:class:`~twolink_pin.models.robot_model.RobotModel`, and while
+:func:`twolink_pin.fast_paths.enabled`, :func:`closed_loop_acceleration`
 returns one function that calls ``pin.rnea`` (the controller's model) and
-``pin.aba`` (the plant) directly, with the arithmetic of the layered calls:
+``pin.aba`` (the plant) directly around the one law kernel
+(:func:`~twolink_pin.controllers.outer_loop.linear_law`), with the arithmetic of
+the layered calls:
 
 - constant reference ``q_d``: ``v = k1 (q_d - q) - k2 qd`` (what
   ``0 + k1 e + k2 (0 - qd)`` is in floating point, up to the sign of a zero);
@@ -40,8 +45,12 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from twolink_pin.controllers import ConstantReference, Controller, Reference
+from twolink_pin.controllers.computed_torque import LinearComputedTorque
+from twolink_pin.controllers.outer_loop import linear_law
 
+from .. import fast_paths
 from ..models.robot_model import RobotModel
+from .plant import Plant
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
@@ -50,8 +59,7 @@ Forward = Callable[[Vector, Vector, Vector], Vector]
 
 
 def closed_loop_acceleration(
-    plant: RobotModel,
-    forward: Forward,
+    plant: Plant,
     controller: Controller,
     reference: Reference,
     limits: Vector | None,
@@ -59,13 +67,12 @@ def closed_loop_acceleration(
     """``a(t, q, v)`` [rad/s^2] of the plant under the controller's continuous law.
 
     Args:
-        plant: the simulated model.
-        forward: the plant's forward dynamics ``(q, qd, tau) -> qdd`` (its ABA,
-            or the friction model's).
+        plant: the simulated plant (its forward dynamics: ABA, or the friction model's).
         controller: a stateless controller.
         reference: the reference, sampled at ``t``.
         limits: actuator limits [N m] per joint, or ``None``.
     """
+    forward = plant.forward_dynamics_function()
     fused = _fused_computed_torque(plant, forward, controller, reference, limits)
     if fused is not None:
         return fused
@@ -81,8 +88,32 @@ def closed_loop_acceleration(
     return accel
 
 
+def measured_acceleration(
+    plant: Plant,
+    controller: Controller,
+    reference: Reference,
+    limits: Vector | None,
+    noise_q: Vector,
+    noise_v: Vector,
+) -> Accel:
+    """``a(t, q, v)`` [rad/s^2] with the law evaluated on the measured state
+    ``(q (+) noise_q, v + noise_v)`` (noise held over the interval being integrated)."""
+    forward = plant.forward_dynamics_function()
+    sample_ref = reference.sample
+    compute = controller.torque
+    measure = plant.model.integrate
+
+    def accel(t: float, q: Vector, v: Vector) -> Vector:
+        tau = compute(t, measure(q, noise_q), v + noise_v, sample_ref(t))
+        if limits is not None:
+            tau = np.clip(tau, -limits, limits)
+        return forward(q, v, tau)
+
+    return accel
+
+
 def law_at_samples(
-    plant: RobotModel,
+    plant: Plant,
     controller: Controller,
     t: Vector,
     q: Matrix,
@@ -100,17 +131,22 @@ def law_at_samples(
     numbers in fewer passes: ``e = q_ref - q`` (the tracking error, also the
     trajectory's ``error``), ``v = a_d + k1 e + k2 (qd_d - qd)``, and the
     torques with the end-effector positions from one vectorized RNEA pass
-    (:meth:`RobotModel._torques_and_ee`) when ``record_ee``.
+    (:meth:`Plant.torques_and_ee`) when ``record_ee``.
     """
-    pd_gains = getattr(controller, "pd_gains", None)
-    model = getattr(controller, "model", None)
-    if record_ee and callable(pd_gains) and model is plant and _plain(plant) and plant.is_euclidean:
-        gains = pd_gains(plant.nv)
+    model = plant.model
+    if (
+        record_ee
+        and fast_paths.enabled()
+        and isinstance(controller, LinearComputedTorque)
+        and controller.model is model
+        and type(model) is RobotModel
+        and model.is_euclidean
+    ):
+        gains = controller.linear_gains(model.nv)
         if gains is not None:
-            k1, k2 = gains
             error = q_ref - q
-            v_cmd = a_ref + k1 * error + k2 * (v_ref - v)
-            both = plant._torques_and_ee(q, v, v_cmd)
+            v_cmd = linear_law(gains[0], gains[1], error, v_ref - v, a_ref)
+            both = plant.torques_and_ee(q, v, v_cmd)
             if both is not None:
                 return both[0], v_cmd, both[1], error
     tau, v_cmd = controller.compute_batch(t, q, v, q_ref, v_ref, a_ref)
@@ -118,58 +154,59 @@ def law_at_samples(
 
 
 def _fused_computed_torque(
-    plant: RobotModel,
+    plant: Plant,
     forward: Forward,
     controller: Controller,
     reference: Reference,
     limits: Vector | None,
 ) -> Accel | None:
     """The fused law of the module docstring, or ``None`` when it does not apply."""
-    model = getattr(controller, "model", None)
-    pd_gains = getattr(controller, "pd_gains", None)
-    if not (callable(pd_gains) and _plain(model)):
+    if not (fast_paths.enabled() and isinstance(controller, LinearComputedTorque)):
         return None
-    gains = pd_gains(model.nv)
+    model = controller.model
+    if type(model) is not RobotModel:  # a subclass may change the dynamics
+        return None
+    gains = controller.linear_gains(model.nv)
     if gains is None:
         return None
     k1, k2 = gains
-    rnea, aba = pin.rnea, pin.aba
+    rnea, aba, law = pin.rnea, pin.aba, linear_law
     cm, cd = model.model, model.data
-    pm, pd = plant.model, plant.data
-    plant_aba = _plain(plant) and forward == plant.forward_dynamics
+    pm, pd = plant.model.model, plant.model.data
+    plant_aba = plant.has_pinocchio_dynamics
     constant = type(reference) is ConstantReference and model.is_euclidean
 
     if constant and limits is None and plant_aba:
         q_ref = reference.q
 
         def accel(t: float, q: Vector, v: Vector) -> Vector:
-            return aba(pm, pd, q, v, rnea(cm, cd, q, v, k1 * (q_ref - q) - k2 * v))
+            return aba(pm, pd, q, v, rnea(cm, cd, q, v, law(k1, k2, q_ref - q, qd=v)))
 
         return accel
 
-    law = _law(model, reference, k1, k2, constant)
+    torque = _law(model, reference, k1, k2, constant)
     if limits is not None:
         low, high = -limits, limits
     if plant_aba and limits is None:
 
         def accel(t: float, q: Vector, v: Vector) -> Vector:
-            return aba(pm, pd, q, v, law(t, q, v))
+            return aba(pm, pd, q, v, torque(t, q, v))
 
     elif plant_aba:
 
         def accel(t: float, q: Vector, v: Vector) -> Vector:
             # np.clip(tau, low, high), which is this for floats (NaN included).
-            return aba(pm, pd, q, v, np.minimum(np.maximum(law(t, q, v), low), high))
+            return aba(pm, pd, q, v, np.minimum(np.maximum(torque(t, q, v), low), high))
 
     elif limits is None:
 
         def accel(t: float, q: Vector, v: Vector) -> Vector:
-            return forward(q, v, law(t, q, v))
+            return forward(q, v, torque(t, q, v))
 
     else:
 
         def accel(t: float, q: Vector, v: Vector) -> Vector:
-            return forward(q, v, np.minimum(np.maximum(law(t, q, v), low), high))
+            return forward(q, v, np.minimum(np.maximum(torque(t, q, v), low), high))
 
     return accel
 
@@ -178,38 +215,26 @@ def _law(
     model: RobotModel, reference: Reference, k1: Vector, k2: Vector, constant: bool
 ) -> Callable[[float, Vector, Vector], Vector]:
     """``tau(t, q, qd)`` [N m] of computed torque around ``v = a_d + k1 e + k2 de``."""
-    rnea, cm, cd = pin.rnea, model.model, model.data
+    rnea, cm, cd, law = pin.rnea, model.model, model.data, linear_law
     if constant:
         q_ref = reference.q  # type: ignore[attr-defined]
 
-        def law(t: float, q: Vector, v: Vector) -> Vector:
-            return rnea(cm, cd, q, v, k1 * (q_ref - q) - k2 * v)
+        def torque(t: float, q: Vector, v: Vector) -> Vector:
+            return rnea(cm, cd, q, v, law(k1, k2, q_ref - q, qd=v))
 
-        return law
+        return torque
     sample_ref = reference.sample
     if model.is_euclidean:
 
-        def law(t: float, q: Vector, v: Vector) -> Vector:
+        def torque(t: float, q: Vector, v: Vector) -> Vector:
             ref = sample_ref(t)
-            return rnea(cm, cd, q, v, ref.a + k1 * (ref.q - q) + k2 * (ref.v - v))
+            return rnea(cm, cd, q, v, law(k1, k2, ref.q - q, ref.v - v, ref.a))
 
-        return law
+        return torque
     difference = pin.difference
 
-    def law(t: float, q: Vector, v: Vector) -> Vector:
+    def torque(t: float, q: Vector, v: Vector) -> Vector:
         ref = sample_ref(t)
-        e = difference(cm, q, ref.q)
-        return rnea(cm, cd, q, v, ref.a + k1 * e + k2 * (ref.v - v))
+        return rnea(cm, cd, q, v, law(k1, k2, difference(cm, q, ref.q), ref.v - v, ref.a))
 
-    return law
-
-
-def _plain(model: object) -> bool:
-    """A :class:`RobotModel` whose dynamics methods are the class's own (Pinocchio's)."""
-    cls = type(model)
-    return (
-        isinstance(model, RobotModel)
-        and cls.inverse_dynamics is RobotModel.inverse_dynamics
-        and cls.forward_dynamics is RobotModel.forward_dynamics
-        and cls.difference is RobotModel.difference
-    )
+    return torque

@@ -229,6 +229,37 @@ class Plant:
                 raise ParameterError("plant.noise", self.noise, "a MeasurementNoise or None")
             self.noise.samples(0.0, self.model.nv)
 
+    @staticmethod
+    def of(plant: RobotModel | Plant) -> Plant:
+        """``plant`` itself, or a robot model as a Plant without friction or noise.
+
+        What :func:`~twolink_pin.simulation.simulator.simulate` and
+        :func:`~twolink_pin.simulation.batch.simulate_batch` do with their
+        ``plant`` argument, once, where it enters.
+
+        Raises:
+            ParameterError: ``plant`` is neither a RobotModel nor a Plant.
+        """
+        if isinstance(plant, Plant):
+            return plant
+        if isinstance(plant, RobotModel):
+            return Plant(plant)
+        raise ParameterError("plant", type(plant).__name__, "a RobotModel or a Plant")
+
+    @property
+    def has_pinocchio_dynamics(self) -> bool:
+        """True when the forward dynamics are Pinocchio's ABA on ``model`` itself:
+        no friction, and ``model`` a :class:`RobotModel` (not a subclass that may
+        change its dynamics)."""
+        return not self.has_friction and type(self.model) is RobotModel
+
+    def torques_and_ee(self, q: Matrix, v: Matrix, a: Matrix) -> tuple[Matrix, Matrix] | None:
+        """Inverse dynamics ``tau = M a + C v + G`` [N m] of ``model`` and its
+        end-effector positions [m] for ``N`` states in one vectorized pass, or
+        ``None`` where that pass does not apply or pay off (a fast path: the
+        arguments are ``(N, nq)``, ``(N, nv)``, ``(N, nv)`` float arrays, unchecked)."""
+        return self.model._torques_and_ee(q, v, a)
+
     @property
     def nq(self) -> int:
         return self.model.nq

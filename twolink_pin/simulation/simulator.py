@@ -36,7 +36,6 @@ held values (sampled mode).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -44,7 +43,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from twolink_pin.controllers import ConstantReference, Controller, Reference
 
-from ..exceptions import ParameterError, SimulationDiverged
+from ..exceptions import ParameterError
 from ..limits import (
     MAX_CONTROL_PERIODS,
     check_control_periods,
@@ -52,9 +51,9 @@ from ..limits import (
     check_sample_memory,
 )
 from ..models.robot_model import RobotModel
-from .closed_loop import closed_loop_acceleration, law_at_samples
-from .integrator import IntegrationCounters, IntegratorSettings, integrate_interval
-from .plant import MeasurementNoise, Plant
+from .integrator import IntegrationCounters, IntegratorSettings
+from .intervals import RunInputs, continuous, sampled
+from .plant import Plant
 from .trajectory import Trajectory
 
 Vector = NDArray[np.float64]
@@ -136,25 +135,20 @@ def simulate(
             ``options.integrator`` (or the controller returned NaN).
     """
     options = options or SimulationOptions()
-    if isinstance(plant, Plant):
-        noise = plant.noise
-        forward = plant.forward_dynamics_function()
-        plant = plant.model
-    else:
-        noise = None
-        forward = plant.forward_dynamics
-    nq, nv = plant.nq, plant.nv
+    plant = Plant.of(plant)
+    robot = plant.model
+    nq, nv = robot.nq, robot.nv
     check_sample_memory(options.duration, options.output_dt, nq, nv)
     label = label or getattr(controller, "label", "")
-    q0 = _vector("q0", q0, nq, plant)
-    v0 = np.zeros(nv) if v0 is None else _vector("v0", v0, nv, plant)
+    q0 = _vector("q0", q0, nq, robot)
+    v0 = np.zeros(nv) if v0 is None else _vector("v0", v0, nv, robot)
     if not isinstance(reference, Reference):
-        reference = ConstantReference(_vector("q_ref", reference, nq, plant), nv=nv)
+        reference = ConstantReference(_vector("q_ref", reference, nq, robot), nv=nv)
     first = reference.sample(0.0)
-    _vector("q_ref", first.q, nq, plant)
-    _vector("reference velocity", first.v, nv, plant)
-    _vector("reference acceleration", first.a, nv, plant)
-    _check_controller_model(controller, plant)
+    _vector("q_ref", first.q, nq, robot)
+    _vector("reference velocity", first.v, nv, robot)
+    _vector("reference acceleration", first.a, nv, robot)
+    _check_controller_model(controller, robot)
     if options.control_rate is None and not controller.stateless:
         raise ParameterError(
             "control_rate",
@@ -162,203 +156,45 @@ def simulate(
             f"a control rate [Hz]: {type(controller).__name__} keeps state between steps "
             "and cannot be evaluated continuously",
         )
-    limits = _limits(options.torque_limits, nv)
-    counters = counters if counters is not None else IntegrationCounters()
-    controller.reset()
-
-    n_out = int(math.floor(options.duration / options.output_dt + 1e-9)) + 1
-    t_out = np.arange(n_out) * options.output_dt
-    integrate = plant.integrate
-    noise_q = noise_v = None
-    if noise is not None:
-        intervals = options.duration * noise.rate
+    if plant.noise is not None:
+        intervals = options.duration * plant.noise.rate
         if intervals > MAX_CONTROL_PERIODS:
             raise ParameterError(
                 "noise.rate",
-                noise.rate,
+                plant.noise.rate,
                 f"at most {MAX_CONTROL_PERIODS:.0e} noise intervals in the run: "
                 f"duration x rate = {intervals:.3g}",
             )
-        noise_q, noise_v = noise.samples(options.duration, nv)
-
-    ee = error = None  # computed below unless the law at the samples gave them
-    if options.control_rate is None and noise is not None:
-        Q, V, tau, v_cmd, q_ref = _simulate_continuous_noisy(
-            plant, forward, controller, reference, q0, v0, options, t_out, limits, counters,
-            noise, noise_q, noise_v,
-        )  # fmt: skip
-    elif options.control_rate is None:
-        accel = closed_loop_acceleration(plant, forward, controller, reference, limits)
-        _, _, Q, V, _ = integrate_interval(
-            accel, integrate, 0.0, q0, v0, options.duration, t_out,
-            options.integrator, counters, euclidean=plant.is_euclidean,
-            integrate_many=plant.integrate_batch,
-        )  # fmt: skip
-        q_ref, v_ref, a_ref = reference.sample_batch(t_out)
-        tau, v_cmd, ee, error = law_at_samples(
-            plant, controller, t_out, Q, V, q_ref, v_ref, a_ref, options.record_ee
-        )
-        if not np.all(np.isfinite(tau)):
-            bad = int(np.argmax(~np.all(np.isfinite(tau), axis=1)))
-            raise SimulationDiverged(
-                float(t_out[bad]), "the controller returned a non-finite torque"
-            )
+    limits = _limits(options.torque_limits, nv)
+    controller.reset()
+    n_out = int(math.floor(options.duration / options.output_dt + 1e-9)) + 1
+    run = RunInputs(
+        plant=plant, controller=controller, reference=reference, q0=q0, v0=v0,
+        duration=options.duration, t_out=np.arange(n_out) * options.output_dt, limits=limits,
+        settings=options.integrator,
+        counters=counters if counters is not None else IntegrationCounters(),
+        record_ee=options.record_ee,
+    )  # fmt: skip
+    if options.control_rate is None:
+        out = continuous(run)
     else:
-        Q, V, tau, v_cmd = _simulate_sampled(
-            plant, forward, controller, reference, q0, v0, options, t_out, limits, counters,
-            noise, noise_q, noise_v,
-        )  # fmt: skip
-        q_ref = reference.sample_batch(t_out)[0]
-    if limits is not None:
-        tau = np.clip(tau, -limits, limits)
+        out = sampled(run, options.control_rate)
+    tau = out.tau if limits is None else np.clip(out.tau, -limits, limits)
+    ee = out.ee
     if ee is None:
-        ee = plant.ee_positions(Q) if options.record_ee else np.full((n_out, 3), np.nan)
+        ee = robot.ee_positions(out.q) if options.record_ee else np.full((n_out, 3), np.nan)
     return Trajectory(
-        t=t_out,
-        q=Q,
-        v=V,
+        t=run.t_out,
+        q=out.q,
+        v=out.v,
         tau=tau,
-        v_cmd=v_cmd,
-        q_ref=q_ref,
+        v_cmd=out.v_cmd,
+        q_ref=out.q_ref,
         ee=ee,
-        error=plant.difference_batch(Q, q_ref) if error is None else error,
-        joint_names=plant.joint_names,
+        error=robot.difference_batch(out.q, out.q_ref) if out.error is None else out.error,
+        joint_names=robot.joint_names,
         label=label,
     )
-
-
-def _simulate_continuous_noisy(
-    plant: RobotModel,
-    forward: Callable[[Vector, Vector, Vector], Vector],
-    controller: Controller,
-    reference: Reference,
-    q0: Vector,
-    v0: Vector,
-    options: SimulationOptions,
-    t_out: Vector,
-    limits: Vector | None,
-    counters: IntegrationCounters,
-    noise: MeasurementNoise,
-    noise_q: Vector,
-    noise_v: Vector,
-) -> tuple[Vector, Vector, Vector, Vector, Vector]:
-    """Continuous law on a measured state whose noise is held per interval ``1 / rate``."""
-    period = 1.0 / noise.rate
-    n_intervals = int(math.ceil(options.duration / period - 1e-9))
-    Q = np.empty((len(t_out), plant.nq))
-    V = np.empty((len(t_out), plant.nv))
-    sample_ref = reference.sample
-    compute = controller.torque
-    measure = plant.integrate
-    q, v = q0, v0
-    h = None
-    k_out = 0
-    for k in range(n_intervals):
-        t0 = k * period
-        t1 = min((k + 1) * period, options.duration)
-        j = _segment_end(t_out, k_out, t1, k == n_intervals - 1)
-        if k_out < j and t_out[k_out] <= t0 + 1e-12:
-            # A sample at the interval's start is the state there: no dense output needed.
-            Q[k_out], V[k_out] = q, v
-            k_out += 1
-        nq_k, nv_k = noise_q[k], noise_v[k]
-
-        def accel(t: float, qq: Vector, vv: Vector, nq_k: Vector = nq_k, nv_k: Vector = nv_k):
-            tau = compute(t, measure(qq, nq_k), vv + nv_k, sample_ref(t))
-            if limits is not None:
-                tau = np.clip(tau, -limits, limits)
-            return forward(qq, vv, tau)
-
-        q, v, Qk, Vk, h = integrate_interval(
-            accel, plant.integrate, t0, q, v, t1, t_out[k_out:j], options.integrator, counters,
-            h, euclidean=plant.is_euclidean, integrate_many=plant.integrate_batch,
-        )  # fmt: skip
-        Q[k_out:j], V[k_out:j] = Qk, Vk
-        k_out = j
-    # The law at the samples, on the state measured there (same noise as the integration).
-    index = np.minimum(noise.index(t_out), n_intervals - 1)
-    Qm = plant.integrate_batch(Q, noise_q[index])
-    Vm = V + noise_v[index]
-    q_ref, v_ref, a_ref = reference.sample_batch(t_out)
-    tau, v_cmd = controller.compute_batch(t_out, Qm, Vm, q_ref, v_ref, a_ref)
-    if not np.all(np.isfinite(tau)):
-        bad = int(np.argmax(~np.all(np.isfinite(tau), axis=1)))
-        raise SimulationDiverged(float(t_out[bad]), "the controller returned a non-finite torque")
-    return Q, V, tau, v_cmd, q_ref
-
-
-def _segment_end(t_out: Vector, start: int, t1: float, last: bool) -> int:
-    """End index of the samples in ``[t0, t1)`` from ``start`` (the last segment takes ``t1``)."""
-    j = start
-    while j < len(t_out) and (t_out[j] < t1 - 1e-12 or (last and t_out[j] <= t1 + 1e-12)):
-        j += 1
-    return j
-
-
-def _simulate_sampled(
-    plant: RobotModel,
-    forward: Callable[[Vector, Vector, Vector], Vector],
-    controller: Controller,
-    reference: Reference,
-    q0: Vector,
-    v0: Vector,
-    options: SimulationOptions,
-    t_out: Vector,
-    limits: Vector | None,
-    counters: IntegrationCounters,
-    noise: MeasurementNoise | None = None,
-    noise_q: Vector | None = None,
-    noise_v: Vector | None = None,
-) -> tuple[Vector, Vector, Vector, Vector]:
-    """Zero-order hold: one control evaluation per period, torque held in between.
-
-    With noise, the controller sees the noise held at the period's start ``t0``.
-    """
-    period = 1.0 / float(options.control_rate)
-    n_periods = int(math.ceil(options.duration / period - 1e-9))
-    nv = plant.nv
-    Q = np.empty((len(t_out), plant.nq))
-    V = np.empty((len(t_out), nv))
-    held_tau = np.empty((n_periods, nv))
-    held_v = np.empty((n_periods, nv))
-    q, v = q0, v0
-    h = None
-    settings = options.integrator
-    if settings.max_step > period:
-        settings = IntegratorSettings(
-            rtol=settings.rtol, atol=settings.atol, max_step=period,
-            first_step=min(settings.first_step, period), bound=settings.bound,
-        )  # fmt: skip
-    k_out = 0
-    for k in range(n_periods):
-        t0 = k * period
-        t1 = min((k + 1) * period, options.duration)
-        if noise is None:
-            out = controller.compute(t0, q, v, reference.sample(t0))
-        else:
-            i = min(int(noise.index(t0)), len(noise_q) - 1)
-            qm, vm = plant.integrate(q, noise_q[i]), v + noise_v[i]
-            out = controller.compute(t0, qm, vm, reference.sample(t0))
-        tau = np.asarray(out.tau, dtype=float)
-        if not np.all(np.isfinite(tau)):
-            raise SimulationDiverged(t0, "the controller returned a non-finite torque")
-        if limits is not None:
-            tau = np.clip(tau, -limits, limits)
-        held_tau[k], held_v[k] = tau, out.v_cmd
-        # Samples in [t0, t1) belong to this period; the last period also takes t1.
-        j = _segment_end(t_out, k_out, t1, k == n_periods - 1)
-
-        def accel(t: float, qq: Vector, vv: Vector, tau: Vector = tau) -> Vector:
-            return forward(qq, vv, tau)
-
-        q, v, Qk, Vk, h = integrate_interval(
-            accel, plant.integrate, t0, q, v, t1, t_out[k_out:j], settings, counters, h,
-            euclidean=plant.is_euclidean, integrate_many=plant.integrate_batch,
-        )  # fmt: skip
-        Q[k_out:j], V[k_out:j] = Qk, Vk
-        k_out = j
-    index = np.minimum((t_out / period + 1e-9).astype(int), n_periods - 1)
-    return Q, V, held_tau[index], held_v[index]
 
 
 def _check_controller_model(controller: Controller, plant: RobotModel) -> None:
