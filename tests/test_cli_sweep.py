@@ -10,7 +10,7 @@ from _cli import assert_user_error
 
 from twolink_pin import cli
 from twolink_pin.cli.sweep import add_sweep
-from twolink_pin.studies import sweep as sweep_module
+from twolink_pin.studies import sweep_executors
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -101,7 +101,7 @@ def free_port() -> int:
 
 
 def test_unreachable_scheduler_is_one_line_and_writes_nothing(run, tmp_path, monkeypatch):
-    monkeypatch.setattr(sweep_module, "CONNECT_TIMEOUT", 1.0)
+    monkeypatch.setattr(sweep_executors, "CONNECT_TIMEOUT", 1.0)
     out = tmp_path / "never"
     address = f"tcp://127.0.0.1:{free_port()}"
     status, _, err = run(scenario_file(tmp_path), "--param", "controllers.mpc.w0=2", "--out", out,

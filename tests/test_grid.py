@@ -9,8 +9,9 @@ from fractions import Fraction
 import pytest
 
 from twolink_pin.exceptions import ParameterError
+from twolink_pin.studies import paths
 from twolink_pin.studies.controller_specs import LQSpec, MPCSpec
-from twolink_pin.studies.grid import MAX_ROWS, Axis, Grid, canonical_path, parse_values
+from twolink_pin.studies.grid import MAX_ROWS, Axis, Grid, parse_values
 from twolink_pin.studies.scenario import Scenario
 
 
@@ -148,9 +149,9 @@ def test_a_controller_without_axes_runs_once_per_shared_combination(scenario):
 
 
 def test_canonical_paths_name_the_controller_by_label(scenario):
-    assert canonical_path("controllers.mpc.w0", scenario) == "controllers.fast.w0"
-    assert canonical_path("controllers[1].R", scenario) == "controllers.LQ.R"
-    assert canonical_path("plant.payload", scenario) == "plant.payload"
+    assert paths.canonical(scenario, "controllers.mpc.w0") == "controllers.fast.w0"
+    assert paths.canonical(scenario, "controllers[1].R") == "controllers.LQ.R"
+    assert paths.canonical(scenario, "plant.payload") == "plant.payload"
     with pytest.raises(ParameterError, match="each value once"):
         Grid.parse(["controllers.mpc.w0=1", "controllers.fast.w0=2"]).plan(scenario)
 

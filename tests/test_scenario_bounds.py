@@ -174,45 +174,55 @@ def test_compare_failing_after_making_its_folders_leaves_none(tmp_path, capsys):
 
 # ------------------------------------------------------------------ scenarios built in Python
 def _python_cases():
+    """``(make, key)``: ``make()`` builds a section or a scenario in Python with one bad value."""
     from twolink_pin.studies.controller_specs import CMPCSpec, LQSpec, MPCSpec, PDSpec
     from twolink_pin.studies.scenario import (
         FrictionSection,
         NoiseSection,
         PlantSection,
         ReferenceSection,
+        Scenario,
         SimulationSection,
     )
 
     mpc = (MPCSpec(),)
     return [
-        ({"plant": PlantSection(payload=-1.0), "controllers": mpc}, "plant.payload"),
-        ({"plant": PlantSection(payload=float("nan")), "controllers": mpc}, "plant.payload"),
-        ({"plant": PlantSection(friction=FrictionSection(viscous=-1.0)), "controllers": mpc},
-         "plant.friction.viscous"),
-        ({"plant": PlantSection(noise=NoiseSection(q_std=-1.0)), "controllers": mpc},
-         "plant.noise.q_std"),
-        ({"plant": PlantSection(torque_limit="abc"), "controllers": mpc}, "plant.torque_limit"),
-        ({"reference": ReferenceSection(kind="spline"), "controllers": mpc}, "reference.kind"),
-        ({"reference": ReferenceSection(kind="sine", amplitude=0.1), "controllers": mpc},
-         "reference.frequency"),
-        ({"simulation": SimulationSection(settling_band=0.0), "controllers": mpc},
-         "simulation.settling_band"),
-        ({"controllers": (LQSpec(R=0.0),)}, "controllers[0].R"),
-        ({"controllers": (MPCSpec(h=0.1),)}, "controllers[0].rho"),
-        ({"controllers": (PDSpec(kp="a", kd=1.0),)}, "controllers[0].kp"),
-        ({"controllers": (CMPCSpec(horizon=0),)}, "controllers[0].horizon"),
+        (lambda: Scenario(plant=PlantSection(payload=-1.0), controllers=mpc), "plant.payload"),
+        (lambda: Scenario(plant=PlantSection(payload=float("nan")), controllers=mpc),
+         "plant.payload"),
+        (lambda: PlantSection(friction=FrictionSection(viscous=-1.0)), "plant.friction.viscous"),
+        (lambda: PlantSection(noise=NoiseSection(q_std=-1.0)), "plant.noise.q_std"),
+        (lambda: PlantSection(torque_limit="abc"), "plant.torque_limit"),
+        (lambda: ReferenceSection(kind="spline"), "reference.kind"),
+        (lambda: ReferenceSection(kind="sine", amplitude=0.1), "reference.frequency"),
+        (lambda: SimulationSection(settling_band=0.0), "simulation.settling_band"),
+        (lambda: Scenario(controllers=(LQSpec(R=0.0),)), "controllers[0].R"),
+        (lambda: Scenario(controllers=(MPCSpec(h=0.1),)), "controllers[0].rho"),
+        (lambda: Scenario(controllers=(PDSpec(kp="a", kd=1.0),)), "controllers[0].kp"),
+        (lambda: Scenario(controllers=(CMPCSpec(horizon=0),)), "controllers[0].horizon"),
     ]  # fmt: skip
 
 
-@pytest.mark.parametrize(("kwargs", "key"), _python_cases())
-def test_a_scenario_built_in_python_is_checked_like_a_file(kwargs, key):
-    """Before the review these ran: a payload of -1 kg and negative friction gave 'ok' runs,
-    the others ended in TypeError or ZeroDivisionError inside the run."""
-    from twolink_pin.studies.scenario import Scenario
+@pytest.mark.parametrize(("make", "key"), _python_cases())
+def test_a_scenario_built_in_python_is_checked_like_a_file(make, key):
+    """A payload of -1 kg or negative friction must not run 'ok', and a gain of the wrong
+    type must not end in TypeError or ZeroDivisionError inside the run: each section
+    refuses its value as it is made, each controller when the scenario is made."""
+    with pytest.raises(ScenarioError) as caught:
+        make()
+    assert caught.value.key == key, str(caught.value)
+
+
+def test_a_section_checks_itself_when_replaced():
+    """dataclasses.replace (a sweep's row) runs the same checks as the constructor."""
+    from dataclasses import replace
+
+    from twolink_pin.studies.scenario import PlantSection
 
     with pytest.raises(ScenarioError) as caught:
-        Scenario(**kwargs)
-    assert caught.value.key == key, str(caught.value)
+        replace(PlantSection(), payload=-2.0)
+    assert caught.value.key == "plant.payload"
+    assert replace(PlantSection(), payload=2).payload == 2.0
 
 
 def test_a_scenario_built_in_python_takes_the_readers_types():
@@ -225,8 +235,8 @@ def test_a_scenario_built_in_python_takes_the_readers_types():
     assert scenario.controllers[0].label == "MPC (w0 = [3, 4], zeta = 0.9)"
 
 
-def test_sweep_rows_are_not_checked_again(monkeypatch):
-    """A row sets values checked once each: making it must not re-run the readers."""
+def test_sweep_rows_are_made_without_the_file_reader(monkeypatch):
+    """A row sets values checked once each at their paths: no dict round-trip per row."""
     from twolink_pin.studies import scenario as scenario_module
     from twolink_pin.studies.grid import Grid
     from twolink_pin.studies.sweep import validate_values, variant
@@ -254,7 +264,7 @@ def test_payload_bound_is_one_constant_for_the_file_and_the_python_api():
 
     arm = robots.load_robot("two_link")
     with pytest.raises(ParameterError, match="payload"):
-        add_payload(arm, 1e300)  # accepted before the review
+        add_payload(arm, 1e300)  # a payload beyond the bound is refused from Python too
     heavy = add_payload(arm, MAX_PAYLOAD)
     assert heavy.model.inertias[2].mass == pytest.approx(arm.model.inertias[2].mass + MAX_PAYLOAD)
     with pytest.raises(ScenarioError, match=f"<= {MAX_PAYLOAD:g}"):

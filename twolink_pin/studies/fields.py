@@ -43,7 +43,8 @@ class Where:
         return ScenarioError(self.source, self.key, reason)
 
 
-def _show(value: Any) -> str:
+def show(value: Any) -> str:
+    """A value as a message shows it (TOML spelling: `true`, a quoted string, "a table")."""
     if isinstance(value, str):
         return repr(value)
     if isinstance(value, bool):
@@ -73,25 +74,25 @@ def table(parent: dict, key: str, where: Where, *, required: bool = False) -> di
             raise where.child(key).error("missing (a table is required)")
         return None
     if not isinstance(value, dict):
-        raise where.child(key).error(f"expected a table, got {_show(value)}")
+        raise where.child(key).error(f"expected a table, got {show(value)}")
     return value
 
 
 def to_number(value: Any, where: Where) -> float:
     """A finite number from an int, a float or a string such as ``"1/150"``."""
     if isinstance(value, bool):
-        raise where.error(f"expected a number, got {_show(value)}")
+        raise where.error(f"expected a number, got {show(value)}")
     if isinstance(value, (int, float)):
         number = float(value)
         if not math.isfinite(number):
-            raise where.error(f"expected a finite number, got {_show(value)}")
+            raise where.error(f"expected a finite number, got {show(value)}")
         return number
     if isinstance(value, str):
         try:
             return parse_number(value)
         except NumberSyntaxError as error:
             raise where.error(str(error)) from None
-    raise where.error(f"expected a number, got {_show(value)}")
+    raise where.error(f"expected a number, got {show(value)}")
 
 
 def _check_range(
@@ -127,12 +128,20 @@ def number(
         if default is _MISSING:
             raise where.child(key).error("missing (a number is required)")
         return default
+    return as_number(value, where.child(key), minimum=minimum, above=above, maximum=maximum)
+
+
+def as_number(
+    value: Any,
+    where: Where,
+    *,
+    minimum: float | None = None,
+    above: float | None = None,
+    maximum: float | None = None,
+) -> float:
+    """``value`` as a finite float in range (``above``: strict lower bound)."""
     return _check_range(
-        to_number(value, where.child(key)),
-        where.child(key),
-        minimum=minimum,
-        above=above,
-        maximum=maximum,
+        to_number(value, where), where, minimum=minimum, above=above, maximum=maximum
     )
 
 
@@ -144,11 +153,15 @@ def integer(
     value = parent.get(key, _MISSING)
     if value is _MISSING:
         return default
-    w = where.child(key)
+    return as_integer(value, where.child(key), minimum=minimum, maximum=maximum)
+
+
+def as_integer(value: Any, w: Where, *, minimum: int = 0, maximum: int | None = None) -> int:
+    """``value`` as an int in ``[minimum, maximum]`` (a float with an integral value too)."""
     if isinstance(value, float) and value.is_integer():
         value = int(value)
     if isinstance(value, bool) or not isinstance(value, int):
-        raise w.error(f"expected a whole number, got {_show(value)}")
+        raise w.error(f"expected a whole number, got {show(value)}")
     if value < minimum:
         raise w.error(f"expected a whole number >= {minimum}, got {value}")
     if maximum is not None and value > maximum:
@@ -170,8 +183,19 @@ def tuning(
     value = parent.get(key, _MISSING)
     if value is _MISSING:
         return default
-    w = where.child(key)
-    if isinstance(value, list):
+    return as_tuning(value, where.child(key), minimum=minimum, above=above, maximum=maximum)
+
+
+def as_tuning(
+    value: Any,
+    w: Where,
+    *,
+    minimum: float | None = None,
+    above: float | None = None,
+    maximum: float | None = None,
+) -> Tuning:
+    """``value`` as one number (every joint) or a tuple of numbers (one per joint)."""
+    if isinstance(value, (list, tuple)):
         if not value:
             raise w.error("expected a number or a non-empty list of numbers, got []")
         return tuple(
@@ -189,9 +213,13 @@ def vector(
     value = parent.get(key, _MISSING)
     if value is _MISSING:
         return None
-    w = where.child(key)
-    if not isinstance(value, list) or not value:
-        raise w.error(f"expected a non-empty list of numbers, got {_show(value)}")
+    return as_vector(value, where.child(key), bound=bound)
+
+
+def as_vector(value: Any, w: Where, *, bound: float | None = None) -> tuple[float, ...]:
+    """``value`` as a tuple of numbers, each of magnitude <= ``bound``."""
+    if not isinstance(value, (list, tuple)) or not value:
+        raise w.error(f"expected a non-empty list of numbers, got {show(value)}")
     low = None if bound is None else -bound
     return tuple(
         _check_range(to_number(x, w.child(i)), w.child(i), minimum=low, above=None, maximum=bound)
@@ -211,13 +239,17 @@ def text(
     value = parent.get(key, _MISSING)
     if value is _MISSING:
         return default
-    w = where.child(key)
+    return as_text(value, where.child(key), choices=choices)
+
+
+def as_text(value: Any, w: Where, *, choices: tuple[str, ...] | None = None) -> str:
+    """``value`` as a non-empty string (one of ``choices`` if given)."""
     if not isinstance(value, str) or not value.strip():
-        raise w.error(f"expected a non-empty string, got {_show(value)}")
+        raise w.error(f"expected a non-empty string, got {show(value)}")
     if choices is not None and value not in choices:
         close = difflib.get_close_matches(value, choices, n=1, cutoff=0.5)
         hint = f" (did you mean '{close[0]}'?)" if close else ""
-        raise w.error(f"expected one of {', '.join(choices)}, got {_show(value)}{hint}")
+        raise w.error(f"expected one of {', '.join(choices)}, got {show(value)}{hint}")
     return value
 
 
@@ -226,8 +258,13 @@ def flag(parent: dict, key: str, where: Where, default: bool) -> bool:
     value = parent.get(key, _MISSING)
     if value is _MISSING:
         return default
+    return as_flag(value, where.child(key))
+
+
+def as_flag(value: Any, w: Where) -> bool:
+    """``value`` as ``true`` or ``false``."""
     if not isinstance(value, bool):
-        raise where.child(key).error(f"expected true or false, got {_show(value)}")
+        raise w.error(f"expected true or false, got {show(value)}")
     return value
 
 
@@ -236,10 +273,14 @@ def names(parent: dict, key: str, where: Where) -> tuple[str, ...]:
     value = parent.get(key, _MISSING)
     if value is _MISSING:
         return ()
-    w = where.child(key)
+    return as_names(value, where.child(key))
+
+
+def as_names(value: Any, w: Where) -> tuple[str, ...]:
+    """``value`` (a name or a list of names) as a tuple of names."""
     items = [value] if isinstance(value, str) else value
-    if not isinstance(items, list) or not all(isinstance(x, str) and x for x in items):
-        raise w.error(f"expected a name or a list of names, got {_show(value)}")
+    if not isinstance(items, (list, tuple)) or not all(isinstance(x, str) and x for x in items):
+        raise w.error(f"expected a name or a list of names, got {show(value)}")
     return tuple(items)
 
 
@@ -253,9 +294,16 @@ def path(
     return _resolve(value, where.child(key), base, folder)
 
 
+def as_path(value: Any, w: Where, *, folder: bool = False) -> Path:
+    """``value`` (a string or a path) as an existing file (or folder), resolved."""
+    return _resolve(value, w, None, folder)
+
+
 def _resolve(value: Any, w: Where, base: Path | None, folder: bool) -> Path:
+    if isinstance(value, Path):
+        value = str(value)
     if not isinstance(value, str) or not value:
-        raise w.error(f"expected a path (a string), got {_show(value)}")
+        raise w.error(f"expected a path (a string), got {show(value)}")
     resolved = Path(value).expanduser()
     if not resolved.is_absolute() and base is not None:
         resolved = base / resolved
@@ -272,8 +320,16 @@ def paths(parent: dict, key: str, where: Where, base: Path | None) -> tuple[Path
     value = parent.get(key, _MISSING)
     if value is _MISSING:
         return ()
-    items = [value] if isinstance(value, str) else value
-    w = where.child(key)
-    if not isinstance(items, list):
-        raise w.error(f"expected a list of folders, got {_show(value)}")
+    return _folders(value, where.child(key), base)
+
+
+def as_paths(value: Any, w: Where) -> tuple[Path, ...]:
+    """``value`` (a folder or a list of folders) as a tuple of existing folders, resolved."""
+    return _folders(value, w, None)
+
+
+def _folders(value: Any, w: Where, base: Path | None) -> tuple[Path, ...]:
+    items = [value] if isinstance(value, (str, Path)) else value
+    if not isinstance(items, (list, tuple)):
+        raise w.error(f"expected a list of folders, got {show(value)}")
     return tuple(_resolve(item, w.child(i), base, True) for i, item in enumerate(items))

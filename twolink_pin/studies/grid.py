@@ -42,6 +42,7 @@ from typing import Any, Protocol
 
 from ..exceptions import ParameterError
 from ..numbers import NumberSyntaxError, parse_number
+from . import paths
 
 #: Rows above which a sweep needs ``yes=True`` (``--yes``).
 MAX_ROWS: int = 1_000_000
@@ -253,10 +254,10 @@ class Grid:
         """The axes of each controller's rows, the paths checked against ``scenario``."""
         labels = [spec.label for spec in scenario.controllers]
         check_paths(self.paths, scenario)
-        owner = {a.path: controller_of(a.path, scenario) for a in self.axes}
+        owner = {a.path: _owner(a.path, scenario) for a in self.axes}
         seen: dict[str, str] = {}
         for path in self.paths:
-            same = seen.setdefault(canonical_path(path, scenario), path)
+            same = seen.setdefault(paths.canonical(scenario, path), path)
             if same != path:
                 raise ParameterError("--param", path, f"each value once (also given as {same})")
         return {label: [a for a in self.axes if owner[a.path] in (label, None)] for label in labels}
@@ -297,56 +298,23 @@ class Grid:
         return tuple(rows)
 
 
-def controller_of(path: str, scenario: ScenarioLike) -> str | None:
-    """The label of the controller ``path`` addresses, or ``None`` if it addresses none.
-
-    ``controllers.<name>.<field>``: ``name`` is a label (labels may hold dots), or
-    a kind that exactly one controller of the scenario has; ``controllers[<i>].<field>``:
-    the ``i``-th controller.
+def _owner(path: str, scenario: ScenarioLike) -> str | None:
+    """The label of the controller ``path`` addresses (:mod:`~twolink_pin.studies.paths`),
+    or ``None`` if it addresses none.
 
     Raises:
         ParameterError: a controller path that matches no controller of the
             scenario (its labels and kinds are listed).
     """
     specs = scenario.controllers
-    if path.startswith("controllers["):
-        index, _, _ = path[len("controllers[") :].partition("]")
-        if index.isdigit() and int(index) < len(specs):
-            return specs[int(index)].label
-    elif path.startswith("controllers."):
-        rest = path[len("controllers.") :]
-        labels = [s.label for s in specs if rest.startswith(s.label + ".")]
-        if labels:
-            return max(labels, key=len)
-        kind = rest.partition(".")[0]
-        same_kind = [s for s in specs if s.kind == kind]
-        if len(same_kind) == 1:
-            return same_kind[0].label
-    else:
-        return None
-    known = ", ".join([repr(s.label) for s in specs] + sorted({repr(s.kind) for s in specs}))
-    raise ParameterError(
-        "--param", path, f"controllers.<label or unique kind>.<field> with one of {known}"
-    )
-
-
-def canonical_path(path: str, scenario: ScenarioLike) -> str:
-    """``path`` with its controller named by label (``controllers.<label>.<field>``).
-
-    A row runs a scenario restricted to its one controller, where index and
-    kind forms may no longer point to the same one; the label form does.
-    """
-    label = controller_of(path, scenario)
-    if label is None:
-        return path
-    rest = path[len("controllers.") :]
-    if path.startswith("controllers["):
-        field = path.partition("].")[2]
-    elif rest.startswith(label + "."):
-        field = rest[len(label) + 1 :]
-    else:  # by kind (no dots in a kind)
-        field = rest.partition(".")[2]
-    return f"controllers.{label}.{field}"
+    try:
+        index = paths.controller_index(path, specs)
+    except paths.PathError:
+        known = ", ".join([repr(s.label) for s in specs] + sorted({repr(s.kind) for s in specs}))
+        raise ParameterError(
+            "--param", path, f"controllers.<label or unique kind>.<field> with one of {known}"
+        ) from None
+    return None if index is None else specs[index].label
 
 
 def check_paths(paths: Iterable[str], scenario: ScenarioLike) -> None:

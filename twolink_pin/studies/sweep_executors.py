@@ -1,0 +1,203 @@
+"""Where a sweep's chunks run: this process, a local pool, or a Dask cluster.
+
+Rows go in *chunks* of :data:`CHUNK_ROWS` consecutive rows of one controller
+(:func:`chunk_rows`; a chunk never depends on the number of jobs, so 1 job,
+2 jobs and a Dask cluster compute the same chunks and the same numbers):
+
+- in this process (:func:`run_here`);
+- a local :class:`concurrent.futures.ProcessPoolExecutor` (:func:`run_pool`),
+  started through a fork server; its processes ignore SIGINT, which the parent
+  handles: on Ctrl-C it stops handing out chunks, waits for the chunks already
+  running, hands them to ``finished`` and re-raises ``KeyboardInterrupt``;
+- a :class:`dask.distributed.Client` (:func:`connect`, :func:`run_dask`): each
+  chunk is one task (``submit(..., pure=False)``); Dask retries a task whose
+  worker died, and a task that failed for good comes back as failed rows.
+
+Each executor calls ``finished(rows)`` once per chunk, in the order chunks end.
+The progress bar (:func:`progress`) is tqdm's on stderr when it is a terminal.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import os
+import shutil
+import signal
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from ..exceptions import ParameterError, TwoLinkPinError
+from .grid import GridRow
+from .sweep_evaluation import ChunkTask, evaluate_chunk
+from .sweep_results import failed_row
+
+#: Rows per chunk (one task of the pool or of Dask).
+CHUNK_ROWS: int = 32
+#: Seconds allowed to connect to a Dask scheduler given by address.
+CONNECT_TIMEOUT: float = 5.0
+
+#: What an executor hands each finished chunk's rows to.
+Finished = Callable[[list], None]
+
+
+class SchedulerError(TwoLinkPinError, ConnectionError):
+    """The Dask scheduler cannot be reached (or Dask is not installed)."""
+
+
+def chunk_rows(rows: Sequence[GridRow], size: int = CHUNK_ROWS) -> list[tuple[GridRow, ...]]:
+    """Consecutive rows of one controller, ``size`` at most per chunk."""
+    chunks: list[tuple[GridRow, ...]] = []
+    current: list[GridRow] = []
+    for row in rows:
+        if current and (len(current) == size or current[-1].controller != row.controller):
+            chunks.append(tuple(current))
+            current = []
+        current.append(row)
+    if current:
+        chunks.append(tuple(current))
+    return chunks
+
+
+def check_jobs(jobs: int | None) -> int:
+    """The number of local processes (default: the number of cores).
+
+    Raises:
+        ParameterError: not a whole number >= 1.
+    """
+    if jobs is None:
+        return max(1, os.cpu_count() or 1)
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ParameterError("--jobs", jobs, "a whole number >= 1 (local processes)")
+    return jobs
+
+
+def run_here(tasks: Sequence[ChunkTask], finished: Finished) -> None:
+    """Every chunk in this process, in order."""
+    for task in tasks:
+        finished(evaluate_chunk(task))
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _pool_context():
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(
+            ["twolink_pin.studies.sweep_evaluation", "twolink_pin.studies.runner"]
+        )
+        return context
+    return multiprocessing.get_context("spawn")
+
+
+def run_pool(jobs: int, tasks: Sequence[ChunkTask], finished: Finished) -> None:
+    """Every chunk on ``jobs`` local processes (see the module docstring for Ctrl-C).
+
+    Raises:
+        TwoLinkPinError: a worker process died (the rows finished so far are kept).
+    """
+    pool = cf.ProcessPoolExecutor(jobs, mp_context=_pool_context(), initializer=_ignore_sigint)
+    futures = [pool.submit(evaluate_chunk, task) for task in tasks]
+    handled: set[int] = set()
+    try:
+        for future in cf.as_completed(futures):
+            handled.add(id(future))
+            finished(future.result())
+    except KeyboardInterrupt:
+        for future in futures:
+            future.cancel()
+        for future in futures:  # the chunks already running: wait for them and keep them
+            if id(future) in handled or future.cancelled():
+                continue
+            try:
+                finished(future.result())
+            except cf.CancelledError:
+                pass
+        raise
+    except cf.process.BrokenProcessPool as error:
+        raise TwoLinkPinError(
+            f"a sweep worker process died ({error}); the rows finished so far are kept: "
+            "run again with --resume"
+        ) from None
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def connect(client: Any) -> tuple[bool, Any]:
+    """``(we opened it, client)`` for a client, an address or ``None``.
+
+    Raises:
+        SchedulerError: Dask is not installed, or the address does not answer in
+            :data:`CONNECT_TIMEOUT` seconds.
+    """
+    if client is None or not isinstance(client, str):
+        return False, client
+    try:
+        from distributed import Client
+    except ImportError:
+        raise SchedulerError(
+            f"--scheduler {client}: Dask is not installed (pip install 'twolink-pin[dask]')"
+        ) from None
+    try:
+        return True, Client(client, timeout=CONNECT_TIMEOUT, set_as_default=False)
+    except (OSError, TimeoutError, ValueError, TypeError) as error:
+        reason = " ".join(str(error).split()) or type(error).__name__
+        raise SchedulerError(
+            f"--scheduler {client}: cannot reach the scheduler: {reason}"
+        ) from None
+
+
+def run_dask(client: Any, tasks: Sequence[ChunkTask], finished: Finished, identity: str) -> None:
+    """Every chunk as one Dask task; a task that failed for good gives failed rows."""
+    from distributed import as_completed
+
+    futures = [
+        client.submit(evaluate_chunk, task, pure=False, key=f"twolink-sweep-{identity[:12]}-{k}")
+        for k, task in enumerate(tasks)
+    ]
+    by_key = {f.key: t for f, t in zip(futures, tasks)}
+    try:
+        for future in as_completed(futures, loop=client.loop):
+            try:
+                rows = future.result()
+            except Exception as error:  # noqa: BLE001 - the task failed for good
+                task = by_key[future.key]
+                reason = f"Dask task failed: {type(error).__name__}: {error}"
+                kinds = {s.label: s.kind for s in task.scenario.controllers}
+                rows = [
+                    failed_row(r, kinds[r.controller], task.metric_names, "failed", reason)
+                    for r in task.rows
+                ]
+            finished(rows)
+    except KeyboardInterrupt:
+        client.cancel(futures)
+        raise
+
+
+def progress(total: int, initial: int, enabled: bool | None):
+    """A progress bar on stderr (default: when stderr is a terminal), or one that shows nothing."""
+    if enabled is None:
+        enabled = sys.stderr.isatty()
+    if not enabled:
+        return _NoBar()
+    import tqdm
+
+    tqdm.tqdm.monitor_interval = 0  # no monitor thread (the pool forks from a server anyway)
+    # A terminal that reports no size (a fresh pseudo-terminal says 0 x 0, which
+    # tqdm takes for "no room") gets 80 x 24.
+    size = shutil.get_terminal_size((80, 24))
+    return tqdm.tqdm(
+        total=total, initial=initial, file=sys.stderr, unit="run", desc="sweep",
+        ncols=min(size.columns, 120), nrows=size.lines, smoothing=0.1,
+    )  # fmt: skip
+
+
+class _NoBar:
+    def update(self, n: int) -> None:
+        pass
+
+    def close(self) -> None:
+        pass

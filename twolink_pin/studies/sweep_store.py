@@ -1,0 +1,219 @@
+"""A sweep's output folder: the manifest, the rows appended as chunks finish, resume.
+
+Files: ``sweep.json`` (the manifest: scenario, grid, chunk size, columns and
+the sweep's identity, :func:`sweep_identity`), then ``results.csv``, to which
+each finished chunk is appended in one ``write`` and ``fsync``'d, so an
+interrupted sweep keeps every chunk it finished. At the end ``results.csv`` is
+rewritten sorted by row id (atomically), and ``summary.json`` written. On
+resume the rows already there are read back (:func:`parse_row`); a chunk found
+incomplete (a write cut by a crash) is dropped and run again.
+
+The rows of a sweep are held in memory until the end: :func:`check_sweep_rows`
+refuses a table estimated above :data:`MAX_SWEEP_BYTES` before any row is made.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from ..exceptions import OutputPathError, ParameterError
+from ..limits import format_bytes
+from .grid import Grid, GridRow
+from .sweep_results import SweepResult, SweepRow
+
+#: Files of a sweep's output folder.
+RESULTS_CSV, MANIFEST, SUMMARY = "results.csv", "sweep.json", "summary.json"
+#: Version of the manifest format.
+FORMAT = 1
+#: Bytes of one sweep row in memory, ``a + b m`` for ``m`` metric columns: its grid
+#: row, its typed row and its share of the final ``results.csv`` text. Measured with
+#: ``tracemalloc`` on the rows alone: 2.0 kB (17 columns, 1 joint), 3.2 kB (30, 2
+#: joints), 8.9 kB (95, 7 joints), i.e. 540 + 88 m; rounded up for the CSV text.
+SWEEP_ROW_BYTES: tuple[int, int] = (800, 110)
+#: Largest table of sweep rows held in memory [bytes].
+MAX_SWEEP_BYTES: int = 8 * 10**9
+#: Statuses a row of ``results.csv`` may have.
+STATUSES: tuple[str, ...] = ("ok", "diverged", "invalid", "failed")
+
+
+def check_sweep_rows(rows: int, metrics: int, *, name: str = "--param") -> int:
+    """Refuse a sweep whose table of rows would need more than :data:`MAX_SWEEP_BYTES`.
+
+    Every row of a sweep is held in memory (:data:`SWEEP_ROW_BYTES` each, ``metrics``
+    metric columns). Returns the estimate [bytes].
+
+    Raises:
+        ParameterError: named ``name``, with the most rows that fit.
+    """
+    a, b = SWEEP_ROW_BYTES
+    per_row = a + b * int(metrics)
+    need = int(rows) * per_row
+    if need <= MAX_SWEEP_BYTES:
+        return need
+    raise ParameterError(
+        name,
+        f"{rows} rows",
+        f"at most {format_bytes(MAX_SWEEP_BYTES)} of rows in memory: {rows} rows of "
+        f"{metrics} metric columns need ~{format_bytes(need)}; at most "
+        f"{MAX_SWEEP_BYTES // per_row} rows (a coarser grid, or several sweeps)",
+    )
+
+
+def sweep_identity(scenario: Any, grid: Grid, chunk: int, columns: Sequence[str]) -> str:
+    """SHA-256 of what fixes a sweep's rows: the scenario, the grid, the chunking, the columns."""
+    doc = {
+        "format": FORMAT,
+        "scenario": scenario.to_dict(),
+        "grid": grid.to_dict(),
+        "chunk_rows": chunk,
+        "columns": list(columns),
+    }
+    text = json.dumps(doc, sort_keys=True, default=str, allow_nan=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+class Store:
+    """``sweep.json`` and ``results.csv`` of one output folder."""
+
+    def __init__(self, folder: Path, identity: str, template: SweepResult, chunk: int) -> None:
+        self.folder = folder
+        self.identity = identity
+        self.template = template
+        self.chunk = chunk
+        self.results = folder / RESULTS_CSV
+        self.manifest = folder / MANIFEST
+
+    def open(
+        self,
+        scenario: Any,
+        grid: Grid,
+        *,
+        resume: bool,
+        force: bool,
+        kinds: Mapping[str, str],
+        rows: Sequence[GridRow],
+        chunks: Sequence[tuple[GridRow, ...]],
+    ) -> dict[int, SweepRow]:
+        """Check the folder, and return the rows already done (``resume``).
+
+        Raises:
+            OutputPathError: the folder holds another sweep's files (without
+                ``force``), or this sweep's files without ``resume``.
+        """
+        from ..outputs import prepare_output_dir, write_outputs
+
+        prepare_output_dir(self.folder)
+        held = self.manifest.exists() or self.results.exists()
+        same = held and self._same_sweep()
+        if held and not force:
+            if not same:
+                raise OutputPathError(
+                    self.folder,
+                    "--out holds another sweep's results (its scenario or grid differ): "
+                    "use another folder, or --force to replace them",
+                )
+            if not resume:
+                raise OutputPathError(
+                    self.folder,
+                    "--out holds this sweep's results: --resume to finish it, or --force to "
+                    "start again",
+                )
+        if held and same and resume and not force:
+            return self._read_done(kinds, rows, chunks)
+        doc = {
+            "format": FORMAT,
+            "identity": self.identity,
+            "source": str(scenario.source) if scenario.source else None,
+            "rows": len(rows),
+            "chunk_rows": self.chunk,
+            "grid": grid.to_dict(),
+            "columns": list(self.template.columns),
+            "scenario": scenario.to_dict(),
+        }
+        manifest = json.dumps(doc, indent=2, default=str).encode() + b"\n"
+        header = self.template.csv_header().encode()
+        write_outputs({self.manifest: manifest, self.results: header})
+        return {}
+
+    def _same_sweep(self) -> bool:
+        try:
+            doc = json.loads(self.manifest.read_text())
+        except (OSError, ValueError):
+            return False
+        return isinstance(doc, dict) and doc.get("identity") == self.identity
+
+    def _read_done(self, kinds, rows: Sequence[GridRow], chunks) -> dict[int, SweepRow]:
+        """Complete chunks already in ``results.csv``; the file is rewritten without the rest."""
+        import csv
+
+        from ..outputs import write_outputs
+
+        try:
+            text = self.results.read_text()
+        except FileNotFoundError:
+            text = ""
+        lines = text.splitlines(keepends=True)
+        header = self.template.csv_header()
+        columns = self.template.columns
+        found: dict[int, SweepRow] = {}
+        if lines and lines[0] == header:
+            for cells in csv.reader(line for line in lines[1:] if line.endswith("\n")):
+                row = parse_row(cells, columns, rows, kinds, self.template.metric_names)
+                if row is not None and row.id not in found:
+                    found[row.id] = row
+        done = {}
+        for chunk in chunks:
+            if all(r.id in found for r in chunk):
+                done.update((r.id, found[r.id]) for r in chunk)
+        kept = [done[r.id] for r in rows if r.id in done]
+        body = header + self.template.csv_lines(kept)
+        if body != text:
+            write_outputs({self.results: body.encode()})
+        return done
+
+    def append(self, rows: Sequence[SweepRow]) -> None:
+        """Append finished rows to ``results.csv`` in one ``write``, then ``fsync``."""
+        data = self.template.csv_lines(rows).encode()
+        fd = os.open(self.results, os.O_WRONLY | os.O_APPEND)
+        try:
+            written = os.write(fd, data)
+            while written < len(data):
+                written += os.write(fd, data[written:])
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+    def finish(self, result: SweepResult) -> None:
+        """``results.csv`` sorted by row and ``summary.json``, written together."""
+        from ..outputs import write_outputs
+        from .sweep_report import summarize
+
+        summary = json.dumps(summarize(result), indent=2, allow_nan=False) + "\n"
+        write_outputs({self.results: result.to_csv().encode(), self.folder / SUMMARY:
+                       summary.encode()})  # fmt: skip
+
+
+def parse_row(cells, columns, rows, kinds, metric_names) -> SweepRow | None:
+    """A row of ``results.csv`` back as a :class:`SweepRow`, or ``None`` if it is not one."""
+    if len(cells) != len(columns):
+        return None
+    record = dict(zip(columns, cells))
+    try:
+        index = int(record["row"])
+        metrics = tuple((m, float(record[m]) if record[m] else math.nan) for m in metric_names)
+    except ValueError:
+        return None
+    if not 0 <= index < len(rows) or rows[index].controller != record["controller"]:
+        return None
+    grid_row = rows[index]
+    status = record["status"]
+    if status not in STATUSES:
+        return None
+    return SweepRow(index, grid_row.controller, kinds[grid_row.controller], grid_row.values,
+                    metrics, status, record["reason"])  # fmt: skip
