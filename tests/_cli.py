@@ -2,11 +2,17 @@
 
 from __future__ import annotations
 
+import io
 import signal
+import time
 import tracemalloc
-from contextlib import contextmanager
+import warnings
+from contextlib import contextmanager, redirect_stderr, redirect_stdout
 
 from twolink_pin.cli import main
+
+#: Warnings that Python's default filters never show a user of the command.
+HIDDEN_WARNINGS = (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning)
 
 
 def run(capsys, *argv):
@@ -14,6 +20,31 @@ def run(capsys, *argv):
     status = main(list(argv))
     out, err = capsys.readouterr()
     return status, out, err
+
+
+def run_as_user(capfd, *argv):
+    """``(exit status, stdout, stderr)`` of ``twolink-pin *argv`` run in-process, the
+    streams as a user's terminal shows them: ``capfd`` also holds what C libraries
+    write to file descriptors 1 and 2 (urdfdom does), and every warning that Python's
+    default filters would print (each time it is raised, not once per place) follows
+    what was written on stderr."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        status = main([str(a) for a in argv])
+    out, err = capfd.readouterr()
+    for w in caught:
+        if not issubclass(w.category, HIDDEN_WARNINGS):
+            err += warnings.formatwarning(w.message, w.category, w.filename, w.lineno, w.line)
+    return status, out, err
+
+
+def run_quietly(*argv) -> tuple[int, str, str]:
+    """``(exit status, stdout, stderr)`` of ``twolink-pin *argv`` run in-process, for
+    fixtures that cannot take ``capsys`` (module or session scope)."""
+    out, err = io.StringIO(), io.StringIO()
+    with redirect_stdout(out), redirect_stderr(err):
+        status = main([str(a) for a in argv])
+    return status, out.getvalue(), err.getvalue()
 
 
 def assert_user_error(status, err, *fragments):
@@ -32,19 +63,32 @@ def deadline(seconds: float):
     """Fail the test (instead of hanging) when the block runs longer than ``seconds``.
 
     SIGALRM on the main thread: a check that should refuse before any work
-    proves it by finishing well inside the bound.
+    proves it by finishing well inside the bound. The timer already running
+    (the run's per-test timeout, ``timeout_method = "signal"``) is kept: it
+    fires first when it is the sooner, and runs on after the block for what
+    was left of it.
     """
+    start = time.monotonic()
+    outer_left = signal.getitimer(signal.ITIMER_REAL)[0]
+    outer_first = 0 < outer_left <= seconds
+    fired = []
 
     def expired(signum, frame):
+        fired.append(signum)
+        if outer_first and callable(previous):
+            previous(signum, frame)  # the per-test timeout came first
         raise TimeoutError(f"still running after {seconds} s")
 
     previous = signal.signal(signal.SIGALRM, expired)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    signal.setitimer(signal.ITIMER_REAL, outer_left if outer_first else seconds)
     try:
         yield
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous)
+        if outer_left > 0 and not (outer_first and fired):
+            left = outer_left - (time.monotonic() - start)
+            signal.setitimer(signal.ITIMER_REAL, max(left, 1e-3))
 
 
 @contextmanager

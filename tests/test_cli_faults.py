@@ -1,7 +1,8 @@
 """The command line under faults (full disk, signals, closed pipes): no lost file, no traceback.
 
-Each case runs the real command (in a subprocess where a signal, a full disk
-or an unwritable stdout is involved) and checks the exit status, that stderr
+Each case runs the real command (in a subprocess where a signal, a full disk,
+an unwritable stdout or the process's exit is involved, in-process through
+:func:`twolink_pin.cli.main` otherwise) and checks the exit status, that stderr
 is one line naming the flag or file, that no traceback is printed, and for
 every output case that the files that existed before are byte for byte and
 mode for mode what they were, with no temporary left.
@@ -20,7 +21,8 @@ import time
 from pathlib import Path
 
 import pytest
-from _cli import assert_user_error, run
+from _cli import assert_user_error, run, run_quietly
+from _signals import STOP_SIGNAL_DEFAULTS
 
 from twolink_pin import outputs
 
@@ -124,8 +126,8 @@ def signal_when_held(proc: subprocess.Popen, marker: Path, signum: int) -> None:
 @pytest.fixture(scope="module")
 def traj_csv(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("traj") / "traj.csv"
-    done = cli("simulate", "--duration", "0.5", "--save", path, cwd=path.parent)
-    assert done.returncode == 0, done.stderr
+    status, _, err = run_quietly("simulate", "--duration", "0.5", "--save", path)
+    assert status == 0, err
     return path
 
 
@@ -234,6 +236,7 @@ def test_signal_in_the_write_phase_restores_everything(tmp_path, signame):
         [*CLI, "simulate", "--duration", "0.5", "--save", "x.npz", "--html", "x.html"],
         cwd=work,
         env=env_with_hold(tmp_path, "fsync"),
+        preexec_fn=STOP_SIGNAL_DEFAULTS,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -292,6 +295,7 @@ def test_ctrl_c_at_any_moment(tmp_path, hold):
         [*CLI, "simulate", "--duration", "0.5", "--html", "x.html"],
         cwd=tmp_path,
         env=env_with_hold(tmp_path, hold),
+        preexec_fn=STOP_SIGNAL_DEFAULTS,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -317,6 +321,7 @@ def test_ctrl_c_while_a_library_swallows_it(tmp_path, traj_csv):
         [*CLI, "replay", str(traj_csv), "--live", "--port", "0"],
         cwd=tmp_path,
         env=env_with_hold(tmp_path, "import:scipy.spatial"),
+        preexec_fn=STOP_SIGNAL_DEFAULTS,
         stdin=subprocess.DEVNULL,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -361,6 +366,7 @@ def test_live_server_logs_junk_websocket_messages_and_goes_on(tmp_path, traj_csv
         [*CLI, "replay", str(traj_csv), "--live", "--port", "0"],
         cwd=tmp_path,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        preexec_fn=STOP_SIGNAL_DEFAULTS,
         stdin=subprocess.DEVNULL,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,

@@ -3,12 +3,13 @@
 - ``reproduce --out DIR`` runs once per module (about 5 s): its files are
   checked for existence, format and mutual consistency (the metrics in
   ``metrics.json`` are recomputed from the CSVs).
-- ``replay ... --html`` runs in-process through :func:`twolink_pin.cli.main`;
-  the animation's length is decoded from the Meshcat commands embedded in the
-  page (msgpack, base64).
-- Bad input and ``replay --live`` run as subprocesses (``python -m
-  twolink_pin.cli``), so that the exit status, the real stderr (tracebacks,
-  warnings) and the listening sockets are those a user sees.
+- ``replay ... --html``, ``reproduce`` and bad input run in-process through
+  :func:`twolink_pin.cli.main`; the animation's length is decoded from the
+  Meshcat commands embedded in the page (msgpack, base64). Bad input is read
+  as a user sees it: file descriptors 1 and 2 captured (C libraries write
+  there) and every warning Python would print appended to stderr.
+- ``replay --live`` runs as a subprocess (``python -m twolink_pin.cli``), so
+  that Ctrl-C, the exit status and the listening sockets are those a user sees.
 """
 
 from __future__ import annotations
@@ -29,6 +30,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from _browser import launch_chromium, listening_sockets, require_chromium
+from _cli import run_as_user, run_quietly
+from _signals import STOP_SIGNAL_DEFAULTS
 
 from twolink_pin.cli import main
 from twolink_pin.cli.paper_outputs import write_paper_outputs
@@ -51,8 +54,7 @@ SECTION5_FILES = {"MPC": "mpc.csv", "LQ": "lq.csv", "CMPC (N = 30, |tau| <= 100)
 CSV_HEADER = "t,q1,q2,v1,v2,tau1,tau2,qref1,qref2,ee_x,ee_y,ee_z"
 #: Duration of the paper's simulated maneuver [s].
 PAPER_DURATION = 10.0
-#: Seconds allowed for a command to finish / a live server to print its URL / to stop.
-COMMAND_TIMEOUT_S = 120.0
+#: Seconds allowed for a live server to print its URL / to stop.
 URL_TIMEOUT_S = 60.0
 STOP_TIMEOUT_S = 10.0
 HTTP_TIMEOUT_S = 5.0
@@ -62,18 +64,6 @@ URL_LINE = re.compile(r"Meshcat replay at (http://127\.0\.0\.1:(\d+)/\S*) \(Ctrl
 
 def _env() -> dict[str, str]:
     return {**os.environ, "PYTHONUNBUFFERED": "1"}
-
-
-def _cli(*args: str | Path, cwd: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [*CLI, *map(str, args)],
-        cwd=cwd,
-        env=_env(),
-        capture_output=True,
-        text=True,
-        timeout=COMMAND_TIMEOUT_S,
-        check=False,
-    )
 
 
 def _listing(folder: Path) -> list[str]:
@@ -115,11 +105,11 @@ def reproduced(tmp_path_factory) -> Path:
     """``twolink-pin reproduce --out DIR``, once; the folder it wrote."""
     root = tmp_path_factory.mktemp("reproduce")
     out = root / "out"  # created by the command
-    result = _cli("reproduce", "--out", out, cwd=root)
-    assert result.returncode == 0, result.stderr
-    assert "Traceback" not in result.stderr
-    assert f"wrote {len(EXPECTED_FILES)} files to" in result.stderr
-    assert "Table 1" in result.stdout and "Table 2" in result.stdout
+    status, stdout, stderr = run_quietly("reproduce", "--out", out)
+    assert status == 0, stderr
+    assert "Traceback" not in stderr
+    assert f"wrote {len(EXPECTED_FILES)} files to" in stderr
+    assert "Table 1" in stdout and "Table 2" in stdout
     return out
 
 
@@ -291,7 +281,7 @@ BAD_INPUT = {
 
 
 @pytest.mark.parametrize("case", list(BAD_INPUT))
-def test_bad_input_is_one_line_status_2_and_no_file(case, reproduced, tmp_path):
+def test_bad_input_is_one_line_status_2_and_no_file(case, reproduced, tmp_path, capfd, monkeypatch):
     work = tmp_path / "work"
     work.mkdir()
     (work / "folder").mkdir()
@@ -299,16 +289,17 @@ def test_bad_input_is_one_line_status_2_and_no_file(case, reproduced, tmp_path):
     expected, build = BAD_INPUT[case]
     args = build(work, reproduced / "mpc.csv")
     before = _listing(work)
+    monkeypatch.chdir(work)
 
-    result = _cli(*args, cwd=work)
+    status, stdout, stderr = run_as_user(capfd, *args)
 
-    assert result.returncode == 2, (result.returncode, result.stderr)
-    assert "Traceback" not in result.stderr
-    lines = result.stderr.splitlines()
-    assert len(lines) == 1, result.stderr
+    assert status == 2, (status, stderr)
+    assert "Traceback" not in stderr
+    lines = stderr.splitlines()
+    assert len(lines) == 1, stderr
     assert lines[0].startswith("twolink-pin"), lines[0]
     assert "error" in lines[0] and expected in lines[0], lines[0]
-    assert result.stdout == ""
+    assert stdout == ""
     # No output file, no temporary file, nothing in the folders, the file untouched.
     assert _listing(work) == before
     assert _listing(work / "folder") == []
@@ -401,6 +392,7 @@ def start_live(tmp_path):
                 [*CLI, "replay", str(trajectory), "--live", "--port", str(port)],
                 cwd=tmp_path,
                 env=_env(),
+                preexec_fn=STOP_SIGNAL_DEFAULTS,
                 stdin=subprocess.DEVNULL,
                 stdout=out,
                 stderr=err,

@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 import pytest
+from _signals import STOP_SIGNAL_DEFAULTS
 
 from twolink_pin import outputs
 from twolink_pin.exceptions import OutputPathError
@@ -308,6 +309,7 @@ def test_signal_during_write_restores_everything(existing, signame):
     proc = subprocess.Popen(
         [sys.executable, "-c", WRITER, str(folder), str(marker)],
         env=env,
+        preexec_fn=STOP_SIGNAL_DEFAULTS,
         stderr=subprocess.PIPE,
         text=True,
     )

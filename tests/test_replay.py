@@ -316,11 +316,15 @@ def test_serve_live_stops_on_keyboard_interrupt(runs, robot):
     backstop, returned = threading.Event(), threading.Event()
 
     def interrupt_when_serving():
-        _wait_for_url(out)
-        time.sleep(0.2)
-        _thread.interrupt_main()
-        if not returned.wait(THREAD_TIMEOUT_S):
-            backstop.set()  # still serving: the interrupt was lost
+        try:
+            _wait_for_url(out)
+            time.sleep(0.2)
+            _thread.interrupt_main()
+            if returned.wait(THREAD_TIMEOUT_S):
+                return
+        except AssertionError:
+            pass
+        backstop.set()  # still serving: no URL was printed, or the interrupt was lost
 
     trigger = threading.Thread(target=interrupt_when_serving)
     with ctrl_c_raises():
