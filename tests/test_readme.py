@@ -36,8 +36,11 @@ def test_readme_opens_with_the_two_commands():
 
 
 def test_ci_runs_the_readme_test_command():
+    """``.ci/run`` holds the README's command and runs both of its halves (install, suite)."""
     tests = readme_commands()[1]
-    assert tests in (ROOT / ".ci" / "run").read_text()
+    script = (ROOT / ".ci" / "run").read_text()
+    assert f"README_TESTS='{tests}'" in script
+    assert 'eval "$README_INSTALL"' in script and 'eval "$README_SUITE"' in script
 
 
 def test_readme_results_table_is_what_reproduce_computes():
