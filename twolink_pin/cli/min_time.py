@@ -11,7 +11,7 @@ import numpy as np
 from ..models import robots
 from ..studies.min_time import DEFAULT_NODES, DEFAULT_SUBSTEPS, MinimumTimeResult, minimum_time
 from ._args import UsageError, number, positive
-from .simulate import default_q0, default_qref, load_robot, robot_spec_of
+from .robot_args import load_robot, robot_section
 
 #: Exit status when IPOPT stops without converging (the time is then no bound).
 EXIT_NOT_CONVERGED = 1
@@ -88,17 +88,12 @@ def run_min_time(args) -> int:
             f"--robot/--urdf: min-time needs joints whose configuration is a vector; "
             f"'{robot.name}' has continuous joints (nq = {robot.nq}, nv = {robot.nv})"
         )
-    spec = robot_spec_of(args)
-    if args.q0 is not None:
-        q0 = robot.configuration(args.q0, "q0")
-    else:
-        q0 = robots.default_q0(spec, robot) if spec is not None else default_q0(robot)
+    from ..studies.runner import default_step
+
+    q0 = None if args.q0 is None else robot.configuration(args.q0, "q0")
+    q0, q_ref = default_step(robot_section(args), robot, q0)
     if args.qref is not None:
         q_ref = robot.configuration(args.qref, "q_ref")
-    else:
-        q_ref = (
-            robots.default_qref(spec, robot, q0) if spec is not None else default_qref(robot, q0)
-        )
     tau_max = torque_limits(args, robot)
     result = minimum_time(robot, q0, q_ref, tau_max, nodes=args.nodes, substeps=args.substeps)
     if args.format == "json":

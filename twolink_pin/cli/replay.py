@@ -51,10 +51,9 @@ def add_replay(sub) -> None:
 
 def load_replay_robot(args) -> RobotModel:
     """The robot the trajectories are drawn with, loaded as ``simulate`` loads it."""
-    from .simulate import load_robot
+    from .robot_args import load_robot
 
-    args.gravity = 9.81  # kinematics only: gravity plays no part in a replay
-    return load_robot(args)
+    return load_robot(args, gravity=9.81)  # kinematics only: gravity plays no part in a replay
 
 
 def run_replay(args) -> int:

@@ -1,12 +1,13 @@
-"""``simulate``'s flags as a scenario: one code path for the command line and scenario files.
+"""``simulate``'s flags as a scenario, and the one table from scenario keys to flags.
 
 :func:`add_plant_arguments` and :func:`add_reference_arguments` add the flags of
 a plant that differs from the model and of moving references;
 :func:`scenario_from_args` turns all of ``simulate``'s flags into the same
-:class:`~twolink_pin.studies.scenario.Scenario` a TOML file would give, so that
-the run goes through :func:`twolink_pin.studies.runner.run_scenario`. Errors
-on a key of the scenario are reported with the flag the user typed
-(``controllers[0].R`` -> ``--R``).
+:class:`~twolink_pin.studies.scenario.Scenario` a TOML file would give (the
+file's tables, read by the file's reader), so that the run goes through
+:func:`twolink_pin.studies.runner.prepare` like every study. Messages about a
+scenario key name the flag the user typed (:func:`flag_of`: ``KEY_FLAGS`` and the
+controller kind's declared flags, ``controllers[0].R`` -> ``--R``).
 """
 
 from __future__ import annotations
@@ -14,12 +15,20 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from ..exceptions import ScenarioError
+from twolink_pin.controllers.exceptions import InvalidParameterError
+
+from ..exceptions import ParameterError, ScenarioError
+from ..studies.controller_spec import ControllerSpec
 from ..studies.scenario import REFERENCE_KINDS, Scenario, scenario_from_dict
 from ._args import UsageError, number, positive
+from .controller_args import CONTROLLER_KEY, controller_flags
 
-#: Scenario keys as ``simulate``'s flags (for error messages).
+#: Scenario keys as ``simulate``'s flags (the controller's keys: its kind's declared flags).
 KEY_FLAGS: dict[str, str] = {
+    "robot.name": "--robot",
+    "robot.urdf": "--urdf",
+    "robot.package_dirs": "--package-dir",
+    "robot.lock": "--lock",
     "robot.gravity": "--gravity",
     "robot.ee_frame": "--ee-frame",
     "plant.urdf": "--plant-urdf",
@@ -30,11 +39,11 @@ KEY_FLAGS: dict[str, str] = {
     "plant.noise.q_std": "--noise-q-std",
     "plant.noise.v_std": "--noise-v-std",
     "plant.noise.seed": "--seed",
-    "plant.noise.rate": "--noise-rate",
     "plant.torque_limit": "--saturate",
     "reference.kind": "--reference",
     "reference.q0": "--q0",
     "reference.target": "--qref",
+    "reference.feedforward": "--no-feedforward",
     "reference.velocity": "--ref-velocity",
     "reference.amplitude": "--ref-amplitude",
     "reference.frequency": "--ref-frequency",
@@ -43,14 +52,9 @@ KEY_FLAGS: dict[str, str] = {
     "simulation.control_rate": "--control-rate",
     "simulation.settling_band": "--settling-band",
     "simulation.output_dt": "--output-step",
+    CONTROLLER_KEY: "--controller",
 }
-#: Controller keys as flags (``controllers[0].w0`` -> ``--w0``).
-CONTROLLER_FLAGS: dict[str, str] = {
-    "w0": "--w0", "zeta": "--zeta", "h": "--h", "rho": "--rho", "R": "--R", "kp": "--kp",
-    "kd": "--kd", "horizon": "--horizon", "dt": "--mpc-dt", "tau_max": "--tau-max",
-    "q_weight": "--q-weight", "v_weight": "--v-weight", "a_weight": "--a-weight",
-    "solver": "--solver",
-}  # fmt: skip
+_CONTROLLER_KEY = re.compile(re.escape(CONTROLLER_KEY) + r"\.(\w+)(\[\d+\])?")
 
 
 def add_plant_arguments(parser) -> None:
@@ -109,13 +113,11 @@ def _put(table: dict, key: str, value) -> None:
         table[key] = value
 
 
-def scenario_dict(args, controller: dict) -> dict:
-    """The scenario tables of ``simulate``'s flags (``controller``: one controllers entry)."""
+def scenario_dict(args, controller: ControllerSpec) -> dict:
+    """The scenario tables of ``simulate``'s flags, with ``controller`` as the one entry."""
     robot: dict = {"gravity": args.gravity}
-    if getattr(args, "robot", None) is not None:
-        robot["name"] = args.robot
-    if getattr(args, "urdf", None) is not None:
-        robot["urdf"] = str(args.urdf)
+    _put(robot, "name", args.robot)
+    _put(robot, "urdf", str(args.urdf) if args.urdf is not None else None)
     _put(robot, "package_dirs", [str(p) for p in args.package_dir] if args.package_dir else None)
     _put(robot, "lock", list(args.lock) if args.lock else None)
     _put(robot, "ee_frame", args.ee_frame)
@@ -132,7 +134,7 @@ def scenario_dict(args, controller: dict) -> dict:
     _put(noise, "v_std", args.noise_v_std)
     _put(noise, "seed", args.seed)
     _put(plant, "noise", noise or None)
-    if getattr(args, "saturate", False):
+    if args.saturate:
         plant["torque_limit"] = "urdf"
     reference: dict = {"kind": args.reference, "feedforward": not args.no_feedforward}
     _put(reference, "q0", list(args.q0) if args.q0 is not None else None)
@@ -141,39 +143,62 @@ def scenario_dict(args, controller: dict) -> dict:
     _put(reference, "amplitude", _value(args.ref_amplitude))
     _put(reference, "frequency", args.ref_frequency)
     _put(reference, "duration", args.ref_duration)
-    simulation: dict = {"duration": args.duration, "settling_band": args.settling_band}
+    simulation: dict = {"duration": args.duration}
+    _put(simulation, "settling_band", args.settling_band)
     _put(simulation, "control_rate", args.control_rate)
-    _put(simulation, "output_dt", getattr(args, "output_step", None))
+    _put(simulation, "output_dt", args.output_step)
+    entry = controller.to_dict()
+    if controller.label:
+        entry["label"] = controller.label
     return {
         "robot": robot,
         "plant": plant,
         "reference": reference,
         "simulation": simulation,
-        "controllers": [controller],
+        "controllers": [entry],
     }
 
 
-def flag_of(key: str) -> str:
-    """The flag of a scenario key (``controllers[0].R`` -> ``--R``), else the key itself."""
-    if key in KEY_FLAGS:
-        return KEY_FLAGS[key]
-    match = re.fullmatch(r"controllers\[\d+\]\.(\w+)(\[\d+\])?", key)
-    if match and match.group(1) in CONTROLLER_FLAGS:
-        return CONTROLLER_FLAGS[match.group(1)]
-    head = re.sub(r"\[\d+\]$", "", key)
-    return KEY_FLAGS.get(head, key)
+def flag_of(key: str, kind: str) -> str | None:
+    """The flag of a scenario key (``controllers[0].R`` -> ``--R``, ``reference.q0[1]`` ->
+    ``--q0``), or ``None`` for a key that no flag sets; ``kind``: the controller's."""
+    match = _CONTROLLER_KEY.fullmatch(key)
+    if match:
+        return controller_flags(kind).get(match.group(1))
+    return KEY_FLAGS.get(key) or KEY_FLAGS.get(re.sub(r"\[\d+\]$", "", key))
 
 
-def as_usage_error(error: ScenarioError) -> UsageError:
-    """A scenario error, reworded with the flag the user typed."""
-    flag = flag_of(error.key) if error.key else ""
-    where = f"{flag}: " if flag else ""
-    return UsageError(f"{where}{error.reason}")
+def flag_names(kind: str):
+    """The names of ``simulate``'s messages: each scenario key as its flag (else the key)."""
+
+    def name(key: str) -> str:
+        return flag_of(key, kind) or key
+
+    return name
 
 
-def scenario_from_args(args, controller: dict) -> Scenario:
+def as_usage_error(error: ScenarioError, kind: str) -> UsageError:
+    """A scenario error, worded with the flag the user typed.
+
+    A refusal of a parameter (its ``__cause__``: name, value, expected) reads
+    ``--w0 = 0.0 is invalid: expected ...``; several parameters of the controller
+    (``zeta, w0``) are named by their flags; any other reads ``--flag: reason``.
+    """
+    cause = error.__cause__
+    flag = flag_of(error.key, kind) if error.key else None
+    if isinstance(cause, InvalidParameterError):
+        if error.key == CONTROLLER_KEY:
+            names = [part.strip() for part in str(cause.name).split(",")]
+            parts = [flag_of(f"{CONTROLLER_KEY}.{part}", kind) for part in names]
+            flag = ", ".join(p for p in parts if p) if all(parts) else None
+        if flag is not None:
+            return UsageError(str(ParameterError(flag, cause.value, cause.expected)))
+    return UsageError(f"{flag}: {error.reason}" if flag else error.reason)
+
+
+def scenario_from_args(args, controller: ControllerSpec) -> Scenario:
     """``simulate``'s flags as a validated scenario (errors name the flags)."""
     try:
         return scenario_from_dict(scenario_dict(args, controller))
     except ScenarioError as error:
-        raise as_usage_error(error) from None
+        raise as_usage_error(error, args.controller) from None

@@ -29,10 +29,10 @@ import numpy as np
 
 from ..simulation.metrics import StepMetrics
 from ..simulation.trajectory import Trajectory
-from .controller_specs import ControllerSpec
+from .controller_spec import ControllerSpec
 
 if TYPE_CHECKING:
-    from .runner import Prepared
+    from .prepared import Prepared
     from .scenario import Scenario
 
 #: Metric rows of the table: (key, label, unit, format).
@@ -200,8 +200,9 @@ class Comparison:
                 lines.append(row)
         return "\n".join(lines)
 
-    def describe(self) -> str:
-        """Two header lines: robot, plant and reference."""
+    def plant_notes(self) -> list[str]:
+        """How the plant differs from the model (``["payload 0.5 kg", "torque clipped"]``),
+        empty when it is the model."""
         s, p = self.scenario, self.prepared
         plant = []
         if s.plant.urdf is not None:
@@ -218,13 +219,22 @@ class Comparison:
             plant.append(f"noise q {s.plant.noise.q_std:g} v {s.plant.noise.v_std:g}")
         if p.torque_limits is not None:
             plant.append("torque clipped")
+        return plant
+
+    def reference_note(self) -> str:
+        """The reference's kind, ``"(no feed-forward)"`` appended when it is ignored."""
+        reference = self.scenario.reference
+        return reference.kind + ("" if reference.feedforward else " (no feed-forward)")
+
+    def describe(self) -> str:
+        """Two header lines: robot, plant and reference."""
+        s, p = self.scenario, self.prepared
         rate = s.simulation.control_rate
         return "\n".join(
             [
                 f"{s.name}: robot {p.model.name}, {p.model.nv} joints, gravity "
-                f"{p.model.gravity:g} m/s^2; plant: {', '.join(plant) or 'the model'}",
-                f"reference {s.reference.kind}"
-                f"{'' if s.reference.feedforward else ' (no feed-forward)'}, "
+                f"{p.model.gravity:g} m/s^2; plant: {', '.join(self.plant_notes()) or 'the model'}",
+                f"reference {self.reference_note()}, "
                 f"{s.simulation.duration:g} s, control "
                 f"{'continuous' if not rate else f'{rate:g} Hz (ZOH)'}, "
                 f"settling band {s.simulation.settling_band:g} rad",

@@ -23,8 +23,7 @@ Steps (:func:`prepare`, then :func:`run_prepared`):
 from __future__ import annotations
 
 import functools
-import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -42,52 +41,13 @@ from ..simulation.metrics import step_metrics
 from ..simulation.plant import Friction, MeasurementNoise, Plant
 from ..simulation.simulator import SimulationOptions, simulate
 from .comparison import Comparison, Run
-from .controller_specs import ControllerSpec
+from .controller_spec import ControllerSpec
+from .prepared import Names, Prepared, key_names
+from .run_costs import check_run_costs
+from .run_costs import reason as _reason
 from .scenario import RobotSection, Scenario
 
 Vector = NDArray[np.float64]
-
-
-@dataclass(frozen=True, eq=False)
-class Prepared:
-    """A scenario made concrete: models, plant, reference, initial state and options.
-
-    Attributes:
-        scenario: what it was made from.
-        model: the controller's model.
-        plant: what is integrated.
-        reference: what the controllers track, with its feed-forward terms
-            (:meth:`reference_for` removes them for a controller that asks).
-        q0: initial configuration [rad] (``model.nq`` values).
-        options: the simulator's options (duration, rate, limits, tolerances).
-        torque_limits: the applied-torque limits [N m], or ``None``.
-        metric_limits: limits for the metrics' ``peak_torque_fraction``
-            (the clipping limits, else the URDF's effort limits).
-    """
-
-    scenario: Scenario
-    model: RobotModel
-    plant: Plant
-    reference: Reference
-    q0: Vector
-    options: SimulationOptions
-    torque_limits: Vector | None
-    metric_limits: Vector | None
-
-    @property
-    def moving_reference(self) -> bool:
-        return self.scenario.reference.kind != "step"
-
-    def reference_for(self, spec: ControllerSpec) -> Reference:
-        """The reference as ``spec`` sees it: without feed-forward when it (or the file) says so."""
-        feedforward = spec.feedforward
-        if feedforward is None:
-            feedforward = self.scenario.reference.feedforward
-        if feedforward:
-            return self.reference
-        from twolink_pin.controllers import WithoutFeedforward
-
-        return WithoutFeedforward(self.reference)
 
 
 # ------------------------------------------------------------------ models
@@ -206,15 +166,7 @@ def _joint_values(scenario: Scenario, robot: RobotModel, key: str, values) -> Ve
     try:
         return robot.configuration(list(values), f"reference.{key}")
     except ParameterError as error:
-        raise ScenarioError(scenario.name, f"reference.{key}", _reason(error)) from None
-
-
-def _reason(error: Exception) -> str:
-    expected = getattr(error, "expected", None)
-    value = getattr(error, "value", None)
-    if expected is not None:
-        return f"expected {expected}, got {value}"
-    return str(error)
+        raise ScenarioError(scenario.name, f"reference.{key}", _reason(error)) from error
 
 
 def _per_joint(scenario: Scenario, key: str, value, nv: int) -> Vector:
@@ -252,58 +204,59 @@ def _reference(scenario: Scenario, model: RobotModel, q0: Vector, target: Vector
     return reference
 
 
-def _torque_limits(scenario: Scenario, plant: Plant) -> Vector | None:
+def _torque_limits(scenario: Scenario, plant: Plant, names: Names) -> Vector | None:
     value = scenario.plant.torque_limit
     if value is None:
         return None
     if value == "urdf":
         limits = plant.model.torque_limits
         if limits is None:
+            key = "plant.torque_limit"
             raise ScenarioError(
                 scenario.name,
-                "plant.torque_limit",
-                f'"urdf", but {plant.model.name} ({plant.model.urdf_path}) has no effort '
-                "limit (all zero or missing); give a number [N m] or drop the key",
+                key,
+                f"robot '{plant.model.name}' "
+                f"({plant.model.urdf_path}) has no effort limit in its URDF (all zero or "
+                f"missing, which means 'no limit'); give a number [N m] or drop {names(key)}",
             )
         return limits
     return _per_joint(scenario, "plant.torque_limit", value, plant.nv)
 
 
-def prepare(scenario: Scenario, model: RobotModel | None = None) -> Prepared:
-    """Load the models and build plant, reference, ``q0`` and options of ``scenario``.
+def prepare(
+    scenario: Scenario,
+    model: RobotModel | None = None,
+    *,
+    names: Names = key_names,
+    file_suffix: str | None = None,
+) -> Prepared:
+    """Load the models, build plant, reference, ``q0`` and options, and bound the run's costs.
 
     Args:
         scenario: the study.
         model: the controller's model when the caller has already loaded the robot that
-            ``[robot]`` describes (``simulate`` does, for its flag checks): not loaded twice.
+            ``[robot]`` describes: not loaded twice.
+        names: how the scenario's keys are named in messages (a file's keys by default;
+            ``simulate`` gives its flags).
+        file_suffix: the file (``.csv``, ``.npz``) the caller will make of a trajectory in
+            memory, counted in the run's memory (:mod:`~twolink_pin.studies.run_costs`).
 
     Raises:
-        ScenarioError: joint counts or names that do not fit the robot.
-        UrdfError: a URDF that does not load.
+        ScenarioError: at the key to change (joint counts or names that do not fit the
+            robot, a URDF that does not load, a run above the limits); a parameter error
+            of the models or the simulator is its ``__cause__``.
     """
     try:
         model = load_model(scenario.robot) if model is None else model
     except ParameterError as error:  # a registry name, end-effector frame... of [robot]
-        raise ScenarioError(scenario.name, _key_of(error.name, "robot"), _reason(error)) from None
+        key = _key_of(error.name, "robot")
+        raise ScenarioError(scenario.name, key, _reason(error)) from error
     except UrdfError as error:
-        raise ScenarioError(scenario.name, "robot", str(error)) from None
+        raise ScenarioError(scenario.name, "robot", str(error)) from error
     plant = _plant(scenario, model)
-    spec = registry_spec(scenario.robot)
-    section = scenario.reference
-    if section.q0 is not None:
-        q0 = _joint_values(scenario, model, "q0", section.q0)
-    elif spec is not None:
-        q0 = robots.default_q0(spec, model)
-    else:
-        q0 = model.neutral()
-    if section.target is not None:
-        target = _joint_values(scenario, model, "target", section.target)
-    elif spec is not None:
-        target = robots.default_qref(spec, model, q0)
-    else:
-        target = model.integrate(q0, np.full(model.nv, 0.5))
-    limits = _torque_limits(scenario, plant)
-    _check_tuning_sizes(scenario, model)
+    q0, target = _step(scenario, model)
+    limits = _torque_limits(scenario, plant, names)
+    check_run_costs(scenario, model, names, file_suffix)
     sim = scenario.simulation
     try:
         options = SimulationOptions(
@@ -313,9 +266,8 @@ def prepare(scenario: Scenario, model: RobotModel | None = None) -> Prepared:
             torque_limits=limits,
             integrator=IntegratorSettings(rtol=sim.rtol, atol=sim.atol),
         )
-    except ParameterError as error:  # sample count, control periods
-        raise ScenarioError(scenario.name, _key_of(error.name), _reason(error)) from None
-    _check_run_costs(scenario, model, options)
+    except ParameterError as error:  # the simulator's own checks
+        raise ScenarioError(scenario.name, _key_of(error.name), _reason(error)) from error
     return Prepared(
         scenario=scenario,
         model=model,
@@ -325,21 +277,37 @@ def prepare(scenario: Scenario, model: RobotModel | None = None) -> Prepared:
         options=options,
         torque_limits=limits,
         metric_limits=limits if limits is not None else plant.model.torque_limits,
+        names=names,
     )
 
 
-def _check_tuning_sizes(scenario: Scenario, model: RobotModel) -> None:
-    """Every per-joint tuning has 1 value (every joint) or one per joint of the model."""
-    for i, spec in enumerate(scenario.controllers):
-        for key in spec.numeric_keys():
-            value = getattr(spec, key)
-            if isinstance(value, tuple) and len(value) not in (1, model.nv):
-                raise ScenarioError(
-                    scenario.name,
-                    f"controllers[{i}].{key}",
-                    f"expected 1 value (every joint) or {model.nv}, one per joint "
-                    f"({', '.join(model.joint_names)}), got {len(value)}",
-                )
+def _step(scenario: Scenario, model: RobotModel) -> tuple[Vector, Vector]:
+    """``q0`` and the target of ``[reference]``, else the robot's documented step."""
+    section = scenario.reference
+    q0 = None if section.q0 is None else _joint_values(scenario, model, "q0", section.q0)
+    q0, target = default_step(scenario.robot, model, q0)
+    if section.target is not None:
+        target = _joint_values(scenario, model, "target", section.target)
+    return q0, target
+
+
+def default_step(
+    section: RobotSection, model: RobotModel, q0: Vector | None = None
+) -> tuple[Vector, Vector]:
+    """The documented step of a ``[robot]``: ``(q0, target)``.
+
+    A registry robot's (the paper's arm by default) from
+    :func:`~twolink_pin.models.robots.default_q0` and
+    :func:`~twolink_pin.models.robots.default_qref`; a URDF outside the registry
+    starts at its neutral configuration and steps by +0.5 rad on every joint.
+    ``q0``: the start when the caller has one (the target is then the step from it).
+    """
+    spec = registry_spec(section)
+    if q0 is None:
+        q0 = robots.default_q0(spec, model) if spec is not None else model.neutral()
+    if spec is not None:
+        return q0, robots.default_qref(spec, model, q0)
+    return q0, model.integrate(q0, np.full(model.nv, 0.5))
 
 
 #: Scenario keys of the names that the models and the simulator give their parameters.
@@ -358,78 +326,6 @@ _KEYS: dict[str, str] = {
 def _key_of(name: object, default: str = "") -> str:
     """The scenario key of a parameter name of the models or the simulator."""
     return _KEYS.get(str(name), default or str(name))
-
-
-def _check_run_costs(scenario: Scenario, model: RobotModel, options: SimulationOptions) -> None:
-    """Refuse, before anything is built, runs whose time the limits bound.
-
-    - measurement noise: at most :data:`~twolink_pin.limits.MAX_CONTROL_PERIODS`
-      draws (``duration x rate``);
-    - a constrained MPC: its control periods (at ``1/dt`` when the scenario has
-      no control rate), its QP size and its expected time
-      (:func:`~twolink_pin.limits.check_qp_size`, :func:`~twolink_pin.limits.check_qp_time`);
-    - an analytic law evaluated continuously: the integrator steps its fastest
-      closed-loop pole asks for (:func:`~twolink_pin.limits.check_integration_steps`),
-      and those of a sine reference (:func:`~twolink_pin.limits.check_reference_steps`).
-    """
-    from ..limits import (
-        MAX_CONTROL_PERIODS,
-        check_integration_steps,
-        check_qp_size,
-        check_qp_time,
-        check_reference_steps,
-        fastest_pole,
-    )
-    from .controller_specs import CMPCSpec
-
-    duration = options.duration
-    noise = scenario.plant.noise
-    if noise.active and duration * noise.rate > MAX_CONTROL_PERIODS:
-        raise ScenarioError(
-            scenario.name,
-            "plant.noise.rate",
-            f"expected at most {MAX_CONTROL_PERIODS / duration:.3g} Hz for a {duration:g}-s run "
-            f"(at most {MAX_CONTROL_PERIODS:.0e} noise draws), got {noise.rate:g}",
-        )
-    reference = scenario.reference
-    if reference.kind == "sine" and options.control_rate is None:
-        try:
-            check_reference_steps(
-                duration, reference.frequency, scenario.simulation.rtol,
-                frequency_name="reference.frequency",
-            )  # fmt: skip
-        except ParameterError as error:
-            raise ScenarioError(scenario.name, "reference.frequency", _reason(error)) from None
-    for i, spec in enumerate(scenario.controllers):
-        where = f"controllers[{i}]"
-        try:
-            if isinstance(spec, CMPCSpec):
-                settings = spec.settings()
-                rate = options.control_rate
-                if rate is None:
-                    periods = duration / settings.dt
-                    if periods > MAX_CONTROL_PERIODS:
-                        raise ScenarioError(
-                            scenario.name,
-                            f"{where}.dt",
-                            f"expected at least {duration / MAX_CONTROL_PERIODS:.3g} s: the "
-                            f"controller runs every dt without simulation.control_rate, and "
-                            f"{duration:g} s / {settings.dt:g} s = {periods:.3g} control periods "
-                            f"(at most {MAX_CONTROL_PERIODS:.0e})",
-                        )
-                    rate = 1.0 / settings.dt
-                periods = max(1, math.ceil(duration * rate - 1e-9))
-                name = f"{where}.horizon"
-                check_qp_size(settings.horizon, model.nv, horizon_name=name)
-                check_qp_time(periods, settings.horizon, model.nv, horizon_name=name)
-            elif options.control_rate is None:
-                k1, k2 = spec.outer_loop().gains(model.nv)
-                check_integration_steps(
-                    duration, fastest_pole(k1, k2), duration_name="simulation.duration",
-                    tuning=f"the gains of {where}",
-                )  # fmt: skip
-        except ParameterError as error:
-            raise ScenarioError(scenario.name, str(error.name), _reason(error)) from None
 
 
 def build_controller(prepared: Prepared, spec: ControllerSpec) -> Controller:
@@ -457,7 +353,7 @@ def run_controller(
     except SimulationDiverged as error:
         return Run(spec, "diverged", str(error), None, None, _report(controller))
     except ParameterError as error:  # a bound of the simulator not checked up front
-        raise ScenarioError(prepared.scenario.name, _key_of(error.name), _reason(error)) from None
+        raise ScenarioError(prepared.scenario.name, _key_of(error.name), _reason(error)) from error
     metrics = step_metrics(
         trajectory, band=prepared.scenario.simulation.settling_band,
         torque_limits=prepared.metric_limits,
