@@ -113,10 +113,9 @@ class Scenario:
                 f"at most {MAX_CONTROLLERS} controllers in one scenario, got "
                 f"{len(specs)} (a sweep varies one controller over many values)"
             )
-        labelled = tuple(_checked_spec(spec, cw.child(i)) for i, spec in enumerate(specs))
+        labelled = tuple(_checked_spec(spec, cw, i) for i, spec in enumerate(specs))
         seen: dict[str, int] = {}
         for i, spec in enumerate(labelled):
-            _check_label(spec.label, cw.child(i).child("label"))
             if spec.label in seen:
                 raise (
                     cw.child(i)
@@ -187,36 +186,44 @@ class Scenario:
 #: Riccati equation per joint, ~1 ms), and a sweep makes thousands of scenarios from
 #: a few specs; an equal spec is valid alike, so its check is looked up.
 _CHECKED: dict[tuple, ControllerSpec] = {}
+#: The checked specs whose label was checked too, by identity: a scenario remade from
+#: another one (``dataclasses.replace``) holds the same spec objects, found at once.
+_CHECKED_OBJECTS: dict[int, ControllerSpec] = {}
 #: Entries kept in :data:`_CHECKED` before it is emptied.
 MAX_CHECKED_SPECS: int = 4096
 
 
-def _checked_spec(spec: Any, where: Where) -> ControllerSpec:
-    """``spec`` checked like a file's table (the readers' types, the default label)."""
+def _checked_spec(spec: Any, controllers: Where, i: int) -> ControllerSpec:
+    """``spec`` (``controllers[i]``) checked like a file's table: the readers' types, the
+    default label filled in, the label a short printable line."""
+    if _CHECKED_OBJECTS.get(id(spec)) is spec:
+        return spec
+    where = controllers.child(i)
     if not isinstance(spec, ControllerSpec):
         kinds = ", ".join(c.__name__ for c in CONTROLLER_KINDS.values())
         raise where.error(f"expected a controller spec ({kinds}), got {type(spec).__name__}")
     key = _spec_key(spec)
-    known = _CHECKED.get(key) if key is not None else None
-    if known is not None:
-        return known
-    entry = spec.to_dict()
-    if spec.label:
-        entry["label"] = spec.label
-    checked = _labelled(controller_from_table(entry, where))
+    checked = _CHECKED.get(key) if key is not None else None
+    if checked is None:
+        entry = spec.to_dict()
+        if spec.label:
+            entry["label"] = spec.label
+        checked = _labelled(controller_from_table(entry, where))
+    _check_label(checked.label, where.child("label"))
     _remember(key, checked)
+    _CHECKED_OBJECTS[id(checked)] = checked  # holds the object: its id is not reused
     return checked
 
 
 def _remember(key: tuple | None, spec: ControllerSpec) -> None:
-    if key is None:
-        return
+    """``spec`` is the checked form of the specs of value ``key`` (and of its own)."""
     if len(_CHECKED) >= MAX_CHECKED_SPECS:
         _CHECKED.clear()
-    _CHECKED[key] = spec
+        _CHECKED_OBJECTS.clear()
     own = _spec_key(spec)
-    if own is not None:
-        _CHECKED[own] = spec
+    for k in (key, own):
+        if k is not None:
+            _CHECKED[k] = spec
 
 
 def _spec_key(spec: ControllerSpec) -> tuple | None:
