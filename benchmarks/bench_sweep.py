@@ -15,6 +15,12 @@ variants by default.
 - **ours_1proc**: the same grid in this process, one batch, one core.
 - **shared_step**: the same single batch with one step size for all (the
   largest error norm): the alternative to per-variant steps.
+- **sweep_api**: the user's path: the public
+  :func:`twolink_pin.studies.sweep.sweep` on a scenario of the same maneuver
+  and the same ``w0`` x ``zeta`` values (``--param`` lists), ``--jobs``
+  processes, end to end (the grid checked, each row's scenario made and
+  prepared, its own pool started, the rows batched per chunk, no files):
+  ``sweep_api_ms_per_row`` is its wall time over its rows.
 - **baseline**: Pinocchio + ``scipy.integrate.solve_ivp(method="DOP853",
   rtol=1e-10, atol=1e-12)`` with the control law in the right-hand side and
   one ``rnea`` per sample for the torques, as in ``bench_simulator.py``, on
@@ -46,6 +52,14 @@ from twolink_pin.controllers import AnalyticMPC, ComputedTorque, mpc_gains, mpc_
 
 from twolink_pin import PAPER_GRAVITY, SimulationOptions, load_two_link, simulate, step_metrics
 from twolink_pin.simulation.batch import simulate_batch
+from twolink_pin.studies.controller_specs import MPCSpec
+from twolink_pin.studies.scenario import (
+    ReferenceSection,
+    RobotSection,
+    Scenario,
+    SimulationSection,
+)
+from twolink_pin.studies.sweep import sweep
 
 DURATION = 5.0
 OUTPUT_DT = 1e-3
@@ -68,6 +82,21 @@ def gains(w0: np.ndarray, zeta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per-variant ``(k1, k2)`` of shape ``(B, 2)``: Eqs. (16) and (22)-(26)."""
     k1, k2 = mpc_gains(*mpc_tuning(zeta, w0))
     return np.repeat(k1[:, None], 2, axis=1), np.repeat(k2[:, None], 2, axis=1)
+
+
+def sweep_case(w0: np.ndarray, zeta: np.ndarray) -> tuple[Scenario, list[str]]:
+    """The same maneuver as a scenario, and the grid's ``w0`` and ``zeta`` as ``--param`` lists."""
+    scenario = Scenario(
+        robot=RobotSection(name="two_link", gravity=PAPER_GRAVITY),
+        reference=ReferenceSection(q0=tuple(Q0), target=tuple(Q_REF)),
+        simulation=SimulationSection(duration=DURATION, output_dt=OUTPUT_DT),
+        controllers=(MPCSpec(label="MPC"),),
+    )
+    axes = [
+        f"controllers.MPC.{name}=" + ",".join(repr(float(x)) for x in np.unique(values))
+        for name, values in (("w0", w0), ("zeta", zeta))
+    ]
+    return scenario, axes
 
 
 def _worker_start() -> None:
@@ -162,7 +191,10 @@ def main() -> None:
     assert all(pool.map(_worker_ready, range(args.jobs)))
     pool_startup = time.perf_counter() - start
 
-    times: dict[str, list[float]] = {"ours": [], "ours_1proc": [], "shared": [], "baseline": []}
+    scenario, axes = sweep_case(w0, zeta)
+    times: dict[str, list[float]] = {
+        "ours": [], "ours_1proc": [], "shared": [], "sweep_api": [], "baseline": [],
+    }  # fmt: skip
     try:
         run_pool(pool, k1, k2, tasks)  # warm-up
         for _ in range(args.repeats):
@@ -175,6 +207,9 @@ def main() -> None:
             start = time.perf_counter()
             shared = simulate_batch(robot, (k1, k2), Q_REF, Q0, options=OPTIONS, shared_step=True)
             times["shared"].append((time.perf_counter() - start) / n)
+            start = time.perf_counter()
+            swept = sweep(scenario, axes, jobs=args.jobs, progress=False)
+            times["sweep_api"].append((time.perf_counter() - start) / len(swept.rows))
             start = time.perf_counter()
             base_tau = [run_baseline(robot, k1[i, 0], k2[i, 0]) for i in base_rows]
             times["baseline"].append((time.perf_counter() - start) / len(base_rows))
@@ -207,10 +242,13 @@ def main() -> None:
     print(f"steps_per_sim_max: {single_batch.steps.max()}")
     print(f"shared_step_steps: {shared.steps.max()}")
     print(f"shared_step_max_metric_difference: {max(shared_diffs):.3e}")
+    print(f"sweep_api_rows: {len(swept.rows)}")
+    print(f"sweep_api_ok_rows: {sum(r.ok for r in swept.rows)}")
     for name, label in (
         ("ours", "ms_per_sim"),
         ("ours_1proc", "ms_per_sim_1proc"),
         ("shared", "ms_per_sim_shared_step_1proc"),
+        ("sweep_api", "sweep_api_ms_per_row"),
         ("baseline", "baseline_ms_per_sim"),
     ):
         print(f"{label}: {med[name]:.3f} [{rng[name][0]:.3f}-{rng[name][1]:.3f}]")
