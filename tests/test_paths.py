@@ -98,3 +98,13 @@ def test_scenario_replace_equals_paths_replace_and_names_the_file():
         assert s.replace(path, value) == paths.replace(s, path, value)
     with pytest.raises(ScenarioError, match=r"^paper\.toml: plant\.payload: expected a number"):
         s.replace("plant.payload", -1.0)
+
+
+def test_the_sweep_report_reads_the_nominal_value_by_path():
+    from twolink_pin.studies.sweep_report import nominal_value
+
+    s = load_scenario(EXAMPLES / "paper.toml")
+    assert nominal_value(s, "plant.payload") == 0.0
+    assert nominal_value(s, "reference.q0[1]") == pytest.approx(math.pi / 2, abs=1e-15)
+    assert nominal_value(s, "plant.gravity") is None  # not set: the robot's
+    assert nominal_value(s, "plant.paylod") is None

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from . import paths
 from .paper import Q0, Q_REF, TABLE1, TABLE2, ZETA
 from .scenario import Scenario
 from .sweep_results import SweepResult, SweepRow
@@ -147,16 +148,17 @@ def pareto_figure(result: SweepResult, *, paper: bool = False, by: str = "contro
 def plant_axis(result: SweepResult) -> str | None:
     """The first grid axis that addresses no controller, or ``None``."""
     for path in result.axes:
-        if not path.startswith("controllers"):
+        if paths.parse(path).controller is None:
             return path
     return None
 
 
 def nominal_value(scenario: Scenario, path: str) -> float | None:
     """The base scenario's value at a non-controller ``path`` (``None`` if not a number)."""
-    node: Any = scenario
-    for name in path.split("."):
-        node = getattr(node, name, None)
+    try:
+        node = paths.get(scenario, path)
+    except paths.PathError:
+        return None
     return float(node) if isinstance(node, (int, float)) and not isinstance(node, bool) else None
 
 
@@ -197,7 +199,7 @@ def render_figures(result: SweepResult, scenario: Scenario) -> dict[str, bytes]:
     for r in result.rows:
         counts[r.controller] = counts.get(r.controller, 0) + r.ok
     if any(n >= 2 for n in counts.values()) and any(
-        p.startswith("controllers") for p in result.axes
+        paths.parse(p).controller is not None for p in result.axes
     ):
         out["pareto.png"] = figure_png(pareto_figure(result, paper=is_paper_maneuver(scenario)))
     if plant_axis(result) is not None:
