@@ -22,6 +22,19 @@ from twolink_pin.simulation.plant import Friction, Plant
 
 #: Forward kinematics by two implementations (products in another order): rounding only.
 FK_ATOL = 1e-12
+#: The fused law and the layered calls evaluate the same expression with the same
+#: arithmetic; by default they are compared to rounding (a Pinocchio built with FMA
+#: contraction may round them differently), and bit for bit in the tests named so.
+LAW_RTOL, LAW_ATOL = 1e-12, 1e-12
+#: Whole runs through either path: rounding differences grow through the integration.
+RUN_ATOL = 1e-9
+
+
+def assert_same(actual, desired, exact, err_msg="", atol=LAW_ATOL):
+    if exact:
+        np.testing.assert_array_equal(actual, desired, err_msg=err_msg)
+    else:
+        np.testing.assert_allclose(actual, desired, rtol=LAW_RTOL, atol=atol, err_msg=err_msg)
 
 
 class LayeredComputedTorque(ComputedTorque):
@@ -62,14 +75,35 @@ def states(robot, n=50, seed=0):
         yield float(rng.uniform(0, 5)), q, 3.0 * rng.standard_normal(robot.nv)
 
 
-@pytest.mark.parametrize(
-    "outer",
-    [AnalyticMPC.from_damping(0.9, 3.5), LQRegulator(1 / 150), PD([20.0, 30.0], [5.0, 9.0])],
-)
-@pytest.mark.parametrize("moving", [False, True])
-@pytest.mark.parametrize("limits", [None, np.array([15.0, 40.0])])
-@pytest.mark.parametrize("friction", [False, True])
-def test_fused_law_equals_the_layered_calls_bit_for_bit(outer, moving, limits, friction):
+def law_cases(test):
+    """The cases of the fused law: outer loops, moving reference, limits, friction."""
+    outers = [
+        AnalyticMPC.from_damping(0.9, 3.5),
+        LQRegulator(1 / 150),
+        PD([20.0, 30.0], [5.0, 9.0]),
+    ]
+    marks = (
+        pytest.mark.parametrize("outer", outers),
+        pytest.mark.parametrize("moving", [False, True]),
+        pytest.mark.parametrize("limits", [None, np.array([15.0, 40.0])]),
+        pytest.mark.parametrize("friction", [False, True]),
+    )
+    for mark in marks:
+        test = mark(test)
+    return test
+
+
+@law_cases
+def test_fused_law_equals_the_layered_calls(outer, moving, limits, friction):
+    check_fused_law(outer, moving, limits, friction, exact=False)
+
+
+@law_cases
+def test_fused_law_is_bit_identical_to_layered_calls(outer, moving, limits, friction):
+    check_fused_law(outer, moving, limits, friction, exact=True)
+
+
+def check_fused_law(outer, moving, limits, friction, exact):
     robot = load_two_link(gravity=10.0)
     model = load_two_link(gravity=9.0)  # the controller's model differs from the plant
     controller = ComputedTorque(model, outer)
@@ -83,10 +117,18 @@ def test_fused_law_equals_the_layered_calls_bit_for_bit(outer, moving, limits, f
     assert fused is not None
     want = layered(robot, forward, controller, reference, limits)
     for t, q, v in states(robot):
-        np.testing.assert_array_equal(fused(t, q, v), want(t, q, v))
+        assert_same(fused(t, q, v), want(t, q, v), exact)
 
 
 def test_continuous_joints_use_the_tangent_error():
+    check_continuous_joints(exact=False)
+
+
+def test_continuous_joints_fused_law_is_bit_identical_to_layered_calls():
+    check_continuous_joints(exact=True)
+
+
+def check_continuous_joints(exact):
     robot = load_robot("double_pendulum_continuous")
     controller = ComputedTorque(robot, AnalyticMPC.from_damping(0.9, 3.5))
     reference = ConstantReference(robot.configuration([2.0, -1.0]), nv=robot.nv)
@@ -96,7 +138,7 @@ def test_continuous_joints_use_the_tangent_error():
     assert fused is not None
     want = layered(robot, robot.forward_dynamics, controller, reference, None)
     for t, q, v in states(robot):
-        np.testing.assert_array_equal(fused(t, q, v), want(t, q, v))
+        assert_same(fused(t, q, v), want(t, q, v), exact)
 
 
 @pytest.mark.parametrize(
@@ -130,8 +172,17 @@ def test_pd_gains_are_the_outer_loops_per_joint():
 
 
 def test_a_fused_simulation_equals_the_layered_one():
-    """The whole run (steps, samples, torques) is the same as through the layered calls;
-    the end effector, from the samples' RNEA pass, is Pinocchio's to rounding."""
+    check_fused_run(exact=False)
+
+
+def test_fused_run_is_bit_identical_to_the_layered_run():
+    check_fused_run(exact=True)
+
+
+def check_fused_run(exact):
+    """The whole run (steps, samples, torques) is the same as through the layered calls
+    (bit for bit when ``exact``); the end effector, from the samples' RNEA pass, is
+    Pinocchio's to rounding."""
     robot = load_two_link(gravity=10.0)
     outer = AnalyticMPC.from_damping(0.9, 3.5)
     q0, q_ref = [-np.pi / 2, np.pi / 2], [np.pi / 2, -np.pi / 2]
@@ -139,7 +190,7 @@ def test_a_fused_simulation_equals_the_layered_one():
     fused = simulate(robot, ComputedTorque(robot, outer), q_ref, q0, options=options)
     plain = simulate(robot, LayeredComputedTorque(robot, outer), q_ref, q0, options=options)
     for name in ("q", "v", "tau", "v_cmd", "error"):
-        np.testing.assert_array_equal(getattr(fused, name), getattr(plain, name), err_msg=name)
+        assert_same(getattr(fused, name), getattr(plain, name), exact, name, RUN_ATOL)
     data = robot.model.createData()
     pinocchio_ee = []
     for q in fused.q:
@@ -153,6 +204,15 @@ def test_a_fused_simulation_equals_the_layered_one():
 
 @pytest.mark.parametrize("record_ee", [True, False])
 def test_a_mismatched_model_and_no_end_effector_take_the_general_samples(record_ee):
+    check_general_samples(record_ee, exact=False)
+
+
+@pytest.mark.parametrize("record_ee", [True, False])
+def test_general_samples_are_bit_identical_to_the_layered_run(record_ee):
+    check_general_samples(record_ee, exact=True)
+
+
+def check_general_samples(record_ee, exact):
     """The controller's model is another arm, or no end effector is recorded: the law at
     the samples is compute_batch's, and the run still equals the layered one."""
     robot, model = load_two_link(gravity=10.0), load_two_link(gravity=9.0)
@@ -162,5 +222,5 @@ def test_a_mismatched_model_and_no_end_effector_take_the_general_samples(record_
     fused = simulate(robot, ComputedTorque(model, outer), q_ref, q0, options=options)
     plain = simulate(robot, LayeredComputedTorque(model, outer), q_ref, q0, options=options)
     for name in ("q", "v", "tau", "v_cmd", "ee", "error"):
-        np.testing.assert_array_equal(getattr(fused, name), getattr(plain, name), err_msg=name)
+        assert_same(getattr(fused, name), getattr(plain, name), exact, name, RUN_ATOL)
     assert np.all(np.isnan(fused.ee)) != record_ee

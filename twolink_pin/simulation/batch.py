@@ -18,7 +18,9 @@ The state of all variants is one matrix; each integrator stage is one
 ``pin.abaInParallel`` (the plant) over a ``pin.ModelPool``; each variant keeps
 its own adaptive step (:mod:`.batch_integrator`), so a row equals what
 :func:`~twolink_pin.simulation.simulator.simulate` gives for that variant alone,
-to rounding. Outputs at the shared sample times come from the dense output,
+to rounding on a smooth closed loop (where the torque saturates, rounding can
+tip a step's acceptance at the kink: then to the integrator's tolerance, about
+1e-5 rad at the default 1e-6). Outputs at the shared sample times come from the dense output,
 their torques from one batched RNEA call per chunk of variants, and the
 metrics from :mod:`.batch_metrics`. A variant that diverges is flagged (status
 and reason, as :class:`~twolink_pin.SimulationDiverged` would say) and the
@@ -28,6 +30,9 @@ What cannot share a batch -- another Pinocchio model (URDF, payload, gravity),
 a stateful or nonlinear controller, sampled control, Coulomb friction,
 measurement noise -- is told by :func:`~.batch_support.batch_key` (re-exported
 here with the other helpers of :mod:`.batch_support`) and goes to ``simulate``.
+The lock-step engine is a fast path: while :func:`twolink_pin.fast_paths.enabled`
+is false, :func:`simulate_batch` runs ``simulate`` once per variant
+(:mod:`.batch_each`) and returns the same form of result.
 """
 
 from __future__ import annotations

@@ -7,10 +7,12 @@ of one matrix, every stage is one batched evaluation of the closed-loop
 dynamics for all variants still running, and **each variant keeps its own step
 size** -- its error norm is its own, accepted and rejected steps are decided
 per column, and a variant that reached the end (or diverged) leaves the batch.
-A variant therefore takes exactly the steps it would take alone, and the batch
-reproduces a loop of single runs to rounding; a shared error norm would force
-every variant to the smallest step
-(measured: see ``benchmarks/bench_sweep.py``).
+A variant therefore takes the steps it would take alone, and the batch
+reproduces a loop of single runs to rounding (the stage sums are ordered
+differently; at a kink of the law, such as saturation, rounding can tip a
+step's acceptance, and the rows then agree to the integrator's tolerance); a
+shared error norm would force every variant to the smallest step (measured:
+see ``benchmarks/bench_sweep.py``).
 
 Layout: component-major, ``(n, A)`` for ``A`` active variants, so that the
 positions ``x[:nv]`` are the contiguous ``(nv, A)`` block Pinocchio's batched

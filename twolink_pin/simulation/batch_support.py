@@ -6,7 +6,8 @@ Eq. 8) around the linear outer loop ``v = a_d + k1 e + k2 de`` (Eq. 11: MPC,
 LQ, PD), with the control law evaluated continuously. :func:`batch_key` gives
 variants that can share a batch equal keys (the two models' fingerprints), and
 ``None`` to those that cannot (sampled control, a stateful or nonlinear outer
-loop, Coulomb friction, measurement noise): those run through
+loop, Coulomb friction, measurement noise, or every variant while
+:func:`twolink_pin.fast_paths.enabled` is false): those run through
 :func:`~twolink_pin.simulation.simulator.simulate`, one at a time or in a pool.
 """
 
@@ -86,7 +87,7 @@ def batch_incompatibility(
 ) -> str | None:
     """Why this variant cannot be batched (one line), or ``None`` if it can."""
     if not fast_paths.enabled():
-        return f"fast paths are off ({fast_paths.ENVIRONMENT_VARIABLE}=0): one variant at a time"
+        return "fast paths are turned off: one variant at a time"
     if options.control_rate is not None:
         return "sampled control (control_rate) runs one variant at a time"
     plant = Plant.of(plant)

@@ -20,10 +20,12 @@ Two ways of applying the control law:
 The plant may also be a :class:`~twolink_pin.simulation.plant.Plant`: a model
 plus joint friction (a torque of the plant only, inside its forward dynamics)
 and measurement noise (added to the state given to the controller, never to
-the plant's state). With noise in continuous mode, the run is integrated one
-noise interval ``[k / rate, (k + 1) / rate)`` at a time, since the measured
+the plant's state); a model is taken as a Plant without either, once, where it
+enters (:meth:`Plant.of`). With noise in continuous mode, the run is integrated
+one noise interval ``[k / rate, (k + 1) / rate)`` at a time, since the measured
 state jumps at those instants; in sampled mode the controller sees the noise
-held at the start of each control period.
+held at the start of each control period. Both, and the plain continuous run
+(one interval), go through the one interval loop of :mod:`.intervals`.
 
 Applied torques may be clipped to ``torque_limits`` (actuator saturation); the
 recorded ``tau`` is the applied (clipped) actuator torque, without friction.
