@@ -316,8 +316,8 @@ def test_reproduce_metrics_give_the_peak_torque_fraction(tmp_path):
 
     limits_nm = _effort_limits(TWO_LINK_URDF.read_text())
     assert limits_nm == [100.0, 100.0]
-    from twolink_pin.cli.reproduce import section5_minimum_time
     from twolink_pin.studies.paper import section5_comparison
+    from twolink_pin.studies.paper_outputs import section5_minimum_time
 
     table1, table2 = reproduce_table1(), reproduce_table2()
     write_paper_outputs(tmp_path, table1, table2, section5_comparison(), section5_minimum_time())

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from _cli import assert_user_error, deadline, peak_traced_bytes
 from twolink_pin.controllers import ConstrainedMPC, ConstrainedMPCSettings, InvalidParameterError
+from twolink_pin.controllers import constrained_mpc_cost as qp_cost
 from twolink_pin.controllers.constrained_mpc import MAX_QP_UNKNOWNS
 
 from twolink_pin import limits
@@ -22,7 +23,7 @@ from twolink_pin.cli import main
 from twolink_pin.exceptions import ParameterError, ScenarioError
 from twolink_pin.models import robots
 from twolink_pin.studies.grid import MAX_AXIS_VALUES, Grid, GridRow, parse_values
-from twolink_pin.studies.min_time import minimum_time
+from twolink_pin.studies.min_time import MAX_SHOOTING_STEPS, minimum_time
 from twolink_pin.studies.runner import prepare
 from twolink_pin.studies.scenario import scenario_from_dict
 from twolink_pin.studies.sweep import sweep
@@ -70,18 +71,18 @@ def test_controller_refuses_horizon_times_joints_before_allocating():
 
 
 def test_qp_step_estimate_is_the_documented_polynomial():
-    a, b, c = limits.QP_STEP_SECONDS
+    a, b, c = qp_cost.QP_STEP_SECONDS
     for horizon, nv in ((1, 1), (30, 2), (500, 2), (142, 7)):
         expected = a + b * horizon + c * (horizon * nv) ** 3
-        np.testing.assert_allclose(limits.qp_step_seconds(horizon, nv), expected, rtol=1e-12)
+        np.testing.assert_allclose(qp_cost.qp_step_seconds(horizon, nv), expected, rtol=1e-12)
 
 
 def test_qp_time_refuses_exactly_above_its_budget():
-    step = limits.qp_step_seconds(300, 2)
-    fits = math.floor(limits.MAX_QP_SECONDS / step)
-    assert limits.check_qp_time(fits, 300, 2) <= limits.MAX_QP_SECONDS
-    with pytest.raises(ParameterError, match="lower the horizon, the duration or the control"):
-        limits.check_qp_time(fits + 1, 300, 2, horizon_name="controllers[0].horizon")
+    step = qp_cost.qp_step_seconds(300, 2)
+    fits = math.floor(qp_cost.MAX_QP_SECONDS / step)
+    assert qp_cost.check_qp_time(fits, 300, 2) <= qp_cost.MAX_QP_SECONDS
+    with pytest.raises(InvalidParameterError, match="lower the horizon, the duration or the contr"):
+        qp_cost.check_qp_time(fits + 1, 300, 2, horizon_name="controllers[0].horizon")
 
 
 @pytest.mark.parametrize(
@@ -141,7 +142,7 @@ def test_minimum_time_refuses_a_billion_intervals_before_casadi():
 def test_min_time_cli_refuses_problems_above_the_bound(capsys, argv, fragment):
     with deadline(REFUSAL_SECONDS):
         status, out, err = cli(capsys, "min-time", *argv)
-    assert_user_error(status, err, fragment, f"at most {limits.MAX_SHOOTING_STEPS}")
+    assert_user_error(status, err, fragment, f"at most {MAX_SHOOTING_STEPS}")
     assert out == ""
 
 
@@ -264,7 +265,7 @@ sys.exit(main(["min-time", "--gravity", "10", "--tau-max", "1", "--nodes", "60"]
 _API_SCRIPT = """
 import numpy as np
 from twolink_pin.models import robots
-from twolink_pin.studies.min_time import minimum_time
+from twolink_pin.studies.min_time import MAX_SHOOTING_STEPS, minimum_time
 robot = robots.load_robot("two_link", gravity=10.0)
 print("ready", flush=True)
 minimum_time(robot, [-np.pi / 2, np.pi / 2], [np.pi / 2, -np.pi / 2], 1.0, nodes=60)

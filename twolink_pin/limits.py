@@ -1,7 +1,11 @@
 """Resource limits: every size that a user's number drives, estimated before it is allocated.
 
-One place for the bounds on memory and time that inputs (durations, sample
-periods, control rates, replay speeds, URDF files) can ask for. Each check
+The generic bounds on memory and time that inputs (durations, sample periods,
+control rates, replay speeds, URDF files) can ask for; an estimate of one
+component's cost lives beside that component (the constrained MPC's QP in
+:mod:`twolink_pin.controllers.constrained_mpc_cost`, the minimum-time problem in
+:mod:`twolink_pin.studies.min_time`), and a run is checked once, where it is
+prepared (:mod:`twolink_pin.studies.run_costs`). Each check
 estimates the cost *before* anything is allocated or parsed and raises the
 project's error naming the parameter, what it would cost and what fits. The
 names in the messages are the caller's (``"duration"`` in the library,
@@ -23,11 +27,6 @@ Budgets (constants below):
   :data:`MAX_REPLAY_SECONDS`, and at most :data:`MAX_ANIMATION_FRAMES` key
   frames and :data:`MAX_ANIMATION_KEYS` key transforms: longer replays get
   fewer key frames per second (:func:`animation_fps`);
-- constrained MPC: at most :data:`twolink_pin.controllers.constrained_mpc.MAX_QP_UNKNOWNS`
-  unknowns ``N nv`` in its dense QP, and a closed loop expected to take at most
-  :data:`MAX_QP_SECONDS` (:func:`check_qp_size`, :func:`check_qp_time`);
-- minimum-time problems: at most :data:`MAX_SHOOTING_STEPS` Runge-Kutta steps
-  ``nodes x substeps`` (:func:`check_shooting_size`);
 - sweeps: a table of rows of at most :data:`MAX_SWEEP_BYTES` in memory, estimated
   from the number of rows and of metric columns (:func:`check_sweep_rows`), whatever
   ``--yes`` says;
@@ -53,11 +52,9 @@ __all__ = [
     "MAX_CONTROL_PERIODS",
     "MAX_INTEGRATION_STEPS",
     "MAX_PAYLOAD",
-    "MAX_QP_SECONDS",
     "MAX_REPLAY_SECONDS",
     "MAX_SAMPLES",
     "MAX_SAMPLE_BYTES",
-    "MAX_SHOOTING_STEPS",
     "MAX_SWEEP_BYTES",
     "MAX_URDF_BYTES",
     "MAX_URDF_LINKS",
@@ -67,18 +64,14 @@ __all__ = [
     "fastest_pole",
     "check_control_periods",
     "check_integration_steps",
-    "check_qp_size",
-    "check_qp_time",
     "check_reference_steps",
     "check_replay_duration",
     "check_sample_count",
     "check_sample_memory",
-    "check_shooting_size",
     "check_speed",
     "check_sweep_rows",
     "check_urdf_file",
     "format_bytes",
-    "qp_step_seconds",
     "sample_bytes",
 ]
 
@@ -113,24 +106,6 @@ STEPS_PER_RADIAN: float = 1.0 / 3.3
 #: Heaviest payload [kg] of a plant (``plant.payload``, ``--payload``, ``add_payload``):
 #: ten tonnes, beyond any arm.
 MAX_PAYLOAD: float = 1e4
-
-# ------------------------------------------------------------- constrained MPC
-#: Seconds of one constrained-MPC step, ``a + b N + c (N nv)^3`` for a horizon of ``N``
-#: steps on ``nv`` joints: the fixed work (Pinocchio calls, warm start), the stage
-#: dynamics along the prediction, and the dense QP solve. Measured on the shared 2-core
-#: machine with the torque limits active on most stages (two-link arm: 1.1 ms at N = 30,
-#: 17 ms at 100, 0.34 s at 300, 3.4 s at 600, 7.9 s at 1000); with few active limits it
-#: is less (Panda, N = 300: 0.64 s against 14 s estimated): an upper estimate.
-QP_STEP_SECONDS: tuple[float, float, float] = (5e-4, 2e-5, 1.5e-9)
-#: Longest closed loop of a constrained MPC, estimated by :func:`qp_step_seconds` [s].
-MAX_QP_SECONDS: float = 600.0
-
-# ------------------------------------------------------------------ min-time
-#: Most Runge-Kutta steps ``nodes x substeps`` of a minimum-time problem. Each IPOPT
-#: iteration evaluates every step and its derivatives (~200 us a step here), and a
-#: solve takes 30-60 iterations (the paper's maneuver: 40 x 4 steps in 1.8 s, 400 x 4
-#: in 15 s), so 10000 steps take about two minutes.
-MAX_SHOOTING_STEPS: int = 10_000
 
 # -------------------------------------------------------------------- sweeps
 #: Bytes of one sweep row in memory, ``a + b m`` for ``m`` metric columns: its grid
@@ -438,89 +413,6 @@ def check_urdf_file(path: str | Path) -> int:
             "(Pinocchio's parser takes time quadratic in the number of links)",
         )
     return size
-
-
-def qp_step_seconds(horizon: int, nv: int) -> float:
-    """Estimated wall time [s] of one constrained-MPC step (:data:`QP_STEP_SECONDS`)."""
-    a, b, c = QP_STEP_SECONDS
-    return a + b * horizon + c * float(horizon * nv) ** 3
-
-
-def check_qp_size(horizon: int, nv: int, *, horizon_name: str = "horizon") -> int:
-    """Refuse a constrained-MPC QP of more than ``MAX_QP_UNKNOWNS`` unknowns ``N nv``.
-
-    The QP is dense (:mod:`twolink_pin.controllers.constrained_mpc`): its Hessian and its
-    constraint matrix hold ``(N nv)^2`` floats each, built before the first
-    step. Returns the number of unknowns.
-
-    Raises:
-        ParameterError: named ``horizon_name``, with the longest horizon that fits.
-    """
-    from twolink_pin.controllers.constrained_mpc import MAX_QP_UNKNOWNS
-
-    unknowns = int(horizon) * int(nv)
-    if unknowns <= MAX_QP_UNKNOWNS:
-        return unknowns
-    raise ParameterError(
-        horizon_name,
-        horizon,
-        f"at most {MAX_QP_UNKNOWNS} QP unknowns (horizon x joints, a dense QP): "
-        f"{horizon} steps x {nv} joints = {unknowns}; a horizon of at most "
-        f"{MAX_QP_UNKNOWNS // nv} steps for {nv} joints",
-    )
-
-
-def check_qp_time(periods: int, horizon: int, nv: int, *, horizon_name: str = "horizon") -> float:
-    """Refuse a constrained-MPC run expected to take more than :data:`MAX_QP_SECONDS`.
-
-    ``periods`` control steps of :func:`qp_step_seconds` each. Returns the estimate [s].
-
-    Raises:
-        ParameterError: named ``horizon_name``, with the estimate and what to lower.
-    """
-    step = qp_step_seconds(horizon, nv)
-    seconds = periods * step
-    if seconds <= MAX_QP_SECONDS:
-        return seconds
-    raise ParameterError(
-        horizon_name,
-        horizon,
-        f"a closed loop of at most ~{MAX_QP_SECONDS:g} s: {periods} control steps of a "
-        f"{horizon}-step horizon on {nv} joints take ~{step:.2g} s each here, "
-        f"~{seconds:.3g} s in all; lower the horizon, the duration or the control rate",
-    )
-
-
-def check_shooting_size(
-    nodes: int, substeps: int, *, nodes_name: str = "nodes", substeps_name: str = "substeps"
-) -> int:
-    """Refuse a minimum-time problem of more than :data:`MAX_SHOOTING_STEPS` RK4 steps.
-
-    Checks ``nodes >= 2`` and ``substeps >= 1`` (whole numbers) too. Returns
-    ``nodes x substeps``.
-
-    Raises:
-        ParameterError: named ``nodes_name`` or ``substeps_name``.
-    """
-    for name, value, lowest in ((nodes_name, nodes, 2), (substeps_name, substeps, 1)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < lowest:
-            raise ParameterError(name, value, f"a whole number >= {lowest}")
-    steps = nodes * substeps
-    if steps <= MAX_SHOOTING_STEPS:
-        return steps
-    what = (
-        f"at most {MAX_SHOOTING_STEPS} Runge-Kutta steps (intervals x steps per interval, "
-        f"each evaluated with its derivatives at every IPOPT iteration): {nodes} x {substeps} "
-        f"= {steps}"
-    )
-    if 2 * substeps > MAX_SHOOTING_STEPS:  # too many even for the fewest intervals
-        raise ParameterError(
-            substeps_name, substeps, f"{what}; at most {MAX_SHOOTING_STEPS // 2} steps per interval"
-        )
-    raise ParameterError(
-        nodes_name, nodes, f"{what}; at most {MAX_SHOOTING_STEPS // substeps} intervals of "
-        f"{substeps} steps",
-    )  # fmt: skip
 
 
 def check_sweep_rows(rows: int, metrics: int, *, name: str = "--param") -> int:

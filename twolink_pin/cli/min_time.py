@@ -9,7 +9,13 @@ from pathlib import Path
 import numpy as np
 
 from ..models import robots
-from ..studies.min_time import DEFAULT_NODES, DEFAULT_SUBSTEPS, MinimumTimeResult, minimum_time
+from ..studies.min_time import (
+    DEFAULT_NODES,
+    DEFAULT_SUBSTEPS,
+    MinimumTimeResult,
+    check_shooting_size,
+    minimum_time,
+)
 from ._args import UsageError, number, positive
 from .robot_args import load_robot, robot_section
 
@@ -75,8 +81,6 @@ def add_min_time(sub) -> None:
 
 
 def run_min_time(args) -> int:
-    from ..limits import check_shooting_size
-
     if args.nodes < 2:
         raise UsageError(f"--nodes {args.nodes}: expected an integer >= 2")
     if args.substeps < 1:

@@ -14,6 +14,7 @@ TYPE_CHECKING = False  # the studies load when the command runs, not with the pa
 if TYPE_CHECKING:  # pragma: no cover
     from ..studies.paper import RowResult
 
+
 _QUANTITIES = (
     # (metric key, row label, factor to the paper's printed unit)
     ("tau_min", "min tau{j} [N m]", 1.0),
@@ -64,6 +65,7 @@ def run(args) -> int:
 
         prepare_output_dir(args.out, what="--out")
     from ..studies.paper import reproduce_tables, section5_comparison
+    from ..studies.paper_outputs import section5_dict, section5_minimum_time
 
     table1, table2 = reproduce_tables()
     section5 = section5_comparison()
@@ -90,40 +92,10 @@ def run(args) -> int:
     return 0
 
 
-def section5_minimum_time():
-    """The minimum-time maneuver of Section 5 under the constrained MPC's budget."""
-    from ..studies.min_time import minimum_time
-    from ..studies.paper import Q0, Q_REF, SECTION5_TAU_MAX, paper_robot
-
-    return minimum_time(paper_robot(), Q0, Q_REF, SECTION5_TAU_MAX)
-
-
-def _settling(run) -> float | None:
-    """When both joints have settled [s] (``None`` if one never does)."""
-    times = run.metrics.settling_time
-    return None if any(t is None for t in times) else max(times)
-
-
-def section5_dict(section5, bound) -> dict:
-    """The JSON of Section 5: each run's metrics, the minimum time and each run's ratio to it."""
-    from ..studies.paper import SECTION5_TAU_MAX
-
-    runs = []
-    for run in section5.runs:
-        doc = run.to_dict()
-        settle = _settling(run) if run.ok else None
-        doc["settling_over_minimum_time"] = None if settle is None else settle / bound.time
-        runs.append(doc)
-    return {
-        "tau_max": SECTION5_TAU_MAX,
-        "minimum_time": {"time": bound.time, "status": bound.status, "success": bound.success},
-        "runs": runs,
-    }
-
-
 def format_section5(section5, bound) -> str:
     """Section 5's two laws beside a constrained MPC, and the minimum-time bound."""
     from ..studies.paper import SECTION5_TAU_MAX
+    from ..studies.paper_outputs import settling
 
     lines = [
         f"Section 5 - the paper's two laws and a constrained MPC (|tau| <= "
@@ -137,7 +109,7 @@ def format_section5(section5, bound) -> str:
         if not run.ok:
             lines.append(f"    {run.label:<30}{run.status}: {run.reason}")
             continue
-        settle = _settling(run)
+        settle = settling(run)
         over = ", ".join(f"{x:.4f}" for x in run.metrics.overshoot)
         peak = max(abs(x) for x in (*run.metrics.tau_min, *run.metrics.tau_max))
         ratio = "-" if settle is None else f"{settle / bound.time:.2f}"

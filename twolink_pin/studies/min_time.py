@@ -35,12 +35,17 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import ParameterError
-from ..limits import check_shooting_size
 from ..models.robot_model import RobotModel
 from .shooting_callbacks import shooting_callback, stop_callback, stop_requests
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
+
+#: Most Runge-Kutta steps ``nodes x substeps`` of a minimum-time problem. Each IPOPT
+#: iteration evaluates every step and its derivatives (~200 us a step here), and a
+#: solve takes 30-60 iterations (the paper's maneuver: 40 x 4 steps in 1.8 s, 400 x 4
+#: in 15 s), so 10000 steps take about two minutes.
+MAX_SHOOTING_STEPS: int = 10_000
 
 #: Default number of shooting intervals.
 DEFAULT_NODES: int = 40
@@ -169,6 +174,38 @@ class _RK4Shooting:
             dx = dx + (hs * (d1 + 2.0 * d2 + 2.0 * d3 + d4) + np.outer(ksum, dhs)) / 6.0
             x = x + hs / 6.0 * ksum
         return x, dx
+
+
+def check_shooting_size(
+    nodes: int, substeps: int, *, nodes_name: str = "nodes", substeps_name: str = "substeps"
+) -> int:
+    """Refuse a minimum-time problem of more than :data:`MAX_SHOOTING_STEPS` RK4 steps.
+
+    Checks ``nodes >= 2`` and ``substeps >= 1`` (whole numbers) too. Returns
+    ``nodes x substeps``.
+
+    Raises:
+        ParameterError: named ``nodes_name`` or ``substeps_name``.
+    """
+    for name, value, lowest in ((nodes_name, nodes, 2), (substeps_name, substeps, 1)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < lowest:
+            raise ParameterError(name, value, f"a whole number >= {lowest}")
+    steps = nodes * substeps
+    if steps <= MAX_SHOOTING_STEPS:
+        return steps
+    what = (
+        f"at most {MAX_SHOOTING_STEPS} Runge-Kutta steps (intervals x steps per interval, "
+        f"each evaluated with its derivatives at every IPOPT iteration): {nodes} x {substeps} "
+        f"= {steps}"
+    )
+    if 2 * substeps > MAX_SHOOTING_STEPS:  # too many even for the fewest intervals
+        raise ParameterError(
+            substeps_name, substeps, f"{what}; at most {MAX_SHOOTING_STEPS // 2} steps per interval"
+        )
+    raise ParameterError(
+        nodes_name, nodes, f"{what}; at most {MAX_SHOOTING_STEPS // substeps} intervals of "
+        f"{substeps} steps",
+    )  # fmt: skip
 
 
 def minimum_time(

@@ -212,36 +212,31 @@ def _row_result(
     )
 
 
-def reproduce_tables() -> tuple[list[RowResult], list[RowResult]]:
-    """Tables 1 and 2: the eight rows as one scenario through the common runner."""
-    comparison = run_scenario(paper_scenario(table1_specs() + table2_specs()))
-    table1 = []
-    for row, run in zip(TABLE1, comparison.runs[: len(TABLE1)], strict=True):
+def reproduce_table1() -> list[RowResult]:
+    """Simulate every row of Table 1 (one scenario of its four analytic MPCs)."""
+    comparison = run_scenario(paper_scenario(table1_specs()))
+    rows = []
+    for row, run in zip(TABLE1, comparison.runs, strict=True):
         outer = run.spec.outer_loop()
         params = {"w0": row.w0, "h": float(outer.h), "rho": float(outer.rho)}
-        table1.append(_row_result(run, row.metrics, params, {"h": row.h, "rho": row.rho}))
-    table2 = []
-    for row, run in zip(TABLE2, comparison.runs[len(TABLE1) :], strict=True):
-        table2.append(_row_result(run, row.metrics, {"R": row.R, "R_label": row.R_label}, {}))
-    return table1, table2
-
-
-def reproduce_table1() -> list[RowResult]:
-    """Simulate every row of Table 1."""
-    return reproduce_tables()[0]
+        rows.append(_row_result(run, row.metrics, params, {"h": row.h, "rho": row.rho}))
+    return rows
 
 
 def reproduce_table2() -> list[RowResult]:
-    """Simulate every row of Table 2."""
-    return reproduce_tables()[1]
+    """Simulate every row of Table 2 (one scenario of its four LQ regulators)."""
+    comparison = run_scenario(paper_scenario(table2_specs()))
+    return [
+        _row_result(run, row.metrics, {"R": row.R, "R_label": row.R_label}, {})
+        for row, run in zip(TABLE2, comparison.runs, strict=True)
+    ]
+
+
+def reproduce_tables() -> tuple[list[RowResult], list[RowResult]]:
+    """Tables 1 and 2, each simulated once through the common runner."""
+    return reproduce_table1(), reproduce_table2()
 
 
 def section5_comparison() -> Comparison:
     """Section 5 (Figures 3-7): MPC ``w0 = 3.5``, LQ ``R = 1/150`` and the constrained MPC."""
     return run_scenario(paper_scenario())
-
-
-def section5_trajectories() -> tuple[Trajectory, Trajectory]:
-    """The two trajectories of the paper's Section 5: MPC ``w0 = 3.5`` and LQ ``R = 1/150``."""
-    comparison = run_scenario(paper_scenario(SECTION5_CONTROLLERS[:2]))
-    return comparison.runs[0].trajectory, comparison.runs[1].trajectory
