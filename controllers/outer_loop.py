@@ -13,7 +13,8 @@ Eqs. 11 and 17 to moving references) it reads
 
     v = a_d + k_1 e + k_2 \\dot e ,
 
-and differs only in how ``k1`` [1/s^2] and ``k2`` [1/s] are chosen: directly
+written once, in :func:`linear_law`, and differs only in how ``k1`` [1/s^2] and
+``k2`` [1/s] are chosen: directly
 (:class:`~twolink_pin.controllers.pd.PD`), from the one-step predictive cost
 (:class:`~twolink_pin.controllers.analytic_mpc.AnalyticMPC`, Eqs. 14-16) or from the
 Riccati equation (:class:`~twolink_pin.controllers.lq_regulator.LQRegulator`, Eqs. 33-37).

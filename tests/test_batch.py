@@ -37,7 +37,7 @@ from twolink_pin.simulation.batch import (
 )
 from twolink_pin.simulation.plant import Friction, MeasurementNoise, Plant
 
-# Matched tight tolerances for both engines; the issue asks 1e-6 relative on metrics.
+# Matched tight tolerances for both engines; rows must equal single runs' metrics to 1e-6.
 TIGHT = IntegratorSettings(rtol=1e-10, atol=1e-10)
 METRIC_RTOL = 1e-6
 METRIC_ATOL = 1e-9  # for metrics that are zero (overshoot of an overdamped joint)

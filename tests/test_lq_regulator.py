@@ -16,7 +16,7 @@ from twolink_pin.controllers.lq_regulator import A, B
 from twolink_pin.studies.paper import SECTION5_LQ_GAINS, TABLE2
 
 RICCATI_RTOL = 1e-9
-# The issue quotes k1 = 12.247, k2 = 4.949 (3 decimals).
+# The paper's gains for R = 1/150: k1 = 12.247, k2 = 4.949 (3 decimals).
 GAIN_ATOL = 5e-4
 
 

@@ -1,4 +1,4 @@
-"""Plants that differ from the model, against independent results (issue 7).
+"""Plants that differ from the model, against independent results.
 
 - model mismatch: the final configuration is the root of the steady-state
   equation, found by scipy's fsolve on the closed-form model;
@@ -37,18 +37,18 @@ from twolink_pin.models import closed_form as cf
 from twolink_pin.simulation.plant import STICK_TIME, STICK_VELOCITY, Friction, Plant
 
 TIGHT = IntegratorSettings(rtol=1e-10, atol=1e-10)
-# The issue: steady state of a mismatched plant to 1e-6 rad.
+# The steady state of a mismatched plant, to 1e-6 rad.
 STEADY_ATOL = 1e-6
-# Computed torque with an exact model gives the analytic linear response (issue: 1e-6).
+# Computed torque with an exact model gives the analytic linear response, to 1e-6 rad.
 ANALYTIC_ATOL = 1e-6
 # A sliding joint enters Karnopp's band at |qd| = STICK_VELOCITY and then
 # moves at most STICK_VELOCITY * STICK_TIME more before it holds.
 STOP_ATOL = 2.0 * STICK_VELOCITY * STICK_TIME
 # Small-step linearization of the coupled arm: O(step^2) with a 1e-3 rad step [rad].
 LINEAR_REGIME_ATOL = 1e-6
-# Feed-forward tracking of a sine after the transient [rad] (issue).
+# Feed-forward tracking of a sine after the transient [rad].
 TRACKING_ATOL = 1e-6
-# Steady error amplitude without feed-forward against |1 - H(jw)| A (issue).
+# Steady error amplitude without feed-forward against |1 - H(jw)| A.
 FREQUENCY_RESPONSE_RTOL = 1e-3
 
 Q0 = np.array([-np.pi / 2, np.pi / 2])

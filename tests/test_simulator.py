@@ -28,7 +28,7 @@ from twolink_pin import (
 from twolink_pin.models import closed_form as cf
 
 TIGHT = IntegratorSettings(rtol=1e-11, atol=1e-11)
-# Computed torque with an exact model must give e'' + k2 e' + k1 e = 0 (issue: 1e-6).
+# Computed torque with an exact model must give e'' + k2 e' + k1 e = 0, to 1e-6 rad.
 ANALYTIC_ATOL = 1e-6
 # Energy drift of the passive arm over 4 s with TIGHT tolerances [J].
 ENERGY_ATOL = 1e-7

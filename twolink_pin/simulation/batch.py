@@ -44,13 +44,14 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from twolink_pin.controllers import ConstantReference, Reference
+from twolink_pin.controllers import Reference
 from twolink_pin.controllers.outer_loop import linear_law
 
 from .. import fast_paths
 from ..exceptions import ParameterError
 from ..models.robot_model import RobotModel
 from .batch_each import simulate_each
+from .batch_inputs import batch_size, per_variant, shared_reference, viscous_of
 from .batch_integrator import BatchSteps, dense_output, integrate_lockstep, sample_steps
 from .batch_metrics import BatchMetrics, batch_step_metrics
 from .batch_result import STATUS_DIVERGED, STATUS_OK, BatchResult, SampleLaw
@@ -153,7 +154,7 @@ def simulate_batch(
     """
     options = options or SimulationOptions()
     plant = Plant.of(plant)
-    robot, plant_b = plant.model, _plant_parts(plant)
+    robot, plant_b = plant.model, viscous_of(plant)
     model = robot if model is None else model
     nq, nv = robot.nq, robot.nv
     if (model.nq, model.nv) != (nq, nv):
@@ -170,22 +171,22 @@ def simulate_batch(
         raise ParameterError("threads", threads, "an integer >= 1")
     if not (isinstance(band, (int, float)) and math.isfinite(band) and band > 0):
         raise ParameterError("settling_band", band, "a finite number > 0 [rad]")
-    shared_ref, reference = _reference(reference)
+    shared_ref, reference = shared_reference(reference)
     inputs = {
-        "k1": _per_variant("k1", gains[0], nv),
-        "k2": _per_variant("k2", gains[1], nv),
-        "q0": _per_variant("q0", q0, nq),
-        "v0": _per_variant("v0", np.zeros(nv) if v0 is None else v0, nv),
+        "k1": per_variant("k1", gains[0], nv),
+        "k2": per_variant("k2", gains[1], nv),
+        "q0": per_variant("q0", q0, nq),
+        "v0": per_variant("v0", np.zeros(nv) if v0 is None else v0, nv),
     }
     if shared_ref is None:
-        inputs["q_ref"] = _per_variant("q_ref", reference, nq)
+        inputs["q_ref"] = per_variant("q_ref", reference, nq)
     limits = options.torque_limits if torque_limits is None else torque_limits
     if limits is not None:
-        inputs["torque_limits"] = _per_variant("torque_limits", limits, nv, positive=True)
+        inputs["torque_limits"] = per_variant("torque_limits", limits, nv, positive=True)
     b = plant_b if viscous is None else viscous
     if b is not None:
-        inputs["viscous"] = _per_variant("viscous", b, nv, nonnegative=True)
-    B = _batch_size(inputs, labels)
+        inputs["viscous"] = per_variant("viscous", b, nv, nonnegative=True)
+    B = batch_size(inputs, labels)
     cols = {
         name: np.ascontiguousarray(np.broadcast_to(a, (B, a.shape[1])).T)
         for name, a in inputs.items()
@@ -196,7 +197,7 @@ def simulate_batch(
         metric_limits = cols["torque_limits"].T
     elif metric_limits is not None:
         metric_limits = np.broadcast_to(
-            _per_variant("metric_limits", metric_limits, nv, positive=True), (B, nv)
+            per_variant("metric_limits", metric_limits, nv, positive=True), (B, nv)
         )
     if not fast_paths.enabled():  # the plain path: one simulate() per variant
         return simulate_each(
@@ -365,77 +366,6 @@ def _outputs(
 
 def _fields(metrics: BatchMetrics) -> list[Matrix]:
     return [getattr(metrics, name) for name in BatchMetrics.names()]
-
-
-def _reference(reference: object) -> tuple[Reference | None, ArrayLike | None]:
-    """``(shared reference, None)`` or ``(None, constant targets)``."""
-    if isinstance(reference, ConstantReference):
-        return None, reference.q
-    if isinstance(reference, Reference):
-        return reference, None
-    if isinstance(reference, Sequence) and reference and isinstance(reference[0], Reference):
-        if all(isinstance(r, ConstantReference) for r in reference):
-            return None, np.array([r.q for r in reference])
-        if all(r is reference[0] for r in reference):
-            return reference[0], None
-        raise ParameterError(
-            "reference",
-            f"{len(reference)} different references",
-            "one shared Reference, or constant targets (group variants by reference)",
-        )
-    return None, reference
-
-
-def _plant_parts(plant: Plant) -> Vector | None:
-    """The plant's viscous coefficients; refuse what a batch cannot run."""
-    if plant.noise is not None:
-        raise ParameterError("plant.noise", plant.noise, "None in a batch (use simulate)")
-    if plant.friction is None:
-        return None
-    b, tau_c = plant.friction.per_joint(plant.nv)
-    if np.any(tau_c > 0.0):
-        raise ParameterError(
-            "plant.friction.coulomb", tau_c.tolist(), "0 in a batch (stick-slip: use simulate)"
-        )
-    return b if np.any(b > 0.0) else None
-
-
-def _per_variant(
-    name: str, value: ArrayLike, size: int, *, positive: bool = False, nonnegative: bool = False
-) -> Matrix:
-    """A shared value (scalar or ``(size,)``) as ``(1, size)``, or per variant ``(B, size)``."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as error:
-        raise ParameterError(name, value, f"numbers: scalar, ({size},) or (B, {size})") from error
-    if arr.ndim == 0 or (arr.ndim == 1 and arr.size == 1):
-        arr = np.full((1, size), float(arr.reshape(-1)[0]))
-    elif arr.ndim == 1 and arr.size == size:
-        arr = arr[None, :]
-    elif arr.ndim == 2 and arr.shape[1] in (1, size) and arr.shape[0] >= 1:
-        arr = np.broadcast_to(arr, (arr.shape[0], size))
-    else:
-        raise ParameterError(name, f"shape {arr.shape}", f"scalar, ({size},) or (B, {size})")
-    if positive:
-        if np.any(np.isnan(arr)) or np.any(arr <= 0.0):
-            raise ParameterError(name, arr.tolist(), "numbers > 0 (inf = no limit)")
-    elif not np.all(np.isfinite(arr)):
-        raise ParameterError(name, arr.tolist(), "finite numbers (no NaN or inf)")
-    if nonnegative and np.any(arr < 0.0):
-        raise ParameterError(name, arr.tolist(), "numbers >= 0")
-    return np.asarray(arr, dtype=float)
-
-
-def _batch_size(inputs: dict[str, Matrix], labels: Sequence[str]) -> int:
-    sizes = {name: a.shape[0] for name, a in inputs.items() if a.shape[0] != 1}
-    if labels:
-        sizes["labels"] = len(labels)
-    distinct = set(sizes.values())
-    if len(distinct) > 1:
-        raise ParameterError(
-            "batch size", sizes, "the same number of variants in every per-variant input"
-        )
-    return distinct.pop() if distinct else 1
 
 
 def _difference3(robot: RobotModel, q: NDArray, q_ref: NDArray) -> NDArray:

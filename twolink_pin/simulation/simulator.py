@@ -73,8 +73,8 @@ class SimulationOptions:
         torque_limits: applied torques are clipped to ``[-limit, limit]``
             [N m], scalar or per joint (``inf`` = no limit); ``None``: no clipping.
         integrator: tolerances and divergence bound of the integrator.
-        record_ee: record the end-effector position (one forward-kinematics
-            call per sample); ``False`` fills it with NaN.
+        record_ee: record the end-effector position at every sample (one
+            vectorized kinematics pass over the samples); ``False`` fills it with NaN.
     """
 
     duration: float = 5.0
