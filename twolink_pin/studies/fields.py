@@ -14,9 +14,8 @@ from __future__ import annotations
 import difflib
 import math
 from collections.abc import Iterable
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from ..exceptions import ScenarioError
 from ..numbers import NumberSyntaxError, parse_number
@@ -27,9 +26,12 @@ Tuning = float | tuple[float, ...]
 _MISSING = object()
 
 
-@dataclass(frozen=True)
-class Where:
-    """Where a value sits: the file (or ``"<scenario>"``) and the dotted key so far."""
+class Where(NamedTuple):
+    """Where a value sits: the file (or ``"<scenario>"``) and the dotted key so far.
+
+    A named tuple (immutable, and cheap to make: every section makes one per key
+    each time it is built).
+    """
 
     source: str
     key: str = ""
