@@ -189,7 +189,9 @@ def integrate_interval(
             err = math.sqrt(total / n2) if math.isfinite(total) else math.inf
             if err <= 1.0:
                 # NaN fails every comparison, so this also catches a non-finite state.
-                if not all(abs(x) <= bound for x in a1):
+                # A rounded sum of magnitudes is at least each of them: when it is
+                # within the bound, every component is (the cheap test of most steps).
+                if not (sum(map(abs, a1)) <= bound or all(abs(x) <= bound for x in a1)):
                     raise SimulationDiverged(t + h, divergence_reason(x1, nv, bound, euclidean))
                 starts.append(t)
                 sizes.append(h)
