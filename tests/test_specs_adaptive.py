@@ -10,14 +10,11 @@ import pytest
 
 from twolink_pin.exceptions import ScenarioError
 from twolink_pin.models import robots
-from twolink_pin.studies.controller_specs import CONTROLLER_KINDS, register_kind
+from twolink_pin.studies.controller_specs import CONTROLLER_KINDS
 from twolink_pin.studies.fields import Where
 from twolink_pin.studies.runner import run_scenario
 from twolink_pin.studies.scenario import scenario_from_dict
 from twolink_pin.studies.specs_adaptive import DEFAULT_LAMBDA, AdaptiveSpec
-
-if CONTROLLER_KINDS.get("adaptive") is not AdaptiveSpec:
-    register_kind(AdaptiveSpec)
 
 
 def _scenario(controller: dict, duration: float = 3.0, **simulation) -> dict:
@@ -28,6 +25,10 @@ def _scenario(controller: dict, duration: float = 3.0, **simulation) -> dict:
         "simulation": {"duration": duration, **simulation},
         "controllers": [controller],
     }
+
+
+def test_registered():
+    assert CONTROLLER_KINDS["adaptive"] is AdaptiveSpec
 
 
 def test_table_reads_every_key():

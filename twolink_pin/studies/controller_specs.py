@@ -42,6 +42,7 @@ from .cmpc_spec import CMPCSpec
 from .controller_spec import COMMON_KEYS, ControllerSpec, Setting, format_tuning
 from .controller_spec import with_default_label as with_default_label
 from .fields import Tuning, Where
+from .specs_adaptive import AdaptiveSpec
 from .specs_robust import LQISpec, PIDSpec
 
 #: Paper defaults (Section 5): MPC w0 = 3.5 rad/s, zeta = 0.9; LQ R = 1/150.
@@ -146,7 +147,7 @@ class PDSpec(ControllerSpec):
 #: Every controller kind, by its ``kind`` name: the one list that ``simulate``,
 #: scenario files, ``compare``, sweeps and reports read.
 CONTROLLER_KINDS: dict[str, type[ControllerSpec]] = {
-    spec.kind: spec for spec in (MPCSpec, LQSpec, PDSpec, CMPCSpec, PIDSpec, LQISpec)
+    spec.kind: spec for spec in (MPCSpec, LQSpec, PDSpec, CMPCSpec, PIDSpec, LQISpec, AdaptiveSpec)
 }
 
 
