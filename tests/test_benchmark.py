@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
-# The issue's target for the largest metric difference between ours and the reference.
+# The largest metric difference allowed between ours and the reference (rad, s, N m).
 METRIC_TARGET = 0.01
 
 
@@ -41,11 +41,11 @@ def test_simulator_benchmark_prints_its_figures_and_agrees_with_the_baseline():
 def test_sweep_benchmark_quick_mode_prints_its_figures():
     values = run_script("bench_sweep.py", "--quick", "--jobs", "2")
     keys = list(values)
-    assert keys[-1] == "speedup"  # the issue: speedup is the last line
+    assert keys[-1] == "speedup"  # the headline figure is the last line
     for key in ("ms_per_sim", "ms_per_sim_1proc", "baseline_ms_per_sim"):
         assert number(values[key]) > 0
     assert values["ok_rows"] == values["rows"] == values["rows_with_finite_torques"]
-    # Batched rows against single simulate() runs: the issue's 0.01.
+    # Batched rows against single simulate() runs, and against the reference: METRIC_TARGET.
     assert float(values["max_metric_difference"]) < METRIC_TARGET
     assert float(values["max_tau_difference_vs_baseline"]) < METRIC_TARGET
 

@@ -157,7 +157,7 @@ def test_reproduce_metrics_agree_with_the_csvs(reproduced):
     assert runs["MPC"]["controller"]["k1"] == pytest.approx(12.25)
     assert runs["LQ"]["controller"]["R"] == pytest.approx(1 / 150)
     t_min = doc["section5"]["minimum_time"]["time"]
-    assert 0.40 < t_min < 0.48  # the paper's maneuver under 100 N m (issue 9: about 0.44 s)
+    assert 0.40 < t_min < 0.48  # the paper's maneuver under 100 N m (about 0.44 s)
 
     for label, name in SECTION5_FILES.items():
         m = runs[label]["metrics"]
@@ -186,7 +186,7 @@ def test_reproduce_metrics_agree_with_the_csvs(reproduced):
             dt = np.diff(t)[:, None]
             integral = (0.5 * (integrand[1:] + integrand[:-1]) * dt).sum(axis=0)
             np.testing.assert_allclose(m[metric], integral, rtol=1e-9, err_msg=f"{label} {metric}")
-    # Issue 9's bar, measured on the saved trajectory of the constrained MPC.
+    # The constrained MPC stays within 100 N m and settles within 0.6 s, on its saved trajectory.
     cmpc = np.loadtxt(reproduced / "cmpc.csv", delimiter=",", skiprows=1)
     assert np.max(np.abs(cmpc[:, 5:7])) <= 100.0 + 1e-9
     assert max(runs["CMPC (N = 30, |tau| <= 100)"]["metrics"]["settling_time"]) <= 0.6

@@ -45,7 +45,7 @@ def test_shooting_jacobian_matches_finite_differences(robot):
 def test_paper_maneuver_minimum_time(paper_bound, robot):
     res = paper_bound
     assert res.success, res.status
-    # The issue quotes about 0.44 s (multiple shooting); this discretization gives 0.4363 s.
+    # Multiple shooting gives about 0.44 s; this discretization gives 0.4363 s.
     assert 0.42 <= res.time <= 0.45
     np.testing.assert_allclose(res.q[0], Q0, atol=1e-9)
     np.testing.assert_allclose(res.q[-1], Q_REF, atol=1e-8)

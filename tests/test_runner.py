@@ -55,7 +55,7 @@ def test_paper_file_is_the_scenario_reproduce_runs():
 
 
 def test_constrained_mpc_of_section5_settles_within_the_issue_bar():
-    """Issue 9: both joints settle in <= 0.6 s, overshoot <= 0.05 rad, |tau| <= 100 N m."""
+    """Both joints settle in <= 0.6 s, overshoot <= 0.05 rad, |tau| <= 100 N m."""
     comparison = run_scenario(load_scenario(EXAMPLES / "paper.toml"))
     run = comparison.run("cmpc")
     assert max(run.metrics.settling_time) <= 0.6
