@@ -113,3 +113,21 @@ def test_plant_urdf_that_does_not_exist(capsys, tmp_path):
 def test_cmpc_period_too_small_names_mpc_dt(capsys):
     status, _, err = run(capsys, "simulate", "--controller", "cmpc", "--mpc-dt", "1e-9")
     assert_user_error(status, err, "--mpc-dt 1e-09", "dt >= 1e-05 s")
+
+
+def test_summary_lines_hold_robot_and_file_names_with_commas(capsys, tmp_path):
+    """The plant line comes from structured notes: names with ', ' or '; plant: ' stay whole."""
+    from twolink_pin.models.assets import TWO_LINK_URDF
+
+    text = TWO_LINK_URDF.read_text()
+    assert 'name="two_link"' in text
+    urdf = tmp_path / "arm, v2.urdf"
+    urdf.write_text(text.replace('name="two_link"', 'name="arm, v2; plant: none"', 1))
+    status, out, err = run(
+        capsys, "simulate", "--urdf", str(urdf), "--plant-urdf", str(urdf), "--payload", "0.5",
+        "--reference", "ramp", "--ref-velocity", "0.1", "--duration", "0.5",
+    )  # fmt: skip
+    assert status == 0, err
+    lines = out.splitlines()
+    assert lines[0].startswith(f"robot: arm, v2; plant: none ({urdf}), 2 joints")
+    assert lines[3] == "plant: urdf arm, v2.urdf, payload 0.5 kg; reference: ramp"

@@ -187,3 +187,26 @@ def test_constrained_mpc_keeps_the_urdf_limits_and_reports_its_solver():
     assert len(np.unique(tau[:20])) == 1 and tau[20] != tau[0]
     assert np.max(np.abs(run.trajectory.tau)) <= 100.0 + 1e-9  # the URDF's effort limits
     assert run.report["stats"]["steps"] == 75
+
+
+def test_a_refused_run_carries_its_key_its_cause_and_the_callers_names():
+    """The runner bounds every run once; its refusal names the key (structured), keeps the
+    parameter error it came from, and words the advice with the names the caller gives."""
+    from twolink_pin.exceptions import ParameterError
+
+    flags = {"simulation.duration": "--duration", "controllers[0].w0": "--w0",
+             "controllers[0].zeta": "--zeta"}  # fmt: skip
+    stiff = scenario(
+        simulation={"duration": 1000.0, "output_dt": 0.01},
+        controllers=[{"kind": "mpc", "w0": 5000.0, "zeta": 1.0}],
+    )
+    with pytest.raises(ScenarioError) as caught:
+        prepare(stiff, names=lambda key: flags.get(key, key))
+    assert caught.value.key == "simulation.duration"
+    assert isinstance(caught.value.__cause__, ParameterError)
+    assert caught.value.__cause__.value == 1000.0
+    assert "lower --duration (at most" in caught.value.reason
+    assert "soften --w0, --zeta, got 1000" in caught.value.reason
+    with pytest.raises(ScenarioError) as caught:
+        prepare(stiff)  # a file's names: the keys themselves
+    assert "soften controllers[0].w0, controllers[0].zeta" in caught.value.reason

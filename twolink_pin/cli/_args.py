@@ -7,10 +7,10 @@
   stated in the message (``--gravity 1e300``: "expected a number in [0, 1000]
   [m/s^2]");
 - :class:`ArgumentParser` reads ``-1/2`` and ``-1e-3`` as negative numbers,
-  not as options;
-- :func:`flags` turns the library's parameter names (``w0``, ``R``,
-  ``duration``) into the flags the user typed (``--w0``, ``--R``,
-  ``--duration``) in the errors raised inside its block.
+  not as options.
+
+Scenario keys are named by the flags the user typed through the one table of
+:mod:`twolink_pin.cli.scenario_args`.
 """
 
 from __future__ import annotations
@@ -18,12 +18,8 @@ from __future__ import annotations
 import argparse
 import math
 import re
-from collections.abc import Callable, Iterator, Mapping
-from contextlib import contextmanager
+from collections.abc import Callable
 
-from twolink_pin.controllers.exceptions import InvalidParameterError
-
-from ..exceptions import ParameterError
 from ..numbers import MAX_TEXT_LENGTH, NumberSyntaxError, parse_number
 
 
@@ -111,37 +107,6 @@ def replay_speed(text: str) -> float:
     from ..limits import SPEED_RANGE
 
     return number_in(*SPEED_RANGE)(text)
-
-
-def one_or_list(values: list[float] | None) -> float | list[float] | None:
-    """A scalar when one value was given, else the list."""
-    if values is None:
-        return None
-    return values[0] if len(values) == 1 else list(values)
-
-
-def flag_name(name: str, flags: Mapping[str, str]) -> str:
-    """``"w0"`` -> ``"--w0"``; ``"h, rho"`` -> ``"--h, --rho"`` (unknown names are kept)."""
-    parts = [part.strip() for part in name.split(",")]
-    return ", ".join(flags.get(part, part) for part in parts)
-
-
-@contextmanager
-def flags(mapping: Mapping[str, str]) -> Iterator[None]:
-    """Re-raise parameter errors of the block under the user's flag names.
-
-    ``InvalidParameterError("w0", ...)`` (or the library's ``ParameterError``)
-    becomes ``ParameterError("--w0", ...)``; ``"h, rho"`` becomes ``"--h, --rho"``.
-    Only the name is changed: checks whose message refers to *other* parameters
-    (``--duration`` in a control-rate error) are called with flag names directly.
-    """
-    try:
-        yield
-    except InvalidParameterError as error:
-        name = flag_name(str(error.name), mapping)
-        if name == error.name:
-            raise
-        raise ParameterError(name, error.value, error.expected) from None
 
 
 def _short(text: str, limit: int = 40) -> str:

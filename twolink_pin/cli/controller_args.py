@@ -36,10 +36,10 @@ def _dest(flag: str) -> str:
 
 def add_controller_arguments(parser, default: str = "mpc") -> None:
     """``--controller`` and the tuning flags of every registered kind."""
-    kinds = ", ".join(f"{kind}: {spec.summary}" for kind, spec in CONTROLLER_KINDS.items())
     parser.add_argument(
-        "--controller", choices=tuple(CONTROLLER_KINDS), default=default, help=kinds
-    )
+        "--controller", choices=tuple(CONTROLLER_KINDS), default=default,
+        help=f"the controller kind (described above; default {default})",
+    )  # fmt: skip
     tune = parser.add_argument_group("tuning (the flags of each --controller)")
     for flag, (setting, kinds_of) in _flag_settings().items():
         kwargs: dict = {"dest": _dest(flag), "help": f"{setting.help} ({', '.join(kinds_of)})"}
@@ -86,15 +86,9 @@ def controller_spec(args, names: Callable[[str], str] | None = None) -> Controll
     return CONTROLLER_KINDS[kind].from_flags(values, where, names)
 
 
-def flag_of_controller_key(kind: str, key: str) -> str | None:
-    """The flag of a key of ``kind`` (``"w0"`` -> ``"--w0"``), or ``None``."""
-    return controller_flags(kind).get(key)
-
-
 __all__ = [
     "CONTROLLER_KEY",
     "add_controller_arguments",
     "controller_flags",
     "controller_spec",
-    "flag_of_controller_key",
 ]

@@ -46,16 +46,14 @@ def robot_section(args, gravity: float | None = None) -> RobotSection:
 def load_robot(args, gravity: float | None = None) -> RobotModel:
     """The robot of the flags, loaded by the runner's loader (errors name the flags)."""
     from ..exceptions import ParameterError
-    from ..studies.runner import load_model
+    from ..studies.runner import load_model, parameter_key
     from .scenario_args import KEY_FLAGS
 
     try:
         return load_model(robot_section(args, gravity))
     except ParameterError as error:
-        flag = {"robot": "--robot", "ee_frame": "--ee-frame"}.get(str(error.name))
-        if flag is None:
-            flag = KEY_FLAGS.get(str(error.name), str(error.name))
-        raise ParameterError(flag, error.value, error.expected) from None
+        key = parameter_key(error.name, "robot")
+        raise ParameterError(KEY_FLAGS.get(key, key), error.value, error.expected) from None
 
 
 __all__ = ["check_robot_flags", "load_robot", "robot_section"]

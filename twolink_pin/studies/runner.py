@@ -249,7 +249,7 @@ def prepare(
     try:
         model = load_model(scenario.robot) if model is None else model
     except ParameterError as error:  # a registry name, end-effector frame... of [robot]
-        key = _key_of(error.name, "robot")
+        key = parameter_key(error.name, "robot")
         raise ScenarioError(scenario.name, key, _reason(error)) from error
     except UrdfError as error:
         raise ScenarioError(scenario.name, "robot", str(error)) from error
@@ -267,7 +267,7 @@ def prepare(
             integrator=IntegratorSettings(rtol=sim.rtol, atol=sim.atol),
         )
     except ParameterError as error:  # the simulator's own checks
-        raise ScenarioError(scenario.name, _key_of(error.name), _reason(error)) from error
+        raise ScenarioError(scenario.name, parameter_key(error.name), _reason(error)) from error
     return Prepared(
         scenario=scenario,
         model=model,
@@ -323,7 +323,7 @@ _KEYS: dict[str, str] = {
 }
 
 
-def _key_of(name: object, default: str = "") -> str:
+def parameter_key(name: object, default: str = "") -> str:
     """The scenario key of a parameter name of the models or the simulator."""
     return _KEYS.get(str(name), default or str(name))
 
@@ -353,7 +353,9 @@ def run_controller(
     except SimulationDiverged as error:
         return Run(spec, "diverged", str(error), None, None, _report(controller))
     except ParameterError as error:  # a bound of the simulator not checked up front
-        raise ScenarioError(prepared.scenario.name, _key_of(error.name), _reason(error)) from error
+        raise ScenarioError(
+            prepared.scenario.name, parameter_key(error.name), _reason(error)
+        ) from error
     metrics = step_metrics(
         trajectory, band=prepared.scenario.simulation.settling_band,
         torque_limits=prepared.metric_limits,
