@@ -257,8 +257,9 @@ class Plant:
         """Inverse dynamics ``tau = M a + C v + G`` [N m] of ``model`` and its
         end-effector positions [m] for ``N`` states in one vectorized pass, or
         ``None`` where that pass does not apply or pay off (a fast path: the
-        arguments are ``(N, nq)``, ``(N, nv)``, ``(N, nv)`` float arrays, unchecked)."""
-        return self.model._torques_and_ee(q, v, a)
+        arguments are ``(N, nq)``, ``(N, nv)``, ``(N, nv)`` float arrays, unchecked):
+        the model's :meth:`~twolink_pin.models.batch_forms.BatchForms.traced_torques_and_ee`."""
+        return self.model.batch.traced_torques_and_ee(q, v, a)
 
     @property
     def nq(self) -> int:
