@@ -10,6 +10,8 @@ from twolink_pin.controllers import (
     ReferenceSample,
     RobotDynamics,
 )
+from twolink_pin.controllers.computed_torque import LinearComputedTorque
+from twolink_pin.controllers.outer_loop import linear_law
 
 from twolink_pin.models import closed_form as cf
 
@@ -91,4 +93,62 @@ def test_reference_velocity_and_acceleration_enter_the_law():
     np.testing.assert_allclose(v_cmd[0], expected, rtol=1e-14)
     assert not np.allclose(
         ct.compute_batch(np.zeros(1), q[None], v[None], ref.q[None], zeros, zeros)[1], v_cmd
+    )
+
+
+# ------------------------------------------------ the declared linear law (fast paths)
+class OwnTorque(ComputedTorque):
+    """Writes its own law: not declared linear."""
+
+    def torque(self, t, q, v, ref):
+        return 2.0 * super().torque(t, q, v, ref)
+
+
+class OwnTorqueDeclared(OwnTorque):
+    """Writes its own law and says which linear law it is."""
+
+    def linear_gains(self, nv):
+        return None if nv != 2 else (np.full(2, 7.0), np.full(2, 3.0))
+
+
+class Tripled(PD):
+    """A PD subclass whose synthetic control is not Eq. (11)'s."""
+
+    def synthetic_control(self, e, de, a_ref):
+        return 3.0 * super().synthetic_control(e, de, a_ref)
+
+
+class Stateful(PD):
+    stateless = False
+
+
+def test_computed_torque_around_a_linear_loop_declares_its_gains():
+    controller = ComputedTorque(ClosedFormArm(), PD([20.0, 30.0], [5.0, 9.0]))
+    assert isinstance(controller, LinearComputedTorque)
+    k1, k2 = controller.linear_gains(2)
+    np.testing.assert_array_equal(k1, [20.0, 30.0])
+    np.testing.assert_array_equal(k2, [5.0, 9.0])
+    assert controller.pd_gains(2) == controller.linear_gains(2)  # the older name
+
+
+def test_a_law_written_anew_is_not_declared_linear_unless_it_says_so():
+    arm = ClosedFormArm()
+    assert OwnTorque(arm, PD(4.0, 3.0)).linear_gains(2) is None
+    assert ComputedTorque(arm, Tripled(4.0, 3.0)).linear_gains(2) is None
+    assert ComputedTorque(arm, Stateful(4.0, 3.0)).linear_gains(2) is None
+    k1, k2 = OwnTorqueDeclared(arm, PD(4.0, 3.0)).linear_gains(2)
+    np.testing.assert_array_equal(k1, 7.0)
+
+
+def test_linear_law_is_the_outer_loops_law():
+    """``v = a_d + k1 e + k2 de``, and for a constant reference ``k1 e - k2 qd``."""
+    rng = np.random.default_rng(3)
+    k1, k2, e, de, a, qd = rng.standard_normal((6, 5, 2))
+    np.testing.assert_array_equal(linear_law(k1, k2, e, de, a), a + k1 * e + k2 * de)
+    np.testing.assert_array_equal(PD(4.0, 3.0).synthetic_control(e, de, a), linear_law(
+        np.full(2, 4.0), np.full(2, 3.0), e, de, a))  # fmt: skip
+    np.testing.assert_array_equal(linear_law(k1, k2, e, de), k1 * e + k2 * de)
+    # The constant-reference form is the general one with de = -qd, a_d = 0 (up to a zero's sign).
+    np.testing.assert_array_equal(
+        linear_law(k1, k2, e, qd=qd), linear_law(k1, k2, e, 0.0 - qd, np.zeros_like(e))
     )
