@@ -4,7 +4,7 @@
 a plant that differs from the model and of moving references;
 :func:`scenario_from_args` turns all of ``simulate``'s flags into the same
 :class:`~twolink_pin.studies.scenario.Scenario` a TOML file would give (the
-file's tables, read by the file's reader), so that the run goes through
+sections built directly, each checking itself as a file's does), so that the run goes through
 :func:`twolink_pin.studies.runner.prepare` like every study. Messages about a
 scenario key name the flag the user typed (:func:`flag_of`: ``KEY_FLAGS`` and the
 controller kind's declared flags, ``controllers[0].R`` -> ``--R``).
@@ -19,7 +19,16 @@ from twolink_pin.controllers.exceptions import InvalidParameterError
 
 from ..exceptions import ParameterError, ScenarioError
 from ..studies.controller_spec import ControllerSpec
-from ..studies.scenario import REFERENCE_KINDS, Scenario, scenario_from_dict
+from ..studies.scenario import (
+    REFERENCE_KINDS,
+    FrictionSection,
+    NoiseSection,
+    PlantSection,
+    ReferenceSection,
+    RobotSection,
+    Scenario,
+    SimulationSection,
+)
 from ._args import UsageError, number, positive
 from .controller_args import CONTROLLER_KEY, controller_flags
 
@@ -100,63 +109,47 @@ def add_reference_arguments(parser) -> None:
 
 
 def _value(values):
-    """A scalar for one value, else the list."""
-    if values is None:
-        return None
+    """A scalar for one value, else a tuple (one per joint)."""
     if isinstance(values, list):
-        return values[0] if len(values) == 1 else list(values)
+        return values[0] if len(values) == 1 else tuple(values)
     return values
 
 
-def _put(table: dict, key: str, value) -> None:
-    if value is not None:
-        table[key] = value
+def _given(**values) -> dict:
+    """The values the user gave (the sections' defaults stand for the others)."""
+    return {key: value for key, value in values.items() if value is not None}
 
 
-def scenario_dict(args, controller: ControllerSpec) -> dict:
-    """The scenario tables of ``simulate``'s flags, with ``controller`` as the one entry."""
-    robot: dict = {"gravity": args.gravity}
-    _put(robot, "name", args.robot)
-    _put(robot, "urdf", str(args.urdf) if args.urdf is not None else None)
-    _put(robot, "package_dirs", [str(p) for p in args.package_dir] if args.package_dir else None)
-    _put(robot, "lock", list(args.lock) if args.lock else None)
-    _put(robot, "ee_frame", args.ee_frame)
-    plant: dict = {}
-    _put(plant, "urdf", str(args.plant_urdf) if args.plant_urdf is not None else None)
-    _put(plant, "payload", args.payload)
-    _put(plant, "mass_scale", args.mass_scale)
-    friction: dict = {}
-    _put(friction, "viscous", _value(args.friction_viscous))
-    _put(friction, "coulomb", _value(args.friction_coulomb))
-    _put(plant, "friction", friction or None)
-    noise: dict = {}
-    _put(noise, "q_std", args.noise_q_std)
-    _put(noise, "v_std", args.noise_v_std)
-    _put(noise, "seed", args.seed)
-    _put(plant, "noise", noise or None)
-    if args.saturate:
-        plant["torque_limit"] = "urdf"
-    reference: dict = {"kind": args.reference, "feedforward": not args.no_feedforward}
-    _put(reference, "q0", list(args.q0) if args.q0 is not None else None)
-    _put(reference, "target", list(args.qref) if args.qref is not None else None)
-    _put(reference, "velocity", _value(args.ref_velocity))
-    _put(reference, "amplitude", _value(args.ref_amplitude))
-    _put(reference, "frequency", args.ref_frequency)
-    _put(reference, "duration", args.ref_duration)
-    simulation: dict = {"duration": args.duration}
-    _put(simulation, "settling_band", args.settling_band)
-    _put(simulation, "control_rate", args.control_rate)
-    _put(simulation, "output_dt", args.output_step)
-    entry = controller.to_dict()
-    if controller.label:
-        entry["label"] = controller.label
-    return {
-        "robot": robot,
-        "plant": plant,
-        "reference": reference,
-        "simulation": simulation,
-        "controllers": [entry],
-    }
+def scenario_sections(args, controller: ControllerSpec) -> Scenario:
+    """The scenario of ``simulate``'s flags, its sections built (and checked) directly.
+
+    Raises:
+        ScenarioError: a value a section refuses, at its key.
+    """
+    robot = RobotSection(**_given(
+        name=args.robot, urdf=args.urdf, package_dirs=tuple(args.package_dir or ()),
+        lock=tuple(args.lock or ()), ee_frame=args.ee_frame, gravity=args.gravity,
+    ))  # fmt: skip
+    friction = FrictionSection(**_given(
+        viscous=_value(args.friction_viscous), coulomb=_value(args.friction_coulomb)
+    ))  # fmt: skip
+    noise = NoiseSection(**_given(q_std=args.noise_q_std, v_std=args.noise_v_std, seed=args.seed))
+    plant = PlantSection(**_given(
+        urdf=args.plant_urdf, payload=args.payload, mass_scale=args.mass_scale,
+        torque_limit="urdf" if args.saturate else None,
+    ), friction=friction, noise=noise)  # fmt: skip
+    reference = ReferenceSection(**_given(
+        kind=args.reference, feedforward=not args.no_feedforward,
+        q0=None if args.q0 is None else tuple(args.q0),
+        target=None if args.qref is None else tuple(args.qref),
+        velocity=_value(args.ref_velocity), amplitude=_value(args.ref_amplitude),
+        frequency=args.ref_frequency, duration=args.ref_duration,
+    ))  # fmt: skip
+    simulation = SimulationSection(**_given(
+        duration=args.duration, settling_band=args.settling_band,
+        control_rate=args.control_rate, output_dt=args.output_step,
+    ))  # fmt: skip
+    return Scenario(robot, plant, reference, simulation, (controller,))
 
 
 def flag_of(key: str, kind: str) -> str | None:
@@ -199,6 +192,6 @@ def as_usage_error(error: ScenarioError, kind: str) -> UsageError:
 def scenario_from_args(args, controller: ControllerSpec) -> Scenario:
     """``simulate``'s flags as a validated scenario (errors name the flags)."""
     try:
-        return scenario_from_dict(scenario_dict(args, controller))
+        return scenario_sections(args, controller)
     except ScenarioError as error:
         raise as_usage_error(error, args.controller) from None
