@@ -172,3 +172,23 @@ def test_bad_constrained_mpc_settings(tmp_path, entry, fragments):
     message = error_of(tmp_path, f'[[controllers]]\nkind = "cmpc"\n{entry}\n')
     for fragment in fragments:
         assert fragment in message, (fragment, message)
+
+
+def test_a_kind_unregistered_after_use_is_refused_again():
+    """Checked specs are looked up, not trusted: a kind taken out of the registry is refused."""
+    from dataclasses import dataclass
+    from typing import ClassVar
+
+    from twolink_pin.studies.controller_specs import register_kind, unregister_kind
+
+    @dataclass(frozen=True)
+    class ToySpec(PDSpec):
+        kind: ClassVar[str] = "toy_unregistered"
+
+    register_kind(ToySpec)
+    try:
+        made = Scenario(controllers=(ToySpec(label="toy", kp=1.0, kd=2.0),))
+    finally:
+        unregister_kind("toy_unregistered")
+    with pytest.raises(ScenarioError, match=r"controllers\[0\]\.kind"):
+        Scenario(controllers=made.controllers)

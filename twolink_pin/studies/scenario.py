@@ -196,13 +196,14 @@ MAX_CHECKED_SPECS: int = 4096
 def _checked_spec(spec: Any, controllers: Where, i: int) -> ControllerSpec:
     """``spec`` (``controllers[i]``) checked like a file's table: the readers' types, the
     default label filled in, the label a short printable line."""
-    if _CHECKED_OBJECTS.get(id(spec)) is spec:
-        return spec
     where = controllers.child(i)
     if not isinstance(spec, ControllerSpec):
         kinds = ", ".join(c.__name__ for c in CONTROLLER_KINDS.values())
         raise where.error(f"expected a controller spec ({kinds}), got {type(spec).__name__}")
-    key = _spec_key(spec)
+    registered = CONTROLLER_KINDS.get(spec.kind) is type(spec)
+    if registered and _CHECKED_OBJECTS.get(id(spec)) is spec:
+        return spec
+    key = _spec_key(spec) if registered else None  # a kind no longer registered: read again
     checked = _CHECKED.get(key) if key is not None else None
     if checked is None:
         entry = spec.to_dict()
