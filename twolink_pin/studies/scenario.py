@@ -210,8 +210,8 @@ def _checked_spec(spec: Any, controllers: Where, i: int) -> ControllerSpec:
         if spec.label:
             entry["label"] = spec.label
         checked = _labelled(controller_from_table(entry, where))
+        _remember(key, checked)
     _check_label(checked.label, where.child("label"))
-    _remember(key, checked)
     _CHECKED_OBJECTS[id(checked)] = checked  # holds the object: its id is not reused
     return checked
 

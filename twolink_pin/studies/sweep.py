@@ -1,8 +1,9 @@
 """Sweeps: every variant of a scenario that a grid makes, run in parallel, kept row by row.
 
 ``sweep(scenario, grid)`` runs each row of the grid (see
-:mod:`twolink_pin.studies.grid`) through the study runner
-(:func:`~twolink_pin.studies.runner.prepare` and
+:mod:`twolink_pin.studies.grid`) through the study runner (its plant,
+reference and options made by :func:`~twolink_pin.studies.runner.prepare` once
+per chunk and set of non-controller values, then one lock-step batch or
 :func:`~twolink_pin.studies.runner.run_controller`, without end-effector
 recording) and returns a :class:`~twolink_pin.studies.sweep_results.SweepResult`.
 It orchestrates four parts: :mod:`~twolink_pin.studies.sweep_variants` (the grid
