@@ -19,7 +19,9 @@ SHORT_BY = np.array([-0.2010, 0.3453])
 OFFSET_ATOL = 1e-4
 
 
-@pytest.mark.parametrize("name", ["robust_mismatch", "robust_payload", "robust_friction"])
+@pytest.mark.parametrize(
+    "name", ["robust_mismatch", "robust_payload", "robust_friction", "robust_robustness"]
+)
 def test_scenarios_hold_the_new_laws_beside_the_papers(name):
     scenario = load_scenario(EXAMPLES / f"{name}.toml")
     kinds = [spec.kind for spec in scenario.controllers]
