@@ -154,7 +154,6 @@ def linear_law(
     e: ArrayLike,
     de: ArrayLike | None = None,
     a_ref: ArrayLike | None = None,
-    *,
     qd: ArrayLike | None = None,
 ) -> Vector:
     """The outer law of every linear outer loop: ``v = a_d + k1 e + k2 de`` [rad/s^2] (Eq. 11).
@@ -177,6 +176,10 @@ def linear_law(
 
     Returns:
         The synthetic control ``v`` [rad/s^2], evaluated as ``(a_d + k1 e) + k2 de``.
+
+    A closed loop evaluated at every integrator stage passes all six arguments by
+    position (``linear_law(k1, k2, e, None, None, qd)``): Python's call with
+    keywords costs about as much as a fifth of the law's own arithmetic.
     """
     if qd is not None:
         return k1 * e - k2 * qd

@@ -170,7 +170,7 @@ def _fused_computed_torque(
     if gains is None:
         return None
     k1, k2 = gains
-    rnea, aba, law = pin.rnea, pin.aba, linear_law
+    rnea, aba, law = pin.rnea, pin.aba, linear_law  # called by position: see linear_law
     cm, cd = model.model, model.data
     pm, pd = plant.model.model, plant.model.data
     plant_aba = plant.has_pinocchio_dynamics
@@ -180,7 +180,7 @@ def _fused_computed_torque(
         q_ref = reference.q
 
         def accel(t: float, q: Vector, v: Vector) -> Vector:
-            return aba(pm, pd, q, v, rnea(cm, cd, q, v, law(k1, k2, q_ref - q, qd=v)))
+            return aba(pm, pd, q, v, rnea(cm, cd, q, v, law(k1, k2, q_ref - q, None, None, v)))
 
         return accel
 
@@ -220,7 +220,7 @@ def _law(
         q_ref = reference.q  # type: ignore[attr-defined]
 
         def torque(t: float, q: Vector, v: Vector) -> Vector:
-            return rnea(cm, cd, q, v, law(k1, k2, q_ref - q, qd=v))
+            return rnea(cm, cd, q, v, law(k1, k2, q_ref - q, None, None, v))
 
         return torque
     sample_ref = reference.sample

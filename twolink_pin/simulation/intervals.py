@@ -91,6 +91,13 @@ def integrate_intervals(
     ``period`` [s] at a time under ``loop(k, t0, q, v)``."""
     model, t_out = run.plant.model, run.t_out
     n_intervals = int(math.ceil(run.duration / period - 1e-9))
+    if n_intervals == 1:  # the run is one interval: its samples are the run's
+        _, _, Q, V, _ = integrate_interval(
+            loop(0, 0.0, run.q0, run.v0), model.integrate, 0.0, run.q0, run.v0, run.duration,
+            t_out, settings, run.counters, euclidean=model.is_euclidean,
+            integrate_many=model.integrate_batch,
+        )  # fmt: skip
+        return Q, V
     Q = np.empty((len(t_out), model.nq))
     V = np.empty((len(t_out), model.nv))
     q, v = run.q0, run.v0
