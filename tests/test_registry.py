@@ -11,18 +11,19 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
+from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
 import pytest
 from _cli import assert_user_error, run
-from twolink_pin.controllers import LinearOuterLoop
+from twolink_pin.controllers import ConstrainedMPC, ConstrainedMPCSettings, LinearOuterLoop
 
 from twolink_pin.exceptions import ScenarioError
 from twolink_pin.studies.controller_spec import ControllerSpec, Setting, format_tuning
 from twolink_pin.studies.controller_specs import CONTROLLER_KINDS, register_kind, unregister_kind
-from twolink_pin.studies.runner import run_scenario
-from twolink_pin.studies.scenario import scenario_from_dict
+from twolink_pin.studies.runner import prepare, run_controller, run_scenario
+from twolink_pin.studies.scenario import load_scenario, scenario_from_dict
 from twolink_pin.studies.sweep import sweep
 
 #: The same law through the same runner: identical floating-point work.
@@ -30,6 +31,7 @@ SAME_LAW_RTOL = 1e-12
 #: A sweep row (no end-effector recording, maybe batched) against a single run.
 SAME_RUN_RTOL = 1e-6
 BANDWIDTH = 3.0
+EXAMPLES_DIR = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
 
 
 class CriticalPD(LinearOuterLoop):
@@ -159,3 +161,81 @@ def test_registering_a_taken_kind_is_refused(toy):
         register_kind(Other)
     assert CONTROLLER_KINDS["toy"] is CriticalPDSpec
     assert list(CONTROLLER_KINDS)[:4] == ["mpc", "lq", "pd", "cmpc"]
+
+
+# ------------------------------------------------------------------ a boolean setting
+#: The steady-state error an offset-free law must reach on a 50 % heavier second link.
+OFFSET_ATOL = 1e-4
+#: The same QP solved twice may differ in its last bits (measured 1e-14 rad over the run);
+#: far below the solver's own tolerance (eps_abs = 1e-9).
+SAME_QP_ATOL = 1e-10
+SAME_QP_RTOL = 1e-8
+HEAVY_PLANT = EXAMPLES_DIR / "two_link_m2_1.5.urdf"
+OFFSET_FREE_FILE = f"""
+[robot]
+name = "two_link"
+gravity = 10.0
+
+[plant]
+urdf = "{HEAVY_PLANT.as_posix()}"
+
+[reference]
+q0 = [-1.5707963267948966, 1.5707963267948966]
+target = [0.7853981633974483, -0.7853981633974483]
+
+[simulation]
+duration = 4.0
+
+[[controllers]]
+kind = "cmpc"
+offset_free = {{value}}
+"""
+
+
+def test_a_boolean_setting_reads_true_from_a_file_and_builds_the_law_as_python_does(tmp_path):
+    path = tmp_path / "offset_free.toml"
+    path.write_text(OFFSET_FREE_FILE.format(value="true"))
+    scenario = load_scenario(path)
+    spec = scenario.controllers[0]
+    assert spec.offset_free is True and spec.label == "CMPC (offset-free)"
+    assert scenario.to_dict()["controllers"] == [{"kind": "cmpc", "offset_free": True}]
+    assert "controllers.cmpc.offset_free" not in scenario.numeric_paths()
+    prepared = prepare(scenario)
+    from_file = run_controller(prepared, spec)
+    in_python = ConstrainedMPC(
+        prepared.model, ConstrainedMPCSettings(offset_free=True, tau_max=100.0)
+    )
+    by_hand = run_controller(prepared, spec, in_python)
+    assert from_file.report["offset_free"] is True
+    np.testing.assert_allclose(
+        from_file.trajectory.q, by_hand.trajectory.q, rtol=0, atol=SAME_QP_ATOL
+    )
+    np.testing.assert_allclose(from_file.trajectory.tau, by_hand.trajectory.tau, rtol=SAME_QP_RTOL)
+    np.testing.assert_allclose(from_file.trajectory.error[-1], 0.0, atol=OFFSET_ATOL)
+
+
+@pytest.mark.parametrize("value", ['"yes"', "1", "[true]"])
+def test_a_boolean_setting_refuses_any_other_value_naming_file_key_and_type(tmp_path, value):
+    path = tmp_path / "offset_free.toml"
+    path.write_text(OFFSET_FREE_FILE.format(value=value))
+    with pytest.raises(ScenarioError) as caught:
+        load_scenario(path)
+    assert caught.value.key == "controllers[0].offset_free"
+    message = str(caught.value)
+    assert "offset_free.toml" in message and "expected true or false" in message
+
+
+def test_a_boolean_setting_is_a_flag_without_a_value(capsys):
+    with pytest.raises(SystemExit):
+        run(capsys, "simulate", "--help")
+    assert "--offset-free" in capsys.readouterr().out
+    on = _simulate_json(capsys, "--controller", "cmpc", "--offset-free",
+                        "--disturbance-time-constant", "0.1", "--duration", "1")  # fmt: skip
+    off = _simulate_json(capsys, "--controller", "cmpc", "--duration", "1")
+    assert on["controller"]["offset_free"] is True
+    assert on["controller"]["disturbance_time_constant"] == pytest.approx(0.1)
+    assert off["controller"]["offset_free"] is False
+    status, _, err = run(capsys, "simulate", "--offset-free")
+    assert_user_error(status, err, "--offset-free does not apply to --controller mpc")
+    status, _, err = run(capsys, "simulate", "--controller", "cmpc", "--offset-free", "yes")
+    assert status == 2 and "unrecognized arguments: yes" in err

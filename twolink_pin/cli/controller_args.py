@@ -45,7 +45,9 @@ def add_controller_arguments(parser, default: str = "mpc") -> None:
         kwargs: dict = {"dest": _dest(flag), "help": f"{setting.help} ({', '.join(kinds_of)})"}
         if setting.metavar is not None:
             kwargs["metavar"] = setting.metavar
-        if setting.value == "text":
+        if setting.value == "boolean":  # a flag without a value: true when given
+            kwargs.update(action="store_const", const=True, default=None)
+        elif setting.value == "text":
             kwargs["choices"] = setting.choices
         elif setting.value == "integer":
             kwargs["type"] = int

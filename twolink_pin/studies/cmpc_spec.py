@@ -4,7 +4,11 @@ See :class:`twolink_pin.controllers.ConstrainedMPC`: ``horizon`` steps of ``dt``
 [s], weights ``q_weight`` [1/rad^2], ``v_weight`` [s^2/rad^2], ``a_weight``
 [s^4/rad^2], ``terminal`` (``"lq"`` or ``"none"``), ``tau_max`` [N m] (default:
 the model's URDF effort limits), ``v_max`` [rad/s], ``solver`` (``"proxsuite"``
-or ``"osqp"``), ``torque_model`` (``"prediction"`` or ``"current"``). It keeps
+or ``"osqp"``), ``torque_model`` (``"prediction"`` or ``"current"``),
+``offset_free`` (``true``: a disturbance observer estimates the acceleration the
+model fails to predict and the QP compensates it, so that a model error leaves no
+steady-state offset) with ``disturbance_time_constant`` [s] (its low-pass filter,
+default 0.05 s). It keeps
 state between steps, so it runs at ``simulation.control_rate``, or at ``1/dt``
 when the scenario gives none. Unset values take
 :class:`twolink_pin.controllers.ConstrainedMPCSettings`' defaults.
@@ -37,6 +41,8 @@ class CMPCSpec(ControllerSpec):
     terminal: str | None = None
     solver: str | None = None
     torque_model: str | None = None
+    offset_free: bool | None = None
+    disturbance_time_constant: float | None = None
     kind: ClassVar[str] = "cmpc"
     summary: ClassVar[str] = "receding-horizon MPC that keeps |tau| within --tau-max through a QP"
     schema: ClassVar[tuple[Setting, ...]] = (
@@ -57,6 +63,11 @@ class CMPCSpec(ControllerSpec):
         Setting("solver", "QP solver", "--solver", "text", choices=("proxsuite", "osqp")),
         Setting("torque_model", "M and the bias along the prediction or at the measured state",
                 None, "text", choices=("prediction", "current")),
+        Setting("offset_free", "estimate and compensate the acceleration the model misses "
+                "(no steady-state offset under a model error)", "--offset-free", "boolean"),
+        Setting("disturbance_time_constant", "time constant of the disturbance observer [s] "
+                "(default 0.05; with --offset-free)", "--disturbance-time-constant", "number",
+                above=0.0, maximum=1e3, metavar="S", flag_positive=True),
     )  # fmt: skip
     #: Its messages on the command line are those of a file (``--horizon: expected a
     #: number >= 1``): its settings are checked without the robot, as a file's are.
@@ -116,6 +127,8 @@ class CMPCSpec(ControllerSpec):
             f"N = {self.horizon}" if self.horizon else "",
             f"dt = {format_tuning(self.dt)}" if self.dt else "",
         ]
+        if self.offset_free:
+            parts.append("offset-free")
         detail = ", ".join(p for p in parts if p)
         return f"CMPC ({detail})" if detail else "CMPC"
 

@@ -9,7 +9,8 @@ the rest of the package reads from it:
   ``simulate --controller``;
 - ``summary``: one line for ``simulate --help`` (the law and its source);
 - ``schema``: one :class:`Setting` per field: the key's type (a per-joint
-  ``tuning``, a ``number``, an ``integer`` or a ``text`` with ``choices``),
+  ``tuning``, a ``number``, an ``integer``, a ``text`` with ``choices`` or a
+  ``boolean``, ``true``/``false`` in a file and a flag without a value),
   its bounds in a scenario file, and its command-line flag with its help;
 - ``alternatives``: two pairs of keys that tune the law in two exclusive ways
   (``h``/``rho`` or ``w0``/``zeta``), each pair given whole;
@@ -52,7 +53,9 @@ class Setting:
         help: the flag's help (the quantity and its unit).
         flag: the ``simulate`` flag (``"--w0"``), or ``None`` for a key of files only.
         value: ``"tuning"`` (one number for every joint or one per joint),
-            ``"number"``, ``"integer"`` (a whole number) or ``"text"`` (one of ``choices``).
+            ``"number"``, ``"integer"`` (a whole number), ``"text"`` (one of ``choices``)
+            or ``"boolean"`` (``true``/``false`` in a file; on the command line a flag
+            that takes no value and sets ``true``).
         above: strict lower bound in a file, or ``None``.
         minimum: lower bound in a file, or ``None``.
         maximum: upper bound in a file, or ``None``.
@@ -65,7 +68,7 @@ class Setting:
     key: str
     help: str
     flag: str | None = None
-    value: Literal["tuning", "number", "integer", "text"] = "tuning"
+    value: Literal["tuning", "number", "integer", "text", "boolean"] = "tuning"
     above: float | None = None
     minimum: float | None = None
     maximum: float | None = None
@@ -80,6 +83,8 @@ class Setting:
             return f.tuning(entry, self.key, where, **bounds)
         if self.value == "text":
             return f.text(entry, self.key, where, choices=self.choices or None)
+        if self.value == "boolean":
+            return f.flag(entry, self.key, where, None)
         value = f.number(entry, self.key, where, None, **bounds)
         if self.value == "integer" and value is not None:
             if not float(value).is_integer():
@@ -202,8 +207,8 @@ class ControllerSpec:
 
     @classmethod
     def numeric_keys(cls) -> tuple[str, ...]:
-        """The keys a sweep may vary."""
-        return tuple(s.key for s in cls.schema if s.value != "text")
+        """The keys a sweep may vary (numbers, not texts or booleans)."""
+        return tuple(s.key for s in cls.schema if s.value in ("tuning", "number", "integer"))
 
     def to_dict(self) -> dict:
         """The TOML/JSON form (``kind`` first, absent settings left out)."""
