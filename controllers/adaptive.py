@@ -58,6 +58,7 @@ from .controller import Controller, ControlOutput
 from .exceptions import DimensionError, InvalidParameterError
 from .reference import ReferenceSample
 from .regressor import RegressorDynamics
+from .signals import ControllerSignals
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
@@ -140,6 +141,32 @@ class AdaptiveStats:
             "initial": dict(zip(self.names, map(float, self.initial))),
             "estimate": dict(zip(self.names, map(float, self.final))),
         }
+
+    def signals(self) -> ControllerSignals:
+        """The estimate at each control instant, one column per parameter with its SI unit."""
+        units = tuple(parameter_unit(name) for name in self.names)
+        return ControllerSignals("parameter estimate", self.names, units, self.t, self.theta)
+
+    def summary(self) -> str:
+        """One line for a run's summary: the updates and the final estimate."""
+        shown = list(zip(self.names, self.final))
+        final = ", ".join(f"{n} = {v:.4g} {parameter_unit(n)}" for n, v in shown[:3])
+        if len(shown) > 3:
+            final += f" (and {len(shown) - 3} more parameters)"
+        return (
+            f"adaptation: {max(len(self.t) - 1, 0)} updates, {self.projected} projected; "
+            f"final estimate {final}"
+        )
+
+
+def parameter_unit(name: str) -> str:
+    """SI unit of an inertial parameter named ``"<body>.<m|mc*|I*|mass>"``."""
+    last = name.rsplit(".", 1)[-1]
+    if last.startswith("mc"):
+        return "kg m"
+    if last.startswith("I"):
+        return "kg m^2"
+    return "kg"
 
 
 class AdaptiveComputedTorque(Controller):

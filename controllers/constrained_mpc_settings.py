@@ -213,6 +213,17 @@ class ConstrainedMPCStats:
             **({"disturbance": list(self.disturbance)} if self.disturbance else {}),
         }
 
+    def summary(self) -> str:
+        """One line for a run's summary: QP steps, fallbacks and the median solve time."""
+        line = (
+            f"QP: {self.steps} steps, {self.fallbacks} fallbacks to the saturated "
+            f"analytic law, median solve {1e3 * (self.median_solve_time or 0):.3f} ms"
+        )
+        if self.disturbance:
+            values = ", ".join(f"{d:.4g}" for d in self.disturbance)
+            line += f"; disturbance estimate [{values}] rad/s^2"
+        return line
+
 
 @dataclass(frozen=True)
 class MPCStep:

@@ -37,7 +37,7 @@ acceleration of the clipped torque on the model, ``M^-1 (tau - C - G)``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -48,8 +48,10 @@ from .dynamics import RobotDynamics
 from .exceptions import InvalidParameterError
 from .pid import PID
 from .reference import ReferenceSample
+from .signals import ControllerSignals
 
 Vector = NDArray[np.float64]
+Matrix = NDArray[np.float64]
 
 #: Accepted values of ``anti_windup``.
 ANTI_WINDUP: tuple[str, ...] = ("clamping", "none")
@@ -130,10 +132,27 @@ class IntegralActionStats:
     steps: int
     clipped: int
     held: int
+    t: Vector = field(default_factory=lambda: np.zeros(0), repr=False)
+    integral: Matrix = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
 
     def as_dict(self) -> dict:
         """The counts, for reports."""
         return {"steps": self.steps, "clipped": self.clipped, "anti_windup_steps": self.held}
+
+    def signals(self) -> ControllerSignals | None:
+        """The error integral ``z_i`` [rad s] in effect at each control instant."""
+        if not len(self.t):
+            return None
+        nv = self.integral.shape[1]
+        names = tuple(f"z{i + 1}" for i in range(nv))
+        return ControllerSignals("error integral", names, ("rad s",) * nv, self.t, self.integral)
+
+    def summary(self) -> str:
+        """One line for a run's summary: the clipped and anti-windup steps."""
+        return (
+            f"integral action: {self.steps} steps, {self.clipped} clipped to tau_max, "
+            f"{self.held} with the integral held (anti-windup)"
+        )
 
 
 class IntegralComputedTorque(ComputedTorque):
@@ -177,11 +196,15 @@ class IntegralComputedTorque(ComputedTorque):
         self._e_prev: Vector | None = None
         self._hold_prev: NDArray[np.bool_] | None = None
         self._steps = self._clipped = self._held = 0
+        self._times: list[float] = []
+        self._integrals: list[Vector] = []
 
     def compute(self, t: float, q: Vector, v: Vector, ref: ReferenceSample) -> ControlOutput:
         outer, model = self.outer_loop, self.model
         if self._t_prev is not None:
             outer.accumulate(self._e_prev, t - self._t_prev, self._hold_prev)
+        self._times.append(float(t))
+        self._integrals.append(self.integral)
         e = model.difference(q, ref.q)
         v_cmd = outer.synthetic_control(e, ref.v - v, ref.a)
         hold = None
@@ -219,7 +242,14 @@ class IntegralComputedTorque(ComputedTorque):
     @property
     def stats(self) -> IntegralActionStats:
         """Steps, clipped steps and anti-windup steps since the last reset."""
-        return IntegralActionStats(self._steps, self._clipped, self._held)
+        nv = int(self.model.nv)
+        return IntegralActionStats(
+            self._steps,
+            self._clipped,
+            self._held,
+            np.array(self._times),
+            np.array(self._integrals).reshape(-1, nv),
+        )
 
     def describe(self) -> dict:
         return {**self.outer_loop.describe(), **self.settings.as_dict()}

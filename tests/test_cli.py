@@ -240,3 +240,42 @@ def test_negative_numbers_in_any_notation(capsys, value):
     )
     assert status == 0, value
     assert json.loads(out)["robot"]["q_ref"][0] == pytest.approx(float(value))
+
+
+@pytest.mark.parametrize(
+    "argv,line",
+    [
+        (
+            ["--controller", "cmpc", "--tau-max", "100", "--duration", "0.3"],
+            r"QP: 30 steps, 0 fallbacks to the saturated analytic law, median solve \d+\.\d{3} ms",
+        ),
+        (
+            ["--controller", "adaptive", "--duration", "0.3"],
+            r"adaptation: 299 updates, \d+ projected; final estimate payload\.mass = \S+ kg",
+        ),
+        (
+            ["--controller", "pid", "--duration", "0.3"],
+            r"integral action: 300 steps, \d+ clipped to tau_max, \d+ with the integral held "
+            r"\(anti-windup\)",
+        ),
+    ],
+    ids=["cmpc", "adaptive", "pid"],
+)
+def test_simulate_prints_the_controllers_own_summary_line(capsys, argv, line):
+    import re
+
+    status, out, err = run(capsys, "simulate", *argv)
+    assert status == 0, err
+    lines = out.splitlines()
+    assert re.fullmatch(line, lines[3]), lines[3]
+    assert "None" not in out
+    for other in ("QP:", "adaptation:", "integral action:"):
+        assert sum(x.startswith(other) for x in lines) == (1 if line.startswith(other) else 0)
+
+
+def test_simulate_of_a_law_without_statistics_prints_no_summary_line(capsys):
+    status, out, err = run(capsys, "simulate", "--controller", "lq", "--duration", "0.2")
+    assert status == 0, err
+    assert out.splitlines()[3] == ""
+    summaries = ("QP:", "adaptation:", "integral action:")
+    assert not any(x.startswith(summaries) for x in out.splitlines())

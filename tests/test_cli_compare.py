@@ -106,4 +106,24 @@ def test_every_example_scenario_runs_and_writes_its_report(tmp_path, capsys, pat
     assert REPORT - {"replay.html"} <= names
     doc = json.loads((out_dir / "metrics.json").read_text())
     assert all(r["status"] == "ok" for r in doc["runs"]), doc["runs"]
-    assert len([n for n in names if n.endswith(".csv")]) == len(doc["runs"]) + 1
+    signals = {n for n in names if n.endswith("_signals.csv")}
+    assert len([n for n in names if n.endswith(".csv")]) == len(doc["runs"]) + 1 + len(signals)
+    # a stateful law (adaptive, PID, LQI) writes its signals and their figure; no other run does
+    stateful = [r for r in doc["runs"] if r["kind"] in ("adaptive", "pid", "lqi")]
+    assert len(signals) == len(stateful)
+    assert ("controller_signals.png" in names) == bool(stateful)
+
+
+@pytest.mark.slow
+def test_adaptive_report_writes_the_estimate_and_its_figure(tmp_path, capsys):
+    out_dir = tmp_path / "adaptive"
+    path = EXAMPLES / "adaptive_payload.toml"
+    status, _, err = run(capsys, "compare", str(path), "--out", str(out_dir), "--no-replay")
+    assert status == 0, err
+    doc = json.loads((out_dir / "metrics.json").read_text())
+    final = doc["runs"][1]["controller"]["stats"]["estimate"]["payload.mass"]
+    rows = list(csv.reader(io.StringIO((out_dir / "adaptive_payload_signals.csv").read_text())))
+    assert rows[0] == ["t [s]", "payload.mass [kg]"]
+    assert float(rows[-1][1]) == final
+    assert (out_dir / "controller_signals.png").read_bytes().startswith(b"\x89PNG")
+    assert not (out_dir / "mpc_w0_3_5_zeta_0_9_signals.csv").exists()

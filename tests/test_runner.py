@@ -15,6 +15,7 @@ from twolink_pin.exceptions import ScenarioError
 from twolink_pin.models.robots import robot_files
 from twolink_pin.models.urdf_builder import TwoLinkParameters, write_two_link
 from twolink_pin.studies.paper import reproduce_table1, reproduce_table2
+from twolink_pin.studies.report import slug
 from twolink_pin.studies.runner import prepare, run_scenario
 from twolink_pin.studies.scenario import load_scenario, scenario_from_dict
 
@@ -210,3 +211,58 @@ def test_a_refused_run_carries_its_key_its_cause_and_the_callers_names():
     with pytest.raises(ScenarioError) as caught:
         prepare(stiff)  # a file's names: the keys themselves
     assert "soften controllers[0].w0, controllers[0].zeta" in caught.value.reason
+
+
+#: A short run of the adaptive example (the estimate's path, not its convergence, is tested).
+SIGNALS_DURATION = 1.0
+
+
+def test_adaptive_runs_keep_their_estimate_as_signals_and_the_report_writes_them():
+    from twolink_pin.studies.report import report_files
+
+    base = load_scenario(EXAMPLES / "adaptive_payload.toml")
+    short = base.replace("simulation.duration", SIGNALS_DURATION)
+    comparison = run_scenario(short)
+    mpc, payload, inertia = comparison.runs
+    assert mpc.signals is None and mpc.summary == ""
+    files = report_files(comparison, replay=False)
+    doc = json.loads(files["metrics.json"])
+    for run, doc_run in zip((payload, inertia), doc["runs"][1:], strict=True):
+        sig = run.signals
+        assert sig is not None and sig.title == "parameter estimate"
+        estimate = doc_run["controller"]["stats"]["estimate"]
+        assert sig.names == tuple(estimate)
+        # one sample per control period (1 kHz), the last one period before the end
+        np.testing.assert_allclose(sig.t, np.arange(1000 * SIGNALS_DURATION) * 1e-3, atol=1e-12)
+        rows = list(csv.reader(io.StringIO(files[f"{slug(run.label)}_signals.csv"].decode())))
+        assert rows[0][0] == "t [s]" and len(rows) == len(sig.t) + 1
+        last = dict(zip(rows[0][1:], map(float, rows[-1][1:]), strict=True))
+        assert last == {f"{n} [{u}]": estimate[n] for n, u in zip(sig.names, sig.units)}
+        assert run.summary.startswith(f"adaptation: {len(sig.t) - 1} updates")
+    header = files["adaptive_payload_signals.csv"].decode().splitlines()[0]
+    assert header == "t [s],payload.mass [kg]"
+    inertia_header = files["adaptive_inertia_signals.csv"].decode().splitlines()[0]
+    assert "joint1.m [kg]" in inertia_header and "joint1.mcx [kg m]" in inertia_header
+    assert "joint1.Ixx [kg m^2]" in inertia_header
+    assert files["controller_signals.png"].startswith(b"\x89PNG")
+    assert not any(name.startswith("mpc") and "signals" in name for name in files)
+
+
+def test_runs_without_signals_write_no_signal_files():
+    from twolink_pin.studies.report import report_files
+
+    comparison = run_scenario(scenario(simulation={"duration": 0.5}))
+    assert all(run.signals is None for run in comparison.runs)
+    files = report_files(comparison, replay=False)
+    assert not any("signals" in name for name in files), sorted(files)
+
+
+def test_pid_records_its_error_integral_as_signals():
+    comparison = run_scenario(scenario(simulation={"duration": 0.2}, controllers=[{"kind": "pid"}]))
+    (run,) = comparison.runs
+    sig = run.signals
+    assert sig is not None and sig.title == "error integral"
+    assert sig.header() == ["t [s]", "z1 [rad s]", "z2 [rad s]"]
+    assert sig.values.shape == (len(sig.t), 2)
+    assert sig.values[0].tolist() == [0.0, 0.0]  # nothing integrated before the first period
+    assert run.summary.startswith(f"integral action: {len(sig.t)} steps")

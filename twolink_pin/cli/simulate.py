@@ -164,7 +164,7 @@ def run_simulate(args) -> int:
     else:
         options = options_for(prepared, controller)
         line = plant_line(Comparison(scenario, prepared, (run,)))
-        print(format_run(robot, report, run.metrics, traj, options, name, line))
+        print(format_run(robot, report, run.metrics, traj, options, name, line, run.summary))
     if written:
         sys.stdout.flush()  # the results before the note on stderr
         say_wrote(written)

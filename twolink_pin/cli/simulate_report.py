@@ -69,10 +69,13 @@ def format_run(
     options: SimulationOptions,
     name: str | None = None,
     comparison_line: str = "",
+    summary: str = "",
 ) -> str:
     """Human-readable summary of one run (``name``: the robot as typed, default its URDF name).
 
     ``comparison_line``: the plant and reference, when they are not the model and a step.
+    ``summary``: what the controller did, in its statistics' own words
+    (:attr:`~twolink_pin.studies.comparison.Run.summary`), when it says.
     """
     from ..simulation.metrics import metrics_table
 
@@ -92,12 +95,8 @@ def format_run(
     ]
     if comparison_line:
         lines.append(comparison_line)
-    stats = report.get("stats")
-    if isinstance(stats, dict):
-        lines.append(
-            f"QP: {stats.get('steps')} steps, {stats.get('fallbacks')} fallbacks to the saturated "
-            f"analytic law, median solve {1e3 * (stats.get('median_solve_time') or 0):.3f} ms"
-        )
+    if summary:
+        lines.append(summary)
     lines.append("")
     lines += metrics_table(m, traj.joint_names).splitlines()
     if options.torque_limits is not None:

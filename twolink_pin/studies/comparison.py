@@ -32,6 +32,8 @@ from ..simulation.trajectory import Trajectory
 from .controller_spec import ControllerSpec
 
 if TYPE_CHECKING:
+    from twolink_pin.controllers.signals import ControllerSignals
+
     from .prepared import Prepared
     from .scenario import Scenario
 
@@ -61,6 +63,10 @@ class Run:
         trajectory: the sampled run (``None`` when it diverged).
         metrics: its step metrics (``None`` when it diverged).
         report: the controller's parameters (gains per joint...).
+        signals: the per-sample signals its law recorded (an estimate, an integral
+            state; :class:`~twolink_pin.controllers.signals.ControllerSignals`), or ``None``.
+        summary: one line on what the controller did, in its statistics' own words
+            (empty when they say nothing).
     """
 
     spec: ControllerSpec
@@ -69,6 +75,8 @@ class Run:
     trajectory: Trajectory | None
     metrics: StepMetrics | None
     report: dict = field(default_factory=dict)
+    signals: ControllerSignals | None = None
+    summary: str = ""
 
     @property
     def label(self) -> str:

@@ -8,17 +8,29 @@ or none through :func:`twolink_pin.outputs.write_outputs`. The files:
   metric (:meth:`Comparison.to_dict`);
 - ``<label>.csv``: each controller's trajectory (the ``simulate --save`` columns),
   named after its label in lower case (``mpc_w0_3_5_zeta_0_9.csv``);
+- ``<label>_signals.csv``: the per-sample signals a stateful law recorded (the
+  adaptive law's parameter estimate, the integral state of PID and LQI), time
+  and one column per component with its unit in the header; only for runs
+  that have some;
 - ``joint_angles.png``, ``torques.png``, ``errors.png``, ``end_effector.png``;
+- ``controller_signals.png``: those signals, one panel per run that has some
+  (absent when none has);
 - ``replay.html``: every controller's arm and end-effector trace in one
   self-contained Meshcat scene, one colour each, with a legend.
 """
 
 from __future__ import annotations
 
+import csv
+import io
 import re
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .comparison import Comparison
+
+if TYPE_CHECKING:
+    from twolink_pin.controllers.signals import ControllerSignals
 
 #: The file whose presence marks a folder as holding a report.
 REPORT_MARKER: str = "metrics.json"
@@ -35,15 +47,18 @@ def slug(label: str) -> str:
 
 
 def trajectory_names(comparison: Comparison) -> dict[str, str]:
-    """File name of each run's trajectory CSV, by label (unique, never a report file)."""
+    """File name of each run's trajectory CSV, by label (unique, never a report file).
+
+    A name is also unique with its signals file's (:func:`signals_name`) among them.
+    """
     names: dict[str, str] = {}
     taken = {"metrics"}
     for run in comparison.runs:
         base = slug(run.label)
         name, k = base, 2
-        while name in taken:
+        while name in taken or f"{name}_signals" in taken:
             name, k = f"{base}_{k}", k + 1
-        taken.add(name)
+        taken.update((name, f"{name}_signals"))
         names[run.label] = f"{name}.csv"
     return names
 
@@ -60,6 +75,8 @@ def report_files(
     for run in comparison.runs:
         if run.trajectory is not None:
             files[names[run.label]] = run.trajectory.csv_bytes()
+        if run.signals is not None:
+            files[signals_name(names[run.label])] = signals_csv(run.signals)
     trajectories = comparison.trajectories
     robot = comparison.prepared.model
     if figures and trajectories:
@@ -74,11 +91,31 @@ def report_files(
                 title=comparison.scenario.name,
             )
         )
+    signals = [(run.label, run.signals) for run in comparison.runs if run.signals is not None]
+    if figures and signals:
+        from ..visualization.comparison_plots import SIGNALS_FIGURE, render_signals_figure
+
+        files[SIGNALS_FIGURE] = render_signals_figure(signals, title=comparison.scenario.name)
     if replay and trajectories:
         from ..visualization.replay import replay_page
 
         files["replay.html"] = replay_page(trajectories, robot=robot, speed=speed).encode()
     return files
+
+
+def signals_name(trajectory_name: str) -> str:
+    """``mpc.csv`` -> ``mpc_signals.csv``: the file of a run's controller signals."""
+    return trajectory_name.removesuffix(".csv") + "_signals.csv"
+
+
+def signals_csv(signals: ControllerSignals) -> bytes:
+    """The signals as CSV: ``t [s]``, then ``name [unit]`` per component, one row per sample."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(signals.header())
+    for t, row in zip(signals.t, signals.values):
+        writer.writerow([repr(float(t)), *(repr(float(x)) for x in row)])
+    return buffer.getvalue().encode()
 
 
 def holds_report(folder: Path) -> bool:

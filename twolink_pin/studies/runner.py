@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from twolink_pin.controllers import ConstantReference, Controller, QuinticReference, Reference
+from twolink_pin.controllers.signals import ControllerSignals, RecordsSignals
 
 from ..exceptions import ParameterError, ScenarioError, SimulationDiverged, UrdfError
 from ..models import robots
@@ -351,7 +352,7 @@ def run_controller(
             label=spec.label,
         )
     except SimulationDiverged as error:
-        return Run(spec, "diverged", str(error), None, None, _report(controller))
+        return Run(spec, "diverged", str(error), None, None, *_report(controller))
     except ParameterError as error:  # a bound of the simulator not checked up front
         raise ScenarioError(
             prepared.scenario.name, parameter_key(error.name), _reason(error)
@@ -360,7 +361,7 @@ def run_controller(
         trajectory, band=prepared.scenario.simulation.settling_band,
         torque_limits=prepared.metric_limits,
     )  # fmt: skip
-    return Run(spec, "ok", "", trajectory, metrics, _report(controller))
+    return Run(spec, "ok", "", trajectory, metrics, *_report(controller))
 
 
 def options_for(prepared: Prepared, controller: Controller) -> SimulationOptions:
@@ -379,13 +380,20 @@ def options_for(prepared: Prepared, controller: Controller) -> SimulationOptions
     return replace(options, control_rate=1.0 / dt)
 
 
-def _report(controller: Controller) -> dict:
-    """The controller's parameters, and what it did (solver statistics) when it says."""
+def _report(controller: Controller) -> tuple[dict, ControllerSignals | None, str]:
+    """The controller's parameters, what it did, its signals and its summary line.
+
+    A controller's ``stats`` may give its statistics (``as_dict()``, kept in the
+    report), its per-sample signals (:class:`RecordsSignals`) and one summary line
+    (``summary() -> str``); each is read only where the stats declare it.
+    """
     report = dict(controller.describe())
     stats = getattr(controller, "stats", None)
     if stats is not None and hasattr(stats, "as_dict"):
         report["stats"] = stats.as_dict()
-    return report
+    signals = stats.signals() if isinstance(stats, RecordsSignals) else None
+    summary = getattr(type(stats), "summary", None)
+    return report, signals, str(summary(stats)) if callable(summary) else ""
 
 
 def run_prepared(prepared: Prepared) -> Comparison:

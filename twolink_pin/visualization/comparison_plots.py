@@ -10,7 +10,10 @@ per controller (the same colours as the replay), with one panel per joint:
   moving reference (titled so), on a symmetric-log scale so that steady-state
   errors of 1e-4 rad stay visible beside a step of pi;
 - ``end_effector.png``: the end-effector path projected on the plane in which
-  it moves most (x-z for the two-link arm), with the start and the target.
+  it moves most (x-z for the two-link arm), with the start and the target;
+- ``controller_signals.png`` (:func:`render_signals_figure`): the per-sample
+  signals of the stateful laws (parameter estimate, integral state), one panel
+  per run that recorded some, each component with its unit in the legend.
 
 Each figure is built without ``pyplot`` and rendered to PNG bytes in memory.
 """
@@ -28,6 +31,8 @@ from .plots import COLORS, DPI, LINESTYLES, TARGET_COLOR
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from twolink_pin.controllers.signals import ControllerSignals
+
     from ..models.robot_model import RobotModel
     from ..simulation.trajectory import Trajectory
 
@@ -38,6 +43,8 @@ COMPARISON_FIGURES: tuple[str, ...] = (
     "errors.png",
     "end_effector.png",
 )
+#: File of :func:`render_signals_figure`.
+SIGNALS_FIGURE: str = "controller_signals.png"
 #: Most joint panels drawn in one figure (a 7-DOF arm fits).
 MAX_PANELS: int = 8
 #: Longest label in a legend (a longer one is cut, with an ellipsis).
@@ -202,3 +209,34 @@ def render_comparison_figures(
         figures[name]().savefig(buffer, format="png", dpi=dpi)
         out[name] = buffer.getvalue()
     return out
+
+
+def plot_signals(signals: Sequence[tuple[str, ControllerSignals]], title: str = "") -> Figure:
+    """The controllers' signals against time: one panel per ``(label, signals)``
+    (at most :data:`MAX_PANELS`), one line per component, ``name [unit]`` in the legend."""
+    from matplotlib.figure import Figure
+
+    shown = list(signals)[:MAX_PANELS]
+    fig = Figure(figsize=(8.0, 2.2 * len(shown) + 1.0), layout="constrained")
+    axes = list(fig.subplots(len(shown), 1, sharex=True, squeeze=False)[:, 0])
+    fig.suptitle(title or "controller signals")
+    axes[-1].set_xlabel("t [s]")
+    for ax, (label, sig) in zip(axes, shown, strict=True):
+        header = sig.header()[1:]
+        for k, name in enumerate(header):
+            ax.plot(sig.t, sig.values[:, k], label=legend_label(name), **_style(k))
+        ax.set_title(legend_label(f"{label}: {sig.title}"), fontsize="medium")
+        ax.grid(True, alpha=0.3)
+        if header:
+            _legend(ax, len(header))
+    return fig
+
+
+def render_signals_figure(
+    signals: Sequence[tuple[str, ControllerSignals]], *, title: str = "", dpi: int = DPI
+) -> bytes:
+    """:func:`plot_signals` as PNG bytes (the file :data:`SIGNALS_FIGURE` of a report)."""
+    buffer = io.BytesIO()
+    prefix = f"{title}: " if title else ""
+    plot_signals(signals, prefix + "controller signals").savefig(buffer, format="png", dpi=dpi)
+    return buffer.getvalue()
