@@ -208,3 +208,31 @@ def test_continuous_pendulum_reaches_its_reference_the_short_way_round():
     np.testing.assert_allclose(travelled, e0, atol=1e-3)  # not -5.6 rad the long way
     norms = np.hypot(traj.q[:, 0::2], traj.q[:, 1::2])
     np.testing.assert_allclose(norms, 1.0, atol=1e-9)  # stays on the circle
+
+
+def test_a_urdf_outside_the_registry_steps_from_neutral_by_the_unregistered_step(tmp_path):
+    from twolink_pin.models.robot_model import RobotModel
+    from twolink_pin.models.robots import UNREGISTERED_STEP
+    from twolink_pin.models.urdf_builder import TwoLinkParameters, write_two_link
+    from twolink_pin.studies.runner import default_step
+    from twolink_pin.studies.scenario import RobotSection
+
+    urdf = write_two_link(tmp_path / "other.urdf", TwoLinkParameters(m1=2.0))
+    robot = RobotModel.from_urdf(urdf)
+    q0 = default_q0(None, robot)
+    np.testing.assert_array_equal(q0, robot.neutral())
+    q_ref = default_qref(None, robot, q0)
+    np.testing.assert_allclose(robot.difference(q0, q_ref), [UNREGISTERED_STEP] * 2, atol=1e-15)
+    assert UNREGISTERED_STEP == 0.5
+    # the runner's default step is the registry's, for registered robots and others alike
+    start, target = default_step(RobotSection(urdf=urdf), robot)
+    np.testing.assert_array_equal(start, q0)
+    np.testing.assert_array_equal(target, q_ref)
+    given = np.array([0.1, -0.2])
+    start, target = default_step(RobotSection(urdf=urdf), robot, given)
+    np.testing.assert_array_equal(target, default_qref(None, robot, given))
+    two_link = load_robot("two_link")
+    spec = robot_spec("two_link")
+    start, target = default_step(RobotSection(), two_link)
+    np.testing.assert_array_equal(start, default_q0(spec, two_link))
+    np.testing.assert_array_equal(target, default_qref(spec, two_link, start))

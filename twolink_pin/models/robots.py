@@ -285,21 +285,34 @@ def load_robot(
     )
 
 
-def default_q0(spec: RobotSpec, robot: RobotModel) -> Vector:
+#: Step [rad or m] on every joint of a URDF outside the registry (from its neutral configuration).
+UNREGISTERED_STEP: float = 0.5
+
+
+def default_q0(spec: RobotSpec | None, robot: RobotModel) -> Vector:
     """The spec's default initial configuration for ``robot`` (which may lock more joints).
 
-    Joints of ``robot`` that ``spec.joints`` does not list start at 0.
+    Joints of ``robot`` that ``spec.joints`` does not list start at 0; a robot
+    outside the registry (``spec`` is ``None``) starts at its neutral configuration.
     """
+    if spec is None:
+        return robot.neutral()
     values = dict(zip(spec.joints, spec.q0)) if spec.q0 is not None else {}
     return robot.configuration([values.get(j, 0.0) for j in robot.joint_names])
 
 
-def default_qref(spec: RobotSpec, robot: RobotModel, q0: Vector) -> Vector:
-    """``q0 (+) step``: the spec's default reference (no step on unlisted joints)."""
-    step = dict(zip(spec.joints, spec.step))
-    return robot.integrate(
-        np.asarray(q0, dtype=float), np.array([step.get(j, 0.0) for j in robot.joint_names])
-    )
+def default_qref(spec: RobotSpec | None, robot: RobotModel, q0: Vector) -> Vector:
+    """``q0 (+) step``: the spec's default reference (no step on unlisted joints).
+
+    A robot outside the registry (``spec`` is ``None``) steps by
+    :data:`UNREGISTERED_STEP` on every joint.
+    """
+    if spec is None:
+        step = np.full(robot.nv, UNREGISTERED_STEP)
+    else:
+        steps = dict(zip(spec.joints, spec.step))
+        step = np.array([steps.get(j, 0.0) for j in robot.joint_names])
+    return robot.integrate(np.asarray(q0, dtype=float), step)
 
 
 def describe_robots() -> str:
@@ -314,6 +327,7 @@ __all__ = [
     "ROBOTS",
     "RobotFiles",
     "RobotSpec",
+    "UNREGISTERED_STEP",
     "default_q0",
     "default_qref",
     "describe_robots",

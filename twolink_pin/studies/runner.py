@@ -297,18 +297,15 @@ def default_step(
 ) -> tuple[Vector, Vector]:
     """The documented step of a ``[robot]``: ``(q0, target)``.
 
-    A registry robot's (the paper's arm by default) from
-    :func:`~twolink_pin.models.robots.default_q0` and
-    :func:`~twolink_pin.models.robots.default_qref`; a URDF outside the registry
-    starts at its neutral configuration and steps by +0.5 rad on every joint.
+    The registry's (:func:`~twolink_pin.models.robots.default_q0` and
+    :func:`~twolink_pin.models.robots.default_qref`) for the robot's entry (the
+    paper's arm by default), or for a URDF outside the registry, which starts at
+    its neutral configuration and steps by +0.5 rad on every joint.
     ``q0``: the start when the caller has one (the target is then the step from it).
     """
     spec = registry_spec(section)
-    if q0 is None:
-        q0 = robots.default_q0(spec, model) if spec is not None else model.neutral()
-    if spec is not None:
-        return q0, robots.default_qref(spec, model, q0)
-    return q0, model.integrate(q0, np.full(model.nv, 0.5))
+    q0 = robots.default_q0(spec, model) if q0 is None else q0
+    return q0, robots.default_qref(spec, model, q0)
 
 
 #: Scenario keys of the names that the models and the simulator give their parameters.
