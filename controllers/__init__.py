@@ -12,7 +12,7 @@ TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing (start-up
 if TYPE_CHECKING:  # pragma: no cover
     from .adaptive import AdaptiveComputedTorque, AdaptiveSettings, AdaptiveStats
     from .analytic_mpc import MIN_DAMPING, AnalyticMPC, mpc_gains, mpc_tuning
-    from .computed_torque import ComputedTorque
+    from .computed_torque import ComputedTorque, LinearComputedTorque
     from .constrained_mpc import (
         ConstrainedMPC,
         ConstrainedMPCSettings,
@@ -30,7 +30,7 @@ if TYPE_CHECKING:  # pragma: no cover
     )
     from .lq_regulator import PAPER_Q, LQRegulator, closed_form_solution, riccati_solution
     from .lqi import LQI, lqi_gains
-    from .outer_loop import LinearOuterLoop, OuterLoop
+    from .outer_loop import LinearOuterLoop, OuterLoop, linear_law
     from .pd import PD
     from .pid import PID, pid_gains
     from .qp import QP_SOLVERS, KKTResiduals, QPProblem, QPResult, make_qp_solver
@@ -76,6 +76,7 @@ _LAZY = {
     "InvalidParameterError": ".exceptions",
     "KKTResiduals": ".qp",
     "LQRegulator": ".lq_regulator",
+    "LinearComputedTorque": ".computed_torque",
     "LinearOuterLoop": ".outer_loop",
     "MPCStep": ".constrained_mpc",
     "OuterLoop": ".outer_loop",
@@ -91,6 +92,7 @@ _LAZY = {
     "WithoutFeedforward": ".reference",
     "closed_form_solution": ".lq_regulator",
     "lqi_gains": ".lqi",
+    "linear_law": ".outer_loop",
     "make_qp_solver": ".qp",
     "mpc_gains": ".analytic_mpc",
     "mpc_tuning": ".analytic_mpc",
@@ -143,6 +145,7 @@ __all__ = [
     "InvalidParameterError",
     "KKTResiduals",
     "LQRegulator",
+    "LinearComputedTorque",
     "LinearOuterLoop",
     "MPCStep",
     "OuterLoop",
@@ -158,6 +161,7 @@ __all__ = [
     "WithoutFeedforward",
     "closed_form_solution",
     "lqi_gains",
+    "linear_law",
     "make_qp_solver",
     "mpc_gains",
     "mpc_tuning",
