@@ -21,6 +21,7 @@ from twolink_pin import (
     simulate,
 )
 from twolink_pin.models import robots
+from twolink_pin.visualization import replay_limits
 
 #: A refusal must come before the samples exist: far below one array of the run.
 REFUSAL_PEAK_BYTES = 2_000_000
@@ -128,7 +129,7 @@ def _two_rows(t_end: float, label: str = "long") -> Trajectory:
 @pytest.mark.parametrize("speed", [1e-6, 1e-300, 0.0, -1.0, 1e4, float("nan"), True])
 def test_speed_outside_the_range_is_refused(speed):
     with pytest.raises(ParameterError, match=r"\[0.001, 1000\]"):
-        limits.check_speed(speed)
+        replay_limits.check_speed(speed)
 
 
 @pytest.mark.parametrize("span", [1e7, 1e300])
@@ -151,17 +152,17 @@ def test_long_replays_are_decimated_to_the_key_budget():
     with deadline(60.0), MeshcatServer(port=0) as server:
         scene = build_replay_scene(server.visualizer(), _two_rows(1e5), robot, speed=10.0)
     keys_per_frame = len(scene.link_paths[0])
-    assert scene.n_frames * keys_per_frame <= limits.MAX_ANIMATION_KEYS
-    assert scene.n_frames <= limits.MAX_ANIMATION_FRAMES
+    assert scene.n_frames * keys_per_frame <= replay_limits.MAX_ANIMATION_KEYS
+    assert scene.n_frames <= replay_limits.MAX_ANIMATION_FRAMES
     np.testing.assert_allclose(scene.duration, 1e4, rtol=1e-12)
     # Key frames still span the whole animation: the last one is at its end.
     np.testing.assert_allclose((scene.n_frames - 1) / scene.fps, scene.duration, rtol=1e-9)
 
 
 def test_short_replays_keep_their_frame_rate():
-    assert limits.animation_fps(10.0, 30.0, keys_per_frame=8) == 30.0
-    fps = limits.animation_fps(1e4, 30.0, keys_per_frame=8)
-    assert (1e4 * fps + 1) * 8 == pytest.approx(limits.MAX_ANIMATION_KEYS, rel=1e-9)
+    assert replay_limits.animation_fps(10.0, 30.0, keys_per_frame=8) == 30.0
+    fps = replay_limits.animation_fps(1e4, 30.0, keys_per_frame=8)
+    assert (1e4 * fps + 1) * 8 == pytest.approx(replay_limits.MAX_ANIMATION_KEYS, rel=1e-9)
 
 
 # ---------------------------------------------------------------------- URDFs

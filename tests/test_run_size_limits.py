@@ -18,10 +18,10 @@ from twolink_pin.controllers import ConstrainedMPC, ConstrainedMPCSettings, Inva
 from twolink_pin.controllers import constrained_mpc_cost as qp_cost
 from twolink_pin.controllers.constrained_mpc import MAX_QP_UNKNOWNS
 
-from twolink_pin import limits
 from twolink_pin.cli import main
 from twolink_pin.exceptions import ParameterError, ScenarioError
 from twolink_pin.models import robots
+from twolink_pin.studies import sweep_store
 from twolink_pin.studies.grid import MAX_AXIS_VALUES, Grid, GridRow, parse_values
 from twolink_pin.studies.min_time import MAX_SHOOTING_STEPS, minimum_time
 from twolink_pin.studies.runner import prepare
@@ -186,7 +186,7 @@ def test_sweep_row_memory_estimate_bounds_the_measured_rows():
                 rows.append(SweepRow(i, "MPC", "mpc", grid_row.values, metrics))
                 rows.append(grid_row)
         measured = peak() / 20_000
-        a, b = limits.SWEEP_ROW_BYTES
+        a, b = sweep_store.SWEEP_ROW_BYTES
         estimate = a + b * len(names)
         assert measured <= estimate <= 1.6 * measured, (nv, measured, estimate)
 

@@ -23,13 +23,10 @@ Budgets (constants below):
 - continuous control: at most :data:`MAX_INTEGRATION_STEPS`, estimated from the
   fastest closed-loop pole, which bounds the integrator's stable step
   (:func:`check_integration_steps`);
-- replays: speed in :data:`SPEED_RANGE`, an animation of at most
-  :data:`MAX_REPLAY_SECONDS`, and at most :data:`MAX_ANIMATION_FRAMES` key
-  frames and :data:`MAX_ANIMATION_KEYS` key transforms: longer replays get
-  fewer key frames per second (:func:`animation_fps`);
-- sweeps: a table of rows of at most :data:`MAX_SWEEP_BYTES` in memory, estimated
-  from the number of rows and of metric columns (:func:`check_sweep_rows`), whatever
-  ``--yes`` says;
+- replays: their speed, length and animation size are bounded beside the
+  replay, in :mod:`twolink_pin.visualization.replay_limits`;
+- sweeps: the table of rows held in memory is bounded beside the sweep's store,
+  in :mod:`twolink_pin.studies.sweep_store` (``check_sweep_rows``);
 - URDF files: at most :data:`MAX_URDF_BYTES` and :data:`MAX_URDF_LINKS` links,
   counted on the raw bytes before any parser runs (:func:`check_urdf_file`):
   Pinocchio's parser takes time quadratic in the number of links (0.2 s for
@@ -43,33 +40,24 @@ import os
 import re
 from pathlib import Path
 
-from .exceptions import ParameterError, TrajectoryFileError, UrdfError
+from .exceptions import ParameterError, UrdfError
 
 __all__ = [
     "CSV_BYTES_PER_VALUE",
-    "MAX_ANIMATION_FRAMES",
-    "MAX_ANIMATION_KEYS",
     "MAX_CONTROL_PERIODS",
     "MAX_INTEGRATION_STEPS",
     "MAX_PAYLOAD",
-    "MAX_REPLAY_SECONDS",
     "MAX_SAMPLES",
     "MAX_SAMPLE_BYTES",
-    "MAX_SWEEP_BYTES",
     "MAX_URDF_BYTES",
     "MAX_URDF_LINKS",
     "NPZ_BYTES_PER_VALUE",
-    "SPEED_RANGE",
-    "animation_fps",
     "fastest_pole",
     "check_control_periods",
     "check_integration_steps",
     "check_reference_steps",
-    "check_replay_duration",
     "check_sample_count",
     "check_sample_memory",
-    "check_speed",
-    "check_sweep_rows",
     "check_urdf_file",
     "format_bytes",
     "sample_bytes",
@@ -106,28 +94,6 @@ STEPS_PER_RADIAN: float = 1.0 / 3.3
 #: Heaviest payload [kg] of a plant (``plant.payload``, ``--payload``, ``add_payload``):
 #: ten tonnes, beyond any arm.
 MAX_PAYLOAD: float = 1e4
-
-# -------------------------------------------------------------------- sweeps
-#: Bytes of one sweep row in memory, ``a + b m`` for ``m`` metric columns: its grid
-#: row, its typed row and its share of the final ``results.csv`` text. Measured with
-#: ``tracemalloc`` on the rows alone: 2.0 kB (17 columns, 1 joint), 3.2 kB (30, 2
-#: joints), 8.9 kB (95, 7 joints), i.e. 540 + 88 m; rounded up for the CSV text.
-SWEEP_ROW_BYTES: tuple[int, int] = (800, 110)
-#: Largest table of sweep rows held in memory [bytes].
-MAX_SWEEP_BYTES: int = 8 * 10**9
-
-# --------------------------------------------------------------------- replays
-#: Accepted replay speeds (trajectory seconds per animation second).
-SPEED_RANGE: tuple[float, float] = (1e-3, 1e3)
-#: Longest animation of a replay [s] (one day).
-MAX_REPLAY_SECONDS: float = 86_400.0
-#: Most key frames of one replay animation; a longer replay gets fewer frames per
-#: second (Meshcat interpolates between them). 9000 frames are 5 minutes at 30 frames/s.
-MAX_ANIMATION_FRAMES: int = 9000
-#: Most key transforms (frames x moving geometry nodes x robot copies) of one
-#: animation. Meshcat packs each in pure Python (~0.4 ms each here: 24008 keys took
-#: 9 s), so 40000 keys bound the making of a replay to about 15 s.
-MAX_ANIMATION_KEYS: int = 40_000
 
 # ----------------------------------------------------------------------- URDFs
 #: Largest URDF file read [bytes] (example-robot-data's largest, tiago_dual, is 211 kB).
@@ -329,57 +295,6 @@ def check_reference_steps(
     )
 
 
-def check_speed(speed: float, name: str = "speed") -> float:
-    """A replay speed in :data:`SPEED_RANGE`, or :class:`ParameterError` naming ``name``."""
-    lo, hi = SPEED_RANGE
-    ok = isinstance(speed, (int, float)) and not isinstance(speed, bool)
-    if not (ok and math.isfinite(speed) and lo <= speed <= hi):
-        raise ParameterError(
-            name, speed, f"a number in [{lo:g}, {hi:g}] (trajectory seconds per replay second)"
-        )
-    return float(speed)
-
-
-def check_replay_duration(
-    span: float, speed: float, source: object, *, speed_name: str = "speed"
-) -> float:
-    """The animation length ``span / speed`` [s], at most :data:`MAX_REPLAY_SECONDS`.
-
-    Args:
-        span: time covered by the longest trajectory [s].
-        speed: the (checked) replay speed.
-        source: the trajectory (file) named in the error.
-        speed_name: how the speed is named in the error.
-
-    Raises:
-        TrajectoryFileError: the replay would last longer, saying the speed that fits.
-    """
-    seconds = span / speed
-    if math.isfinite(seconds) and seconds <= MAX_REPLAY_SECONDS:
-        return seconds
-    fits = span / MAX_REPLAY_SECONDS
-    advice = (
-        f"raise {speed_name} to at least {fits:.3g}"
-        if fits <= SPEED_RANGE[1]
-        else f"it is too long for any {speed_name} (at most {SPEED_RANGE[1]:g}): cut it"
-    )
-    raise TrajectoryFileError(
-        source,
-        f"it spans {span:.4g} s; at {speed_name} {speed:g} the replay would last "
-        f"{seconds:.3g} s, more than {MAX_REPLAY_SECONDS:g} s: {advice}",
-    )
-
-
-def animation_fps(seconds: float, fps: float, keys_per_frame: int = 1) -> float:
-    """Key frames per second for an animation of ``seconds``: ``fps``, or fewer so that
-    it has at most :data:`MAX_ANIMATION_FRAMES` frames and :data:`MAX_ANIMATION_KEYS`
-    key transforms (``keys_per_frame`` each): a long replay is decimated."""
-    frames = min(MAX_ANIMATION_FRAMES, MAX_ANIMATION_KEYS // max(1, keys_per_frame))
-    if seconds * fps <= frames - 1:
-        return fps
-    return (frames - 1) / seconds
-
-
 def check_urdf_file(path: str | Path) -> int:
     """Refuse a URDF above :data:`MAX_URDF_BYTES` or :data:`MAX_URDF_LINKS` links, unparsed.
 
@@ -413,26 +328,3 @@ def check_urdf_file(path: str | Path) -> int:
             "(Pinocchio's parser takes time quadratic in the number of links)",
         )
     return size
-
-
-def check_sweep_rows(rows: int, metrics: int, *, name: str = "--param") -> int:
-    """Refuse a sweep whose table of rows would need more than :data:`MAX_SWEEP_BYTES`.
-
-    Every row of a sweep is held in memory (:data:`SWEEP_ROW_BYTES` each, ``metrics``
-    metric columns). Returns the estimate [bytes].
-
-    Raises:
-        ParameterError: named ``name``, with the most rows that fit.
-    """
-    a, b = SWEEP_ROW_BYTES
-    per_row = a + b * int(metrics)
-    need = int(rows) * per_row
-    if need <= MAX_SWEEP_BYTES:
-        return need
-    raise ParameterError(
-        name,
-        f"{rows} rows",
-        f"at most {format_bytes(MAX_SWEEP_BYTES)} of rows in memory: {rows} rows of "
-        f"{metrics} metric columns need ~{format_bytes(need)}; at most "
-        f"{MAX_SWEEP_BYTES // per_row} rows (a coarser grid, or several sweeps)",
-    )

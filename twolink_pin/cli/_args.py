@@ -103,8 +103,8 @@ def number_in(
 
 
 def replay_speed(text: str) -> float:
-    """A replay speed in :data:`twolink_pin.limits.SPEED_RANGE` (``--speed``)."""
-    from ..limits import SPEED_RANGE
+    """A replay speed in :data:`~twolink_pin.visualization.replay_limits.SPEED_RANGE`."""
+    from ..visualization.replay_limits import SPEED_RANGE
 
     return number_in(*SPEED_RANGE)(text)
 

@@ -44,8 +44,8 @@ def run_compare(args) -> int:
     scenario = load_scenario(args.scenario)
     created: list[Path] = []
     if args.out is not None:
-        from ..limits import check_speed
         from ..outputs import prepare_output_dir
+        from ..visualization.replay_limits import check_speed
 
         if not args.no_replay:
             check_speed(args.speed, "--speed")

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..limits import check_speed
 from ..outputs import write_outputs
+from ..visualization.replay_limits import check_speed
 
 TYPE_CHECKING = False
 if TYPE_CHECKING:  # pragma: no cover

@@ -58,10 +58,10 @@ def load_replay_robot(args) -> RobotModel:
 
 def run_replay(args) -> int:
     from ..exceptions import TrajectoryFileError
-    from ..limits import check_replay_duration
     from ..outputs import check_output_path, write_outputs
     from ..simulation.trajectory import Trajectory
     from ..visualization.replay import replay_page, serve_live
+    from ..visualization.replay_limits import check_replay_duration
 
     # The page may overwrite none of the command's inputs (a trajectory, the URDF).
     inputs = [*args.trajectories, *([args.urdf] if args.urdf is not None else [])]
