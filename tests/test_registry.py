@@ -9,7 +9,10 @@ study that runs it must give exactly the run of the registered ``pd`` kind with
 
 from __future__ import annotations
 
+import importlib
 import json
+import subprocess
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
@@ -20,6 +23,7 @@ from _cli import assert_user_error, run
 from twolink_pin.controllers import ConstrainedMPC, ConstrainedMPCSettings, LinearOuterLoop
 
 from twolink_pin.exceptions import ScenarioError
+from twolink_pin.studies import law_constants
 from twolink_pin.studies.controller_spec import ControllerSpec, Setting, format_tuning
 from twolink_pin.studies.controller_specs import CONTROLLER_KINDS, register_kind, unregister_kind
 from twolink_pin.studies.runner import prepare, run_controller, run_scenario
@@ -239,3 +243,37 @@ def test_a_boolean_setting_is_a_flag_without_a_value(capsys):
     assert_user_error(status, err, "--offset-free does not apply to --controller mpc")
     status, _, err = run(capsys, "simulate", "--controller", "cmpc", "--offset-free", "yes")
     assert status == 2 and "unrecognized arguments: yes" in err
+
+
+# ------------------------------------------------------------------ declarations without laws
+def test_the_constants_declarations_state_are_the_laws():
+    for name, module, law_name in law_constants.LAW_SOURCES:
+        assert getattr(law_constants, name) == getattr(importlib.import_module(module), law_name)
+
+
+#: What declaring every kind may import of the laws: the package (lazy) and its errors.
+DECLARATION_IMPORTS = {"twolink_pin.controllers", "twolink_pin.controllers.exceptions"}
+LOADED_LAWS = """
+import runpy, sys
+sys.argv = ["twolink-pin", *sys.argv[1:]]
+try:
+    runpy.run_module("twolink_pin.cli", run_name="__main__")
+except SystemExit:
+    pass
+print(" ".join(sorted(m for m in sys.modules if m.startswith("twolink_pin.controllers"))))
+"""
+
+
+def _laws_loaded(*argv: str) -> set[str]:
+    done = subprocess.run(
+        [sys.executable, "-c", LOADED_LAWS, *argv], capture_output=True, text=True, check=True
+    )
+    return set(done.stdout.splitlines()[-1].split())
+
+
+def test_the_parser_declares_every_kind_without_importing_a_law():
+    assert _laws_loaded("simulate", "--help") <= DECLARATION_IMPORTS
+    one_law = _laws_loaded("simulate", "--controller", "lq", "--duration", "0.01")
+    assert "twolink_pin.controllers.lq_regulator" in one_law
+    for other in ("constrained_mpc", "qp", "integral_computed_torque", "pid", "adaptive"):
+        assert f"twolink_pin.controllers.{other}" not in one_law

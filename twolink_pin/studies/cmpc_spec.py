@@ -19,12 +19,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from twolink_pin.controllers.constrained_mpc import MAX_QP_UNKNOWNS
 from twolink_pin.controllers.exceptions import ControllerError
 
 from ..exceptions import ScenarioError
 from .controller_spec import ControllerSpec, Setting, format_tuning
 from .fields import Tuning
+from .law_constants import MAX_QP_UNKNOWNS
 
 
 @dataclass(frozen=True)
@@ -75,7 +75,7 @@ class CMPCSpec(ControllerSpec):
 
     def settings(self, model=None):
         """The ``ConstrainedMPCSettings`` of the spec (torque limits from ``model`` by default)."""
-        from twolink_pin.controllers import ConstrainedMPCSettings
+        from twolink_pin.controllers.constrained_mpc_settings import ConstrainedMPCSettings
 
         values = {s.key: getattr(self, s.key) for s in self.schema}
         values = {k: v for k, v in values.items() if v is not None}
@@ -93,7 +93,7 @@ class CMPCSpec(ControllerSpec):
         return self.settings()
 
     def build(self, model):
-        from twolink_pin.controllers import ConstrainedMPC
+        from twolink_pin.controllers.constrained_mpc import ConstrainedMPC
 
         try:
             return ConstrainedMPC(model, self.settings(model))

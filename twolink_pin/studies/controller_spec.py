@@ -31,14 +31,16 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields
-from typing import Any, ClassVar, Literal
+from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
-from twolink_pin.controllers import ComputedTorque, Controller, OuterLoop
 from twolink_pin.controllers.exceptions import ControllerError
 
 from ..exceptions import ScenarioError
 from . import fields as f
 from .fields import Tuning, Where
+
+if TYPE_CHECKING:  # the laws are imported when one is built, not to declare a kind
+    from twolink_pin.controllers import Controller, OuterLoop
 
 #: The keys every controller table has besides its settings.
 COMMON_KEYS: tuple[str, ...] = ("kind", "label", "feedforward")
@@ -136,6 +138,8 @@ class ControllerSpec:
 
     def build(self, model) -> Controller:
         """The controller acting on the controller's ``model`` (a ``RobotDynamics``)."""
+        from twolink_pin.controllers.computed_torque import ComputedTorque
+
         try:
             return ComputedTorque(model, self.outer_loop())
         except ControllerError as error:

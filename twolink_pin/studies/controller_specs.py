@@ -33,9 +33,7 @@ flag that two kinds declare (``--w0``) is one flag for both.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
-
-from twolink_pin.controllers import PD, AnalyticMPC, LQRegulator
+from typing import TYPE_CHECKING, ClassVar
 
 from . import fields as f
 from .cmpc_spec import CMPCSpec
@@ -44,6 +42,9 @@ from .controller_spec import with_default_label as with_default_label
 from .fields import Tuning, Where
 from .specs_adaptive import AdaptiveSpec
 from .specs_robust import LQISpec, PIDSpec
+
+if TYPE_CHECKING:  # each law is imported when it is built (start-up of the CLI)
+    from twolink_pin.controllers import PD, AnalyticMPC, LQRegulator
 
 #: Paper defaults (Section 5): MPC w0 = 3.5 rad/s, zeta = 0.9; LQ R = 1/150.
 DEFAULT_W0: float = 3.5
@@ -76,6 +77,8 @@ class MPCSpec(ControllerSpec):
     report_keys: ClassVar[tuple[str, ...]] = ("h", "rho")
 
     def outer_loop(self) -> AnalyticMPC:
+        from twolink_pin.controllers.analytic_mpc import AnalyticMPC
+
         if self.h is not None or self.rho is not None:
             return AnalyticMPC(self.h, self.rho)
         w0 = DEFAULT_W0 if self.w0 is None else self.w0
@@ -103,6 +106,8 @@ class LQSpec(ControllerSpec):
     report_keys: ClassVar[tuple[str, ...]] = ("R",)
 
     def outer_loop(self) -> LQRegulator:
+        from twolink_pin.controllers.lq_regulator import LQRegulator
+
         return LQRegulator(DEFAULT_R if self.R is None else self.R)
 
     def default_label(self) -> str:
@@ -131,6 +136,8 @@ class PDSpec(ControllerSpec):
     alternatives: ClassVar = (("kp", "kd"), ("w0", "zeta"))
 
     def outer_loop(self) -> PD:
+        from twolink_pin.controllers.pd import PD
+
         if self.kp is not None or self.kd is not None:
             return PD(self.kp, self.kd)
         w0 = DEFAULT_W0 if self.w0 is None else self.w0

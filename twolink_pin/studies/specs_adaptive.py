@@ -27,17 +27,18 @@ the controller's ``stats``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
-import numpy as np
-
-from twolink_pin.controllers.adaptive import DEFAULT_DT, AdaptiveSettings
 from twolink_pin.controllers.exceptions import ControllerError
 
 from ..exceptions import ParameterError, ScenarioError
 from ..limits import MAX_PAYLOAD
 from .controller_spec import ControllerSpec, Setting, format_tuning
 from .fields import Tuning
+from .law_constants import DEFAULT_ADAPTIVE_DT as DEFAULT_DT
+
+if TYPE_CHECKING:  # the law is imported when it is built (start-up of the CLI)
+    from twolink_pin.controllers.adaptive import AdaptiveSettings
 
 #: Defaults of the adaptive law: Lambda [1/s], gamma, the payload bound [kg].
 DEFAULT_LAMBDA: float = 2.5
@@ -81,6 +82,10 @@ class AdaptiveSpec(ControllerSpec):
 
     def settings(self, model=None) -> AdaptiveSettings:
         """The law's gains; the default ``sliding_gain`` needs the controller's ``model``."""
+        import numpy as np
+
+        from twolink_pin.controllers.adaptive import AdaptiveSettings
+
         lam = DEFAULT_LAMBDA if self.lam is None else self.lam
         gain = self.sliding_gain
         if gain is None and model is not None:

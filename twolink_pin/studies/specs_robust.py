@@ -23,22 +23,17 @@ law always runs sampled with a zero-order hold.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
-from twolink_pin.controllers import (
-    LQI,
-    PID,
-    IntegralActionSettings,
-    IntegralComputedTorque,
-    OuterLoop,
-)
 from twolink_pin.controllers.exceptions import ControllerError
-from twolink_pin.controllers.integral_computed_torque import ANTI_WINDUP, DEFAULT_CONTROL_RATE
-from twolink_pin.controllers.pid import DEFAULT_INTEGRAL_RATIO
 
 from ..exceptions import ScenarioError
 from .controller_spec import ControllerSpec, Setting, format_tuning
 from .fields import Tuning, Where
+from .law_constants import ANTI_WINDUP, DEFAULT_CONTROL_RATE, DEFAULT_INTEGRAL_RATIO
+
+if TYPE_CHECKING:  # the laws are imported when one is built (start-up of the CLI)
+    from twolink_pin.controllers import IntegralActionSettings, IntegralComputedTorque, OuterLoop
 
 #: Defaults of ``pid``: the paper's natural frequency (Section 5) and a triple pole.
 DEFAULT_PID_W0: float = 3.5
@@ -73,6 +68,8 @@ class _IntegralSpec(ControllerSpec):
 
     def settings(self, model=None) -> IntegralActionSettings:
         """The law's settings (torque limits from ``model``'s URDF efforts by default)."""
+        from twolink_pin.controllers.integral_computed_torque import IntegralActionSettings
+
         tau_max = self.tau_max
         if tau_max is None and model is not None:
             limits = getattr(model, "torque_limits", None)
@@ -91,6 +88,8 @@ class _IntegralSpec(ControllerSpec):
         return self.outer_loop()
 
     def build(self, model) -> IntegralComputedTorque:
+        from twolink_pin.controllers.integral_computed_torque import IntegralComputedTorque
+
         try:
             return IntegralComputedTorque(model, self.outer_loop(), self.settings(model))
         except ControllerError as error:
@@ -128,6 +127,8 @@ class PIDSpec(_IntegralSpec):
     )  # fmt: skip
 
     def outer_loop(self) -> OuterLoop:
+        from twolink_pin.controllers.pid import PID
+
         if self.kp is not None or self.ki is not None or self.kd is not None:
             return PID(self.kp, self.ki, self.kd)
         return PID.from_natural_frequency(
@@ -187,6 +188,8 @@ class LQISpec(_IntegralSpec):
     report_keys: ClassVar[tuple[str, ...]] = ("kp", "ki", "kd", "R", "qi")
 
     def outer_loop(self) -> OuterLoop:
+        from twolink_pin.controllers.lqi import LQI
+
         return LQI(DEFAULT_LQI_R if self.R is None else self.R, self.qi)
 
     def default_label(self) -> str:
