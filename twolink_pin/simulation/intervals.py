@@ -125,10 +125,12 @@ def continuous(run: RunInputs) -> RunSamples:
     """The law evaluated at every integrator stage (on the measured state, with noise)."""
     plant, controller, reference, t_out = run.plant, run.controller, run.reference, run.t_out
     noise = plant.noise
-    q_ref, v_ref, a_ref = reference.sample_batch(t_out)
+    # The reference at the samples is made after the integration: the integrator's dense
+    # output is the run's memory peak, and these (N, nq + 2 nv) arrays need not be alive then.
     if noise is None:
         accel = closed_loop_acceleration(plant, controller, reference, run.limits)
         Q, V = integrate_intervals(run, run.duration, run.settings, lambda *_: accel)
+        q_ref, v_ref, a_ref = reference.sample_batch(t_out)
         tau, v_cmd, ee, error = law_at_samples(
             plant, controller, t_out, Q, V, q_ref, v_ref, a_ref, run.record_ee
         )
@@ -142,6 +144,7 @@ def continuous(run: RunInputs) -> RunSamples:
 
         period = 1.0 / noise.rate
         Q, V = integrate_intervals(run, period, run.settings, loop)
+        q_ref, v_ref, a_ref = reference.sample_batch(t_out)
         # The law at the samples, on the state measured there (same noise as the integration).
         n_intervals = int(math.ceil(run.duration / period - 1e-9))
         index = np.minimum(noise.index(t_out), n_intervals - 1)
