@@ -23,7 +23,7 @@ def test_table_has_one_column_per_controller(capsys):
     header = out.splitlines()[3]
     assert header.split()[:2] == ["MPC", "LQ"] and header.split()[2] == "CMPC"
     line = next(x for x in out.splitlines() if x.startswith("t_settle joint1"))
-    assert [float(x) for x in line.split()[-3:-1]] == pytest.approx([1.3855, 1.7702], abs=1e-4)
+    assert [float(x) for x in line.split()[3:5]] == pytest.approx([1.3855, 1.7702], abs=1e-4)
 
 
 def test_json_holds_the_resolved_scenario(capsys):
@@ -40,9 +40,9 @@ def test_out_writes_the_whole_report(tmp_path, capsys):
     out_dir = tmp_path / "report"
     status, out, err = run(capsys, "compare", str(EXAMPLES / "paper.toml"), "--out", str(out_dir))
     assert status == 0, err
-    csvs = {"mpc.csv", "lq.csv", "cmpc_n_30_tau_100.csv"}
-    assert {p.name for p in out_dir.iterdir()} == REPORT | csvs
-    assert "wrote 10 files" in err
+    csvs = {"mpc.csv", "lq.csv", "cmpc_n_30_tau_100.csv", "pid.csv", "pid_signals.csv"}
+    assert {p.name for p in out_dir.iterdir()} == REPORT | csvs | {"controller_signals.png"}
+    assert "wrote 13 files" in err
     rows = list(csv.DictReader(io.StringIO((out_dir / "metrics.csv").read_text())))
     assert [r["controller"] for r in rows][:4] == ["MPC", "MPC", "LQ", "LQ"]
     html = (out_dir / "replay.html").read_text()

@@ -48,9 +48,22 @@ FIGURES = (
     "fig6_synthetic_controls.png",
     "fig7_errors.png",
 )
-EXPECTED_FILES = (*FIGURES, "mpc.csv", "lq.csv", "cmpc.csv", "metrics.json", "replay.html")
+EXPECTED_FILES = (
+    *FIGURES,
+    "mpc.csv",
+    "lq.csv",
+    "cmpc.csv",
+    "pid.csv",
+    "metrics.json",
+    "replay.html",
+)
 #: Section 5's runs in metrics.json and their trajectory files.
-SECTION5_FILES = {"MPC": "mpc.csv", "LQ": "lq.csv", "CMPC (N = 30, |tau| <= 100)": "cmpc.csv"}
+SECTION5_FILES = {
+    "MPC": "mpc.csv",
+    "LQ": "lq.csv",
+    "CMPC (N = 30, |tau| <= 100)": "cmpc.csv",
+    "PID": "pid.csv",
+}
 CSV_HEADER = "t,q1,q2,v1,v2,tau1,tau2,qref1,qref2,ee_x,ee_y,ee_z"
 #: Duration of the paper's simulated maneuver [s].
 PAPER_DURATION = 10.0

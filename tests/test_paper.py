@@ -8,6 +8,8 @@ meets, and the reason is written beside it.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.optimize import brentq
@@ -50,6 +52,12 @@ TOLERANCES = {
 # LQ rows print 13.56 for pi e^-pi = 0.13576 (the paper is 1.6e-4 low).
 OVERSHOOT_ATOL = {"MPC": 5e-4, "LQ": 2e-4}
 IDS = list(TOLERANCES)
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
+#: Section 5's PID: its torque at t = 0 is the MPC's (same kp); the peak of tau2 comes
+#: later and differs by 1.5 N m (19.05 against 17.57), so only tau1 is equal.
+PID_TORQUE_ATOL = 1e-6
+#: Settling times are read from 1-ms output samples.
+SETTLING_ATOL = 1e-3
 
 
 @pytest.fixture(scope="module")
@@ -128,3 +136,30 @@ def test_gains_are_printed_in_the_table_json(rows):
     }
     lq = rows[6].as_dict()
     assert set(lq) >= {"R", "k1", "k2", "tau_min", "tau_max", "settling_time", "overshoot", "paper"}
+
+
+# ------------------------------------------------------------------ Section 5's PID
+def test_paper_file_is_the_paper_scenario():
+    from twolink_pin.studies.paper import paper_scenario
+    from twolink_pin.studies.scenario import load_scenario
+
+    from_file = load_scenario(EXAMPLES / "paper.toml")
+    assert from_file.to_dict() == paper_scenario().to_dict()
+    assert from_file.controllers == paper_scenario().controllers
+
+
+def test_section5_pid_has_the_mpc_torque_budget_and_settles_between_mpc_and_cmpc():
+    """The PID of [24] with ``kp`` = the MPC's ``k1`` = 12.25: the same 96.97 N m at t = 0;
+    measured: settled after 1.185 / 1.184 s (MPC 1.386, LQ 1.770, CMPC 0.499) with
+    0.027 rad overshoot (MPC 0.0048, LQ 0.136), final error below 1e-8 rad."""
+    from twolink_pin.studies.paper import SECTION5_PID, paper_scenario
+    from twolink_pin.studies.runner import run_scenario
+
+    runs = run_scenario(paper_scenario(paper_scenario().controllers[:1] + (SECTION5_PID,))).runs
+    mpc, pid = (run.metrics for run in runs)
+    np.testing.assert_allclose(runs[1].report["kp"], 12.25, rtol=1e-12)
+    assert pid.tau_max[0] == pytest.approx(mpc.tau_max[0], abs=PID_TORQUE_ATOL)
+    np.testing.assert_allclose(pid.settling_time, [1.185, 1.184], atol=SETTLING_ATOL)
+    np.testing.assert_allclose(pid.overshoot, [0.0267, 0.0270], atol=1e-4)
+    assert max(pid.settling_time) < min(mpc.settling_time)
+    np.testing.assert_allclose(runs[1].trajectory.error[-1], 0.0, atol=1e-8)

@@ -10,6 +10,7 @@ import pytest
 from twolink_pin.exceptions import ScenarioError
 from twolink_pin.studies.controller_specs import CMPCSpec, LQSpec, MPCSpec, PDSpec
 from twolink_pin.studies.scenario import Scenario, load_scenario, scenario_from_dict
+from twolink_pin.studies.specs_robust import PIDSpec
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
 MINIMAL = '[[controllers]]\nkind = "mpc"\n'
@@ -32,7 +33,7 @@ def test_paper_file_loads_into_typed_sections():
     assert s.robot.name == "two_link" and s.robot.gravity == 10.0
     assert s.reference.kind == "step"
     assert s.reference.q0 == pytest.approx((-math.pi / 2, math.pi / 2), abs=1e-15)
-    assert [type(c) for c in s.controllers] == [MPCSpec, LQSpec, CMPCSpec]
+    assert [type(c) for c in s.controllers] == [MPCSpec, LQSpec, CMPCSpec, PIDSpec]
     assert s.controllers[1].R == pytest.approx(1 / 150, rel=1e-15)
     assert [c.label for c in s.controllers][:2] == ["MPC", "LQ"]
     assert s.controllers[2].v_weight == (0.006, 0.01) and s.controllers[2].horizon == 30

@@ -42,8 +42,8 @@ def add_reproduce(sub) -> None:
         "--out",
         type=Path,
         metavar="DIR",
-        help="also write Figures 3-7, mpc.csv, lq.csv, cmpc.csv, metrics.json and replay.html "
-        "to DIR",
+        help="also write Figures 3-7, mpc.csv, lq.csv, cmpc.csv, pid.csv, metrics.json and "
+        "replay.html to DIR",
     )
     parser.add_argument(
         "--speed",
@@ -93,13 +93,14 @@ def run(args) -> int:
 
 
 def format_section5(section5, bound) -> str:
-    """Section 5's two laws beside a constrained MPC, and the minimum-time bound."""
+    """Section 5's two laws beside a constrained MPC and the PID, and the minimum-time bound."""
     from ..studies.paper import SECTION5_TAU_MAX
     from ..studies.paper_outputs import settling
 
     lines = [
-        f"Section 5 - the paper's two laws and a constrained MPC (|tau| <= "
+        f"Section 5 - the paper's two laws, a constrained MPC (|tau| <= "
         f"{SECTION5_TAU_MAX:g} N m, not in the paper)",
+        "  and the PID of David and Robles [24] (its proportional gain the MPC's k1)",
         f"  minimum time under |tau| <= {SECTION5_TAU_MAX:g} N m (multiple shooting, IPOPT "
         f"{bound.status}): {bound.time:.4f} s",
         f"    {'controller':<30}{'t_5% [s]':>10}{'/ t_min':>9}{'D q1, q2 [rad]':>18}"

@@ -13,6 +13,7 @@ Settling times use the absolute 0.05 rad band; overshoots ``D`` are printed as
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,6 +29,7 @@ from .comparison import Comparison, Run
 from .controller_specs import CMPCSpec, ControllerSpec, LQSpec, MPCSpec
 from .runner import run_scenario
 from .scenario import ReferenceSection, RobotSection, Scenario, SimulationSection
+from .specs_robust import PIDSpec
 
 #: Initial configuration [rad] (Section 5).
 Q0: np.ndarray = np.array([-np.pi / 2, np.pi / 2])
@@ -165,11 +167,23 @@ SECTION5_CMPC = CMPCSpec(
     terminal="lq",
     tau_max=100.0,
 )
-#: Section 5's comparison: MPC (w0 = 3.5) against LQ (R = 1/150), and the constrained MPC.
+#: The PID that the paper compares with (David and Robles [24]), tuned to the same
+#: torque budget: the poles of ``(s + w0)(s^2 + 2 zeta w0 s + w0^2)`` with ``zeta = 0.9``
+#: and ``w0 = 3.5 / sqrt(1 + 2 zeta)`` [rad/s], so that its proportional gain
+#: ``kp = w0^2 (1 + 2 zeta) = 12.25`` [1/s^2] is the MPC's ``k1`` and its torque at
+#: ``t = 0`` the MPC's 96.97 N m; ``kd = w0 (2 zeta + 1) = 5.86`` [1/s], ``ki = w0^3 =
+#: 9.15`` [1/s^3]. It integrates only within the 0.05-rad settling band (the integral
+#: of the 3-rad step would otherwise overshoot by 0.5 rad). Measured on the maneuver:
+#: settled after 1.185 / 1.184 s with 0.027 rad overshoot, peak 96.97 N m.
+SECTION5_PID_W0: float = SECTION5_W0 / math.sqrt(1.0 + 2.0 * ZETA)
+SECTION5_PID = PIDSpec(label="PID", w0=SECTION5_PID_W0, zeta=ZETA, integral_band=DEFAULT_BAND)
+#: Section 5's comparison: MPC (w0 = 3.5) against LQ (R = 1/150), the constrained MPC
+#: and the PID.
 SECTION5_CONTROLLERS: tuple[ControllerSpec, ...] = (
     MPCSpec(label="MPC", w0=SECTION5_W0, zeta=ZETA),
     LQSpec(label="LQ", R=SECTION5_R),
     SECTION5_CMPC,
+    SECTION5_PID,
 )
 #: Torque budget of the constrained MPC and of the minimum-time bound [N m].
 SECTION5_TAU_MAX: float = 100.0
@@ -238,5 +252,6 @@ def reproduce_tables() -> tuple[list[RowResult], list[RowResult]]:
 
 
 def section5_comparison() -> Comparison:
-    """Section 5 (Figures 3-7): MPC ``w0 = 3.5``, LQ ``R = 1/150`` and the constrained MPC."""
+    """Section 5 (Figures 3-7): MPC ``w0 = 3.5``, LQ ``R = 1/150``, the constrained MPC
+    and the PID."""
     return run_scenario(paper_scenario())

@@ -2,11 +2,13 @@
 
 The comparison of Section 5 is MPC (``w0 = 3.5``, ``zeta = 0.9``) against LQ
 (``R = 1/150``), i.e. the third row of each table, beside the constrained MPC
-under ``|tau| <= 100 N m``, each settling time also given as a ratio to the
-minimum-time maneuver under the same limit (:func:`section5_minimum_time`).
+under ``|tau| <= 100 N m`` and the PID of David and Robles [24] on the same torque
+budget (:data:`~twolink_pin.studies.paper.SECTION5_PID`), each settling time also
+given as a ratio to the minimum-time maneuver under the same limit (:func:`section5_minimum_time`).
 :func:`paper_files` makes, in memory, what ``twolink-pin reproduce --out DIR``
 writes: ``fig3_end_effector.png`` ... ``fig7_errors.png`` (the constrained MPC
-drawn beside the paper's two laws), ``mpc.csv``, ``lq.csv``, ``cmpc.csv``,
+and the PID drawn beside the paper's two laws), ``mpc.csv``, ``lq.csv``, ``cmpc.csv``,
+``pid.csv``,
 ``metrics.json`` (the scenario, Section 5 with the minimum-time bound, both
 tables, ours and the paper's) and ``replay.html``.
 """
@@ -14,6 +16,7 @@ tables, ours and the paper's) and ``replay.html``.
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 from .comparison import Comparison, Run
 from .min_time import MinimumTimeResult
@@ -71,10 +74,11 @@ def paper_files(
 
     # Labels with the tunings ("MPC (w0 = 3.5, ζ = 0.9)", "LQ (R = 1/150)"): the
     # figures and the replay say which runs they show.
-    mpc_run, lq_run, cmpc_run = section5.runs
+    mpc_run, lq_run, cmpc_run, pid_run = section5.runs
     mpc = mpc_run.trajectory.with_label(mpc_outer_loop(SECTION5_W0).label)
     lq = lq_run.trajectory.with_label(lq_outer_loop(SECTION5_R).label)
     cmpc = cmpc_run.trajectory
+    pid = pid_run.trajectory.with_label(replace(pid_run.spec, label="").default_label())
     robot = section5.prepared.model
     doc = {
         "scenario": section5.scenario.to_dict(),
@@ -82,12 +86,15 @@ def paper_files(
         "table1": [r.as_dict() for r in table1],
         "table2": [r.as_dict() for r in table2],
     }
-    files = dict(render_paper_figures(mpc, lq, robot=robot, extra=[cmpc]))
+    files = dict(render_paper_figures(mpc, lq, robot=robot, extra=[cmpc, pid]))
     files["mpc.csv"] = mpc.csv_bytes()
     files["lq.csv"] = lq.csv_bytes()
     files["cmpc.csv"] = cmpc.csv_bytes()
+    files["pid.csv"] = pid.csv_bytes()
     files["metrics.json"] = (json.dumps(doc, indent=2, allow_nan=False) + "\n").encode()
-    files["replay.html"] = replay_page([mpc, lq, cmpc], robot=robot, speed=speed).encode("utf-8")
+    files["replay.html"] = replay_page([mpc, lq, cmpc, pid], robot=robot, speed=speed).encode(
+        "utf-8"
+    )
     return files
 
 

@@ -241,7 +241,8 @@ def plot_end_effector(
         lq: the second run (dotted), or ``None``.
         robot: the robot, for the arm poses and the target; default the bundled
             two-link arm.
-        extra: further runs drawn beside them (the constrained MPC of ``reproduce``).
+        extra: further runs drawn beside them (the constrained MPC and the PID of
+            ``reproduce``).
     """
     from matplotlib.figure import Figure
 
