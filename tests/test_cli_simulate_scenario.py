@@ -65,7 +65,7 @@ def test_moving_reference_with_and_without_feedforward(tmp_path, capsys):
     assert late["no_ff"] > 1e-2
 
 
-def test_constrained_mpc_meets_the_issue_bar_on_the_saved_trajectory(tmp_path, capsys):
+def test_constrained_mpc_settles_within_its_limits_on_the_saved_trajectory(tmp_path, capsys):
     saved = tmp_path / "cmpc.csv"
     status, out, err = run(
         capsys, "simulate", *PAPER, "--controller", "cmpc", "--tau-max", "100",

@@ -14,6 +14,7 @@ import time
 import numpy as np
 import pytest
 from _cli import assert_user_error, deadline, peak_traced_bytes
+from _signals import STOP_SIGNAL_DEFAULTS
 from twolink_pin.controllers import ConstrainedMPC, ConstrainedMPCSettings, InvalidParameterError
 from twolink_pin.controllers import constrained_mpc_cost as qp_cost
 from twolink_pin.controllers.constrained_mpc import MAX_QP_UNKNOWNS
@@ -283,7 +284,11 @@ def _interrupt(script: str, signum):
     import sys
 
     proc = subprocess.Popen(
-        [sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        [sys.executable, "-c", script],
+        preexec_fn=STOP_SIGNAL_DEFAULTS,  # the signal reaches it even when this run ignores it
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
     )
     try:
         assert proc.stdout.readline().strip() == "ready"

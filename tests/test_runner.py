@@ -55,7 +55,7 @@ def test_paper_file_is_the_scenario_reproduce_runs():
     assert load_scenario(EXAMPLES / "paper.toml").to_dict() == paper_scenario().to_dict()
 
 
-def test_constrained_mpc_of_section5_settles_within_the_issue_bar():
+def test_constrained_mpc_of_section5_settles_in_0_6_s_within_the_torque_limit():
     """Both joints settle in <= 0.6 s, overshoot <= 0.05 rad, |tau| <= 100 N m."""
     comparison = run_scenario(load_scenario(EXAMPLES / "paper.toml"))
     run = comparison.run("cmpc")
@@ -165,7 +165,7 @@ def test_metrics_csv_has_a_row_per_controller_and_joint():
     rows = list(csv.reader(io.StringIO(comparison.metrics_csv().decode())))
     assert rows[0][:6] == ["controller", "kind", "status", "joint", "tau_min", "tau_max"]
     cmpc = "CMPC (N = 30, |tau| <= 100)"
-    assert [r[0] for r in rows[1:]] == ["MPC", "MPC", "LQ", "LQ", cmpc, cmpc]
+    assert [r[0] for r in rows[1:]] == ["MPC", "MPC", "LQ", "LQ", cmpc, cmpc, "PID", "PID"]
     assert float(rows[1][5]) == comparison.run("MPC").metrics.tau_max[0]
     assert float(rows[6][5]) == comparison.run("cmpc").metrics.tau_max[1]
 

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _signals import STOP_SIGNAL_DEFAULTS
 
 from twolink_pin.studies.controller_specs import LQSpec, MPCSpec, PDSpec
 from twolink_pin.studies.grid import Grid
@@ -243,6 +244,7 @@ def test_sigint_then_resume_gives_the_same_file_and_no_row_twice(tmp_path):
     proc = subprocess.Popen(
         cli_command(str(scenario), *grid, "--out", str(out), "--jobs", "2", "--no-plots"),
         env=env,
+        preexec_fn=STOP_SIGNAL_DEFAULTS,  # Ctrl-C reaches it even when this run ignores SIGINT
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
