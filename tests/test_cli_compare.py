@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 
 import pytest
-from _cli import assert_user_error, run
+from _cli import assert_user_error, run, run_quietly
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
 REPORT = {
@@ -96,11 +96,26 @@ def test_missing_scenario_and_out_that_is_a_file(tmp_path, capsys):
     assert target.read_text() == "keep"
 
 
+@pytest.fixture(scope="module")
+def example_report(tmp_path_factory):
+    """``compare FILE --out DIR --no-replay`` of an example scenario, run once per module
+    (the adaptive law's report is read by two tests): ``(status, stderr, DIR)``."""
+    made: dict[Path, tuple[int, str, Path]] = {}
+
+    def report(path: Path) -> tuple[int, str, Path]:
+        if path not in made:
+            out_dir = tmp_path_factory.mktemp("examples") / path.stem
+            status, _, err = run_quietly("compare", str(path), "--out", str(out_dir), "--no-replay")
+            made[path] = status, err, out_dir
+        return made[path]
+
+    return report
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.name)
-def test_every_example_scenario_runs_and_writes_its_report(tmp_path, capsys, path):
-    out_dir = tmp_path / path.stem
-    status, out, err = run(capsys, "compare", str(path), "--out", str(out_dir), "--no-replay")
+def test_every_example_scenario_runs_and_writes_its_report(example_report, path):
+    status, err, out_dir = example_report(path)
     assert status == 0, err
     names = {p.name for p in out_dir.iterdir()}
     assert REPORT - {"replay.html"} <= names
@@ -115,10 +130,8 @@ def test_every_example_scenario_runs_and_writes_its_report(tmp_path, capsys, pat
 
 
 @pytest.mark.slow
-def test_adaptive_report_writes_the_estimate_and_its_figure(tmp_path, capsys):
-    out_dir = tmp_path / "adaptive"
-    path = EXAMPLES / "adaptive_payload.toml"
-    status, _, err = run(capsys, "compare", str(path), "--out", str(out_dir), "--no-replay")
+def test_adaptive_report_writes_the_estimate_and_its_figure(example_report):
+    status, err, out_dir = example_report(EXAMPLES / "adaptive_payload.toml")
     assert status == 0, err
     doc = json.loads((out_dir / "metrics.json").read_text())
     final = doc["runs"][1]["controller"]["stats"]["estimate"]["payload.mass"]
