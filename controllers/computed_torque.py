@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 
 from .controller import Controller, ControlOutput
 from .dynamics import RobotDynamics, difference_batch, inverse_dynamics_batch
-from .outer_loop import LinearOuterLoop, OuterLoop
+from .outer_loop import LinearOuterLoop, OuterLoop, _not_declared_linear
 from .reference import ReferenceSample
 
 Vector = NDArray[np.float64]
@@ -119,8 +119,3 @@ class ComputedTorque(Controller, LinearComputedTorque):
         """The outer loop's label (``"MPC (w0 = 3.5, ζ = 0.9)"``): the default
         label of a simulated trajectory."""
         return getattr(self.outer_loop, "label", type(self.outer_loop).__name__)
-
-
-def _not_declared_linear(self: ComputedTorque, nv: int) -> None:
-    """:meth:`ComputedTorque.linear_gains` of a subclass that writes its own law."""
-    return None

@@ -188,8 +188,9 @@ def linear_law(
     return a_ref + k1 * e + k2 * de
 
 
-def _not_declared_linear(self: LinearOuterLoop, nv: int) -> None:
-    """:meth:`LinearOuterLoop.linear_gains` of a subclass that writes its own law."""
+def _not_declared_linear(self: object, nv: int) -> None:
+    """``linear_gains`` of a subclass (of :class:`LinearOuterLoop` or of
+    ``ComputedTorque``) that writes its own law: not declared linear."""
     return None
 
 

@@ -377,11 +377,6 @@ class RobotModel:
         q = self._check.rows("q", q, self.nq)
         return self.batch.integrate(q, self._check.rows("dq", dq, self.nv, len(q)))
 
-    def _torques_and_ee(self, q: Matrix, v: Matrix, a: Matrix) -> tuple[Matrix, Matrix] | None:
-        """Old name of ``self.batch.traced_torques_and_ee`` (unchecked ``(N, nq)``,
-        ``(N, nv)`` float arrays); kept until the simulation calls the public one."""
-        return self.batch.traced_torques_and_ee(q, v, a)
-
     def __repr__(self) -> str:
         return (
             f"RobotModel(name={self.name!r}, nq={self.nq}, nv={self.nv}, "

@@ -95,10 +95,16 @@ def measured_acceleration(
     limits: Vector | None,
     noise_q: Vector,
     noise_v: Vector,
+    forward: Callable[[Vector, Vector, Vector], Vector] | None = None,
 ) -> Accel:
     """``a(t, q, v)`` [rad/s^2] with the law evaluated on the measured state
-    ``(q (+) noise_q, v + noise_v)`` (noise held over the interval being integrated)."""
-    forward = plant.forward_dynamics_function()
+    ``(q (+) noise_q, v + noise_v)`` (noise held over the interval being integrated).
+
+    ``forward``: the plant's ``forward_dynamics_function()``, made once by a caller that
+    builds one of these per noise interval (with friction it allocates Pinocchio data).
+    """
+    if forward is None:
+        forward = plant.forward_dynamics_function()
     sample_ref = reference.sample
     compute = controller.torque
     measure = plant.model.integrate

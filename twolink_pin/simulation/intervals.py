@@ -136,10 +136,11 @@ def continuous(run: RunInputs) -> RunSamples:
         )
     else:
         noise_q, noise_v = noise.samples(run.duration, plant.nv)
+        forward = plant.forward_dynamics_function()
 
         def loop(k: int, t0: float, q: Vector, v: Vector) -> Accel:
             return measured_acceleration(
-                plant, controller, reference, run.limits, noise_q[k], noise_v[k]
+                plant, controller, reference, run.limits, noise_q[k], noise_v[k], forward
             )
 
         period = 1.0 / noise.rate
