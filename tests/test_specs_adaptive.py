@@ -83,3 +83,34 @@ def test_runner_uses_the_scenario_control_rate():
     data = _scenario({"kind": "adaptive"}, duration=0.5, control_rate=500.0)
     (run,) = run_scenario(scenario_from_dict(data)).runs
     assert run.ok and run.to_dict()["controller"]["stats"]["updates"] == 249
+
+
+@pytest.mark.parametrize(
+    ("entry", "simulation", "fragment"),
+    [
+        # 1e6 periods of the Panda's 70 inertial parameters: ~4.2 GB of estimate trajectory
+        ({"estimate": "inertia"}, {"duration": 1000.0}, "GB"),
+        # 1e6 periods of one parameter: ~620 s of closed loop
+        ({}, {"duration": 10.0, "control_rate": 1e5}, "closed loop of at most"),
+    ],
+)
+def test_runs_too_long_or_too_large_are_refused_before_building(entry, simulation, fragment):
+    """The adaptive law records its estimate every period and costs ~0.6-2 ms a period:
+    a run whose estimate trajectory or run time is out of bounds is refused up front,
+    naming the controller's dt."""
+    from twolink_pin.studies.runner import prepare
+    from twolink_pin.studies.scenario import scenario_from_dict
+
+    robot = {"name": "panda"} if entry.get("estimate") == "inertia" else {}
+    scenario = scenario_from_dict(
+        {"robot": robot, "simulation": simulation, "controllers": [{"kind": "adaptive", **entry}]}
+    )
+    with pytest.raises(ScenarioError) as caught:
+        prepare(scenario)
+    assert "controllers[0].dt" in str(caught.value) and fragment in str(caught.value)
+
+
+def test_a_default_run_is_within_the_bounds():
+    from twolink_pin.studies.specs_adaptive import MAX_ADAPTIVE_SECONDS, adaptive_step_seconds
+
+    assert 10_000 * adaptive_step_seconds(1) < MAX_ADAPTIVE_SECONDS / 50  # 10 s at 1 kHz

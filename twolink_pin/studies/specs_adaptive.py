@@ -46,6 +46,22 @@ DEFAULT_GAMMA: float = 1.0
 DEFAULT_PAYLOAD_MAX: float = 100.0
 
 
+#: Seconds of one control period of the adaptive law: ``base + per parameter * n`` for
+#: ``n`` estimated parameters (regressor, update, projection, bookkeeping). Measured with
+#: ``twolink-pin simulate`` on this project's 2-core machine on 2026-12-17 (load ~1): the
+#: two-link arm's payload ~0.77 ms a period, the UR5's ~0.55 ms, the Panda's 70 inertial
+#: parameters ~1.8 ms.
+ADAPTIVE_STEP_SECONDS: tuple[float, float] = (6e-4, 2e-5)
+#: Longest closed loop of the adaptive law accepted [s] (as the constrained MPC's).
+MAX_ADAPTIVE_SECONDS: float = 600.0
+
+
+def adaptive_step_seconds(n_parameters: int) -> float:
+    """Expected seconds of one control period estimating ``n_parameters`` parameters."""
+    base, per_parameter = ADAPTIVE_STEP_SECONDS
+    return base + per_parameter * n_parameters
+
+
 @dataclass(frozen=True)
 class AdaptiveSpec(ControllerSpec):
     """``kind = "adaptive"``: Slotine-Li adaptive computed torque (see the module docstring)."""
@@ -126,6 +142,35 @@ class AdaptiveSpec(ControllerSpec):
         except ControllerError as error:
             raise ScenarioError("<scenario>", f"controllers.{self.label}", str(error)) from error
 
+    def check_run_cost(self, periods: int, nv: int, source: str, where: str, names) -> None:
+        """Refuse a run whose estimate trajectory would not fit in memory, or that is
+        expected to take more than :data:`MAX_ADAPTIVE_SECONDS` (:func:`adaptive_step_seconds`
+        per control period), before anything is built. Both are named by ``dt``."""
+        from ..limits import CSV_BYTES_PER_VALUE, MAX_SAMPLE_BYTES
+
+        key = f"{where}.dt"
+        fix = (
+            f"lower {names('simulation.control_rate')} (or raise {names(key)} without one) "
+            f"or shorten {names('simulation.duration')}"
+        )
+        n = 1 if (self.estimate or "payload") == "payload" else 10 * nv
+        signal_bytes = periods * n * (8 + CSV_BYTES_PER_VALUE)  # recorded, then its CSV text
+        seconds = periods * adaptive_step_seconds(n)
+        if signal_bytes > MAX_SAMPLE_BYTES:
+            reason = (
+                f"an estimate trajectory of at most {MAX_SAMPLE_BYTES / 1e9:g} GB: {periods} "
+                f"control periods of {n} parameters need ~{signal_bytes / 1e9:.3g} GB; {fix}"
+            )
+        elif seconds > MAX_ADAPTIVE_SECONDS:
+            reason = (
+                f"a closed loop of at most ~{MAX_ADAPTIVE_SECONDS:g} s: {periods} control periods "
+                f"of {n} parameters take ~{seconds / periods:.2g} s each here, ~{seconds:.3g} s "
+                f"in all; {fix}"
+            )
+        else:
+            return
+        raise ScenarioError(source, key, f"expected {reason}")
+
     def own_period(self) -> tuple[str, float]:
         """The estimate is state: the law runs every ``dt`` when the scenario gives no rate."""
         return "dt", DEFAULT_DT if self.dt is None else self.dt
@@ -139,4 +184,12 @@ class AdaptiveSpec(ControllerSpec):
         return f"Adaptive ({self.estimate or 'payload'}, lam = {format_tuning(lam)})"
 
 
-__all__ = ["AdaptiveSpec", "DEFAULT_GAMMA", "DEFAULT_LAMBDA", "DEFAULT_PAYLOAD_MAX"]
+__all__ = [
+    "ADAPTIVE_STEP_SECONDS",
+    "DEFAULT_GAMMA",
+    "DEFAULT_LAMBDA",
+    "DEFAULT_PAYLOAD_MAX",
+    "MAX_ADAPTIVE_SECONDS",
+    "AdaptiveSpec",
+    "adaptive_step_seconds",
+]
