@@ -55,7 +55,7 @@ def _description() -> str:
 def add_simulate(sub) -> None:
     from ..models import robots
     from ..models.assets import TWO_LINK_URDF
-    from ..models.robot_model import MAX_GRAVITY
+    from ..studies.sections import MAX_GRAVITY
 
     parser = sub.add_parser(
         "simulate",
