@@ -27,9 +27,6 @@ from .metrics_record import DEFAULT_BAND, StepMetrics
 
 Array = NDArray[np.float64]
 
-# numpy >= 2 names the trapezoidal rule ``trapezoid``; numpy 1.x ``trapz``.
-_trapezoid = getattr(np, "trapezoid", None) or np.trapz  # noqa: NPY201
-
 #: Metrics whose NaN means ``None`` in :class:`StepMetrics` (not "diverged").
 OPTIONAL_METRICS: frozenset[str] = frozenset(
     {"settling_time", "overshoot_pct_of_step", "peak_torque_fraction"}
@@ -107,28 +104,12 @@ def batch_settling_time(t: Array, error: Array, band: float = DEFAULT_BAND) -> A
     ``error`` has shape ``(B, N, nv)``. NaN when the last sample is still outside
     the band, ``t[0]`` when no sample is (see :func:`~.metrics.settling_time`).
     """
-    mag = np.abs(error)
-    outside = mag > band
-    n = len(t)
-    last = n - 1 - np.argmax(outside[:, ::-1, :], axis=1)  # (B, nv)
-    never = ~outside.any(axis=1)
-    k = np.minimum(last, n - 2) if n > 1 else last
-    a = np.take_along_axis(mag, k[:, None, :], axis=1)[:, 0, :]
-    b = np.take_along_axis(mag, np.minimum(k + 1, n - 1)[:, None, :], axis=1)[:, 0, :]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        frac = np.where(a != b, (a - band) / (a - b), 0.0)
-    tk = t[k]
-    tk1 = t[np.minimum(k + 1, n - 1)]
-    out = tk + frac * (tk1 - tk)
-    out = np.where(last == n - 1, np.nan, out)
-    return np.where(never, float(t[0]), out)
+    return _settling_time(np.asarray(t, dtype=float), np.abs(_joint_major(error)), band)
 
 
 def batch_overshoot(error: Array) -> Array:
     """Overshoot [rad] past the reference in the direction of the initial error, ``(B, nv)``."""
-    direction = np.sign(error[:, 0, :])
-    past = np.max(-direction[:, None, :] * error, axis=1)
-    return np.where(direction == 0.0, 0.0, np.maximum(0.0, past))
+    return _overshoot(_joint_major(error))
 
 
 def batch_step_metrics(
@@ -140,6 +121,11 @@ def batch_step_metrics(
     torque_limits: ArrayLike | None = None,
 ) -> BatchMetrics:
     """Metrics of ``B`` runs sampled at the same times.
+
+    The samples are first copied joint-major, ``(B, nv, N)``, so that every
+    reduction over time runs along contiguous memory: on ``(N, nv)`` row-major
+    rows a reduction over the samples strides through memory and costs about
+    20 times as much (190 against 10 us for 5001 samples of two joints).
 
     Args:
         t: sample times [s], shape ``(N,)``.
@@ -158,25 +144,65 @@ def batch_step_metrics(
         limits = np.full((B, nv), np.inf)
     else:
         limits = np.broadcast_to(np.asarray(torque_limits, dtype=float), (B, nv))
-    abs_e = np.abs(error)
-    over = batch_overshoot(error)
-    step = abs_e[:, 0, :]
-    peak = np.max(np.abs(tau), axis=1)
+    e, tau = _joint_major(error), _joint_major(tau)
+    abs_e = np.abs(e)
+    e2 = e**2
+    over = _overshoot(e)
+    step = abs_e[:, :, 0]
+    peak = np.max(np.abs(tau), axis=2)
+    dt = np.diff(t)
     with np.errstate(invalid="ignore", divide="ignore"):
         pct = np.where(step > 0.0, 100.0 * over / step, np.nan)
         fraction = np.where(np.isfinite(limits) & (limits > 0), peak / limits, np.nan)
     return BatchMetrics(
-        tau_min=np.min(tau, axis=1),
-        tau_max=np.max(tau, axis=1),
-        settling_time=batch_settling_time(t, error, band),
+        tau_min=np.min(tau, axis=2),
+        tau_max=np.max(tau, axis=2),
+        settling_time=_settling_time(t, abs_e, band),
         overshoot=over,
         overshoot_pct_of_step=pct,
-        max_error=np.max(abs_e, axis=1),
-        rms_error=np.sqrt(np.mean(error**2, axis=1)),
-        iae=_trapezoid(abs_e, t, axis=1),
-        ise=_trapezoid(error**2, t, axis=1),
-        effort=_trapezoid(tau**2, t, axis=1),
-        work=_trapezoid(np.abs(tau * v), t, axis=1),
+        max_error=np.max(abs_e, axis=2),
+        rms_error=np.sqrt(np.mean(e2, axis=2)),
+        iae=_trapezoid_last(abs_e, dt),
+        ise=_trapezoid_last(e2, dt),
+        effort=_trapezoid_last(tau**2, dt),
+        work=_trapezoid_last(np.abs(tau * _joint_major(v)), dt),
         peak_torque_fraction=fraction,
         band=float(band),
     )
+
+
+def _joint_major(samples: Array) -> Array:
+    """``(B, N, nv)`` samples as a contiguous ``(B, nv, N)`` array (time along the last axis)."""
+    return np.ascontiguousarray(np.swapaxes(np.asarray(samples, dtype=float), 1, 2))
+
+
+def _trapezoid_last(y: Array, dt: Array) -> Array:
+    """Trapezoidal rule over the last axis with steps ``dt = diff(t)`` (numpy's ``trapezoid``)."""
+    if y.shape[-1] < 2:
+        return np.zeros(y.shape[:-1])
+    return np.add.reduce(dt * (y[..., 1:] + y[..., :-1]) / 2.0, axis=-1)
+
+
+def _overshoot(e: Array) -> Array:
+    """:func:`batch_overshoot` on joint-major errors ``(B, nv, N)``."""
+    direction = np.sign(e[:, :, 0])
+    past = np.max(-direction[:, :, None] * e, axis=2)
+    return np.where(direction == 0.0, 0.0, np.maximum(0.0, past))
+
+
+def _settling_time(t: Array, mag: Array, band: float) -> Array:
+    """:func:`batch_settling_time` on joint-major magnitudes ``|e|``, ``(B, nv, N)``."""
+    outside = mag > band
+    n = len(t)
+    last = n - 1 - np.argmax(outside[:, :, ::-1], axis=2)  # (B, nv)
+    never = ~outside.any(axis=2)
+    k = np.minimum(last, n - 2) if n > 1 else last
+    a = np.take_along_axis(mag, k[:, :, None], axis=2)[:, :, 0]
+    b = np.take_along_axis(mag, np.minimum(k + 1, n - 1)[:, :, None], axis=2)[:, :, 0]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        frac = np.where(a != b, (a - band) / (a - b), 0.0)
+    tk = t[k]
+    tk1 = t[np.minimum(k + 1, n - 1)]
+    out = tk + frac * (tk1 - tk)
+    out = np.where(last == n - 1, np.nan, out)
+    return np.where(never, float(t[0]), out)
