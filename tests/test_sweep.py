@@ -263,7 +263,10 @@ def test_sigint_then_resume_gives_the_same_file_and_no_row_twice(tmp_path):
     assert proc.returncode == 130, err
     kept = data_rows(out / "results.csv")
     assert 0 < kept < n_rows, (kept, err)
-    assert f"{kept} rows kept" in err and "--resume" in err and "Traceback" not in err
+    assert err.splitlines() == [
+        f"twolink-pin: interrupted: {kept} rows kept in {out / 'results.csv'}; "
+        "run the same command with --resume to finish"
+    ]  # one line, as every interrupted command
     computed_first = log.read_text().split()
     assert len(computed_first) == kept  # the chunks running at SIGINT were finished and kept
 

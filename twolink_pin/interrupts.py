@@ -25,6 +25,7 @@ __all__ = [
     "Interrupted",
     "check",
     "deferred",
+    "handled",
     "import_deferred",
     "stop_signals_raise",
 ]
@@ -69,6 +70,15 @@ def _handler(signum: int, frame: object) -> None:
 def pending() -> int | None:
     """The stop signal that arrived and was not handled yet, or None."""
     return _state.pending
+
+
+def handled() -> None:
+    """Forget the stop signal that arrived: the command has reported it and ends with its status.
+
+    For a command that catches the :class:`Interrupted` itself, says so in its own
+    one line and returns ``128 + signum``; the command line then adds nothing.
+    """
+    _state.pending = None
 
 
 def check() -> None:

@@ -124,25 +124,47 @@ def run_sweep(args) -> int:
             progress=False if args.quiet else None,
             yes=args.yes,
         )
-    except KeyboardInterrupt:
-        results = args.out_dir / RESULTS_CSV
-        if results.is_file():
-            kept = max(0, len(results.read_text().splitlines()) - 1)
-            print(f"twolink-pin: sweep interrupted: {kept} rows kept in {results}; "
-                  "run the same command with --resume to finish", file=sys.stderr)  # fmt: skip
-        raise
+    except KeyboardInterrupt as interrupt:
+        return interrupted(interrupt, args.out_dir / RESULTS_CSV)
     written = ["sweep.json", RESULTS_CSV, "summary.json"]
     if not args.no_plots:
         from ..studies.sweep_report import render_figures
+        from ..studies.sweep_store import scenario_inputs
 
         figures = render_figures(result, scenario)
-        write_outputs({args.out_dir / name: data for name, data in figures.items()})
+        write_outputs(
+            {args.out_dir / name: data for name, data in figures.items()},
+            inputs=scenario_inputs(scenario),
+        )
         written += list(figures)
     print(describe(result))
     from . import say_wrote
 
     say_wrote(written, folder=args.out_dir, detail=", ".join(written))
     return 0
+
+
+def interrupted(interrupt: KeyboardInterrupt, results: Path) -> int:
+    """The one line of an interrupted sweep (the rows kept, how to finish); its exit status.
+
+    ``twolink-pin: interrupted: N rows kept in DIR/results.csv; run the same command
+    with --resume to finish``; the status is ``128 + signum`` (130 for Ctrl-C). The
+    signal is handled here, so the command line adds no second line.
+    """
+    from .. import interrupts
+
+    status = getattr(interrupt, "exit_status", 130)
+    interrupts.handled()
+    line = "twolink-pin: interrupted"
+    try:
+        with open(results, "rb") as file:
+            kept = max(0, sum(1 for _ in file) - 1)
+    except OSError:
+        kept = None
+    if kept is not None:
+        line += f": {kept} rows kept in {results}; run the same command with --resume to finish"
+    print(line, file=sys.stderr, flush=True)
+    return status
 
 
 def describe(result) -> str:

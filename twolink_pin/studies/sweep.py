@@ -83,6 +83,7 @@ from .sweep_store import (
     SUMMARY,
     Store,
     check_sweep_rows,
+    scenario_inputs,
     sweep_identity,
 )
 from .sweep_variants import Invalid, as_grid, check_axes, validate_values, variant
@@ -121,7 +122,8 @@ def sweep(
 
     Raises:
         ParameterError: a bad grid or ``jobs``.
-        OutputPathError: ``out`` cannot be used (another sweep's results...).
+        OutputPathError: ``out`` cannot be used (another sweep's results, a file
+            it writes is one of its inputs even with ``force``...).
         SchedulerError: the Dask scheduler cannot be reached.
         ScenarioError, UrdfError: the base scenario itself does not run.
     """
@@ -149,7 +151,7 @@ def sweep(
         store = None
         done: dict[int, SweepRow] = {}
         if out is not None:
-            store = Store(Path(out), identity, template, CHUNK_ROWS)
+            store = Store(Path(out), identity, template, CHUNK_ROWS, scenario_inputs(scenario))
             done = store.open(scenario, grid, resume=resume, force=force, kinds=kinds,
                               rows=rows, chunks=chunks)  # fmt: skip
         todo = [c for c in chunks if not all(r.id in done for r in c)]

@@ -29,6 +29,10 @@ from .sweep_results import SweepResult, SweepRow
 
 #: Files of a sweep's output folder.
 RESULTS_CSV, MANIFEST, SUMMARY = "results.csv", "sweep.json", "summary.json"
+#: The figures a sweep may write beside them (:func:`~.sweep_report.render_figures`).
+FIGURES: tuple[str, ...] = ("pareto.png", "robustness.png")
+#: Every file a sweep may write in its folder.
+OUTPUT_FILES: tuple[str, ...] = (MANIFEST, RESULTS_CSV, SUMMARY, *FIGURES)
 #: Version of the manifest format.
 FORMAT = 1
 #: Bytes of one sweep row in memory, ``a + b m`` for ``m`` metric columns: its grid
@@ -78,16 +82,31 @@ def sweep_identity(scenario: Any, grid: Grid, chunk: int, columns: Sequence[str]
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+def scenario_inputs(scenario: Any) -> tuple[Path, ...]:
+    """The files a sweep of ``scenario`` reads: the scenario file and the URDFs it names."""
+    paths = [scenario.source, scenario.robot.urdf, scenario.plant.urdf]
+    return tuple(Path(p) for p in paths if p is not None)
+
+
 class Store:
     """``sweep.json`` and ``results.csv`` of one output folder."""
 
-    def __init__(self, folder: Path, identity: str, template: SweepResult, chunk: int) -> None:
+    def __init__(
+        self,
+        folder: Path,
+        identity: str,
+        template: SweepResult,
+        chunk: int,
+        inputs: Sequence[Path] = (),
+    ) -> None:
         self.folder = folder
         self.identity = identity
         self.template = template
         self.chunk = chunk
         self.results = folder / RESULTS_CSV
         self.manifest = folder / MANIFEST
+        #: The sweep's input files (its scenario, the URDFs it names): no output may be one.
+        self.inputs = tuple(Path(p) for p in inputs)
 
     def open(
         self,
@@ -103,15 +122,32 @@ class Store:
         """Check the folder, and return the rows already done (``resume``).
 
         Raises:
-            OutputPathError: the folder holds another sweep's files (without
-                ``force``), or this sweep's files without ``resume``.
+            OutputPathError: one of the files it writes is one of its inputs
+                (even with ``force``: the input would be destroyed) or is not a
+                regular file (:meth:`check_outputs`); the folder holds another
+                sweep's files, or a ``sweep.json`` that is no sweep's manifest
+                (without ``force``), or this sweep's files without ``resume``.
         """
         from ..outputs import prepare_output_dir, write_outputs
 
         prepare_output_dir(self.folder)
+        self.check_outputs()
         held = self.manifest.exists() or self.results.exists()
-        same = held and self._same_sweep()
+        manifest, problem = self._manifest() if self.manifest.exists() else (None, None)
+        same = isinstance(manifest, dict) and manifest.get("identity") == self.identity
         if held and not force:
+            if problem is not None:
+                raise OutputPathError(
+                    self.manifest,
+                    f"--out holds a {MANIFEST} that is not a sweep's manifest ({problem}): "
+                    "use another folder, or --force to replace it",
+                )
+            if not self.manifest.exists():
+                raise OutputPathError(
+                    self.folder,
+                    f"--out holds a {RESULTS_CSV} without the {MANIFEST} that says which sweep "
+                    "made it: use another folder, or --force to replace it",
+                )
             if not same:
                 raise OutputPathError(
                     self.folder,
@@ -138,15 +174,39 @@ class Store:
         }
         manifest = json.dumps(doc, indent=2, default=str).encode() + b"\n"
         header = self.template.csv_header().encode()
-        write_outputs({self.manifest: manifest, self.results: header})
+        write_outputs({self.manifest: manifest, self.results: header}, inputs=self.inputs)
         return {}
 
-    def _same_sweep(self) -> bool:
+    def check_outputs(self) -> None:
+        """Check every file the sweep may write in its folder, before any row runs.
+
+        Each must be a regular file or absent, and none of the sweep's inputs,
+        whatever ``force`` and ``resume`` say: ``--force`` replaces another sweep's
+        results, never the scenario or a URDF that this sweep reads.
+
+        Raises:
+            OutputPathError: naming the file (and the input it would destroy).
+        """
+        from ..outputs import check_output_path
+
+        for name in OUTPUT_FILES:
+            check_output_path(self.folder / name, suffixes=(), inputs=self.inputs)
+
+    def _manifest(self) -> tuple[Any, str | None]:
+        """``sweep.json`` read back, or ``(None, what is wrong with it)``."""
         try:
-            doc = json.loads(self.manifest.read_text())
-        except (OSError, ValueError):
-            return False
-        return isinstance(doc, dict) and doc.get("identity") == self.identity
+            text = self.manifest.read_bytes().decode("utf-8")
+        except OSError as error:
+            return None, f"it cannot be read: {error.strerror or error}"
+        except UnicodeDecodeError:
+            return None, "it is not UTF-8 text"
+        try:
+            doc = json.loads(text)
+        except ValueError as error:
+            return None, f"it is not valid JSON: {error}"
+        if not isinstance(doc, dict) or "identity" not in doc:
+            return None, "it has no sweep identity"
+        return doc, None
 
     def _read_done(self, kinds, rows: Sequence[GridRow], chunks) -> dict[int, SweepRow]:
         """Complete chunks already in ``results.csv``; the file is rewritten without the rest."""
@@ -155,15 +215,18 @@ class Store:
         from ..outputs import write_outputs
 
         try:
-            text = self.results.read_text()
+            data = self.results.read_bytes()
         except FileNotFoundError:
-            text = ""
-        lines = text.splitlines(keepends=True)
+            data = b""
+        # Bytes that are not UTF-8 (a tampered or foreign file) make their line no row:
+        # it is dropped and its chunk run again, like any line that does not parse.
+        lines = [_text_line(line) for line in data.splitlines(keepends=True)]
         header = self.template.csv_header()
         columns = self.template.columns
         found: dict[int, SweepRow] = {}
         if lines and lines[0] == header:
-            for cells in csv.reader(line for line in lines[1:] if line.endswith("\n")):
+            complete = (line for line in lines[1:] if line is not None and line.endswith("\n"))
+            for cells in csv.reader(complete):
                 row = parse_row(cells, columns, rows, kinds, self.template.metric_names)
                 if row is not None and row.id not in found:
                     found[row.id] = row
@@ -172,9 +235,9 @@ class Store:
             if all(r.id in found for r in chunk):
                 done.update((r.id, found[r.id]) for r in chunk)
         kept = [done[r.id] for r in rows if r.id in done]
-        body = header + self.template.csv_lines(kept)
-        if body != text:
-            write_outputs({self.results: body.encode()})
+        body = (header + self.template.csv_lines(kept)).encode()
+        if body != data:
+            write_outputs({self.results: body}, inputs=self.inputs)
         return done
 
     def append(self, rows: Sequence[SweepRow]) -> None:
@@ -196,7 +259,15 @@ class Store:
 
         summary = json.dumps(summarize(result), indent=2, allow_nan=False) + "\n"
         write_outputs({self.results: result.to_csv().encode(), self.folder / SUMMARY:
-                       summary.encode()})  # fmt: skip
+                       summary.encode()}, inputs=self.inputs)  # fmt: skip
+
+
+def _text_line(line: bytes) -> str | None:
+    """A line of ``results.csv`` as text, or ``None`` when it is not UTF-8."""
+    try:
+        return line.decode("utf-8")
+    except UnicodeDecodeError:
+        return None
 
 
 def parse_row(cells, columns, rows, kinds, metric_names) -> SweepRow | None:
