@@ -15,7 +15,11 @@ where the lower bound is, so that stationarity reads ``H x + g + C^T z = 0``.
 Backends (the Python packages are imported when a solver is made):
 
 - ``"proxsuite"``: ProxQP's dense solver (``proxsuite.proxqp.dense.QP``), from
-  the same ecosystem as Pinocchio; warm-started with ``x`` and ``z``;
+  the same ecosystem as Pinocchio; warm-started with ``x`` and ``z``; its
+  solution is polished on its active set
+  (:func:`~twolink_pin.controllers.qp_polish.polish_on_active_set`), so that it is
+  the same to the bit in every process (ProxQP's own last bits depend on where
+  its buffers lie in memory);
 - ``"osqp"``: OSQP (ADMM, sparse), warm-started with ``x`` and ``z``; the
   constraint matrix keeps one sparsity pattern (its full block pattern) so
   that its values can be updated in place.
@@ -32,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .exceptions import InvalidParameterError
+from .qp_polish import polish_on_active_set
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
@@ -133,6 +138,8 @@ class QPResult:
         solved: True when the backend reports a solution to its tolerance.
         iterations: the backend's iteration count.
         solve_time: wall-clock time of the backend call [s] (update and solve).
+        polished: True when ``x, z`` are the backend's solution polished on its
+            active set (reproducible to the bit), False when they are the backend's own.
     """
 
     x: Vector
@@ -141,6 +148,7 @@ class QPResult:
     solved: bool
     iterations: int
     solve_time: float
+    polished: bool = False
 
 
 class QPSolver(ABC):
@@ -174,15 +182,25 @@ class QPSolver(ABC):
 
 
 class ProxsuiteSolver(QPSolver):
-    """ProxQP, dense backend (``proxsuite.proxqp.dense``)."""
+    """ProxQP, dense backend (``proxsuite.proxqp.dense``), its solutions polished.
+
+    ``polish``: polish each solution on its active set (default; see
+    :mod:`twolink_pin.controllers.qp_polish`); False returns ProxQP's own.
+    """
 
     name = "proxsuite"
+
+    def __init__(self, eps_abs: float, max_iter: int, polish: bool = True) -> None:
+        super().__init__(eps_abs, max_iter)
+        self.polish = bool(polish)
 
     def setup(self, H: Matrix, n_constraints: int) -> None:
         from proxsuite import proxqp
 
         self._proxqp = proxqp
         self.H = np.ascontiguousarray(H)
+        H_inv = np.linalg.inv(self.H)
+        self._H_inv = 0.5 * (H_inv + H_inv.T)
         self.n = H.shape[0]
         self.m = n_constraints
         self._qp = None
@@ -216,14 +234,22 @@ class ProxsuiteSolver(QPSolver):
         elapsed = time.perf_counter() - start
         info = qp.results.info
         status = info.status
+        x, z = np.array(qp.results.x), np.array(qp.results.z)
         solved = status == self._proxqp.QPSolverOutput.PROXQP_SOLVED
+        solved = bool(solved) and bool(np.all(np.isfinite(x)))
+        polished = None
+        if solved and self.polish:
+            polished = polish_on_active_set(self._H_inv, g, C, lower, upper, x, z, self.eps_abs)
+            if polished is not None:
+                x, z = polished
         return QPResult(
-            x=np.array(qp.results.x),
-            z=np.array(qp.results.z),
+            x=x,
+            z=z,
             status=_status_words(status.name, "PROXQP_"),
-            solved=bool(solved) and bool(np.all(np.isfinite(qp.results.x))),
+            solved=solved,
             iterations=int(info.iter),
             solve_time=elapsed,
+            polished=polished is not None,
         )
 
 
@@ -300,6 +326,7 @@ def make_qp_solver(
     eps_abs: float | None = None,
     max_iter: int | None = None,
     structure: NDArray[np.bool_] | None = None,
+    polish: bool = True,
 ) -> QPSolver:
     """A solver by name (one of :data:`QP_SOLVERS`).
 
@@ -311,6 +338,8 @@ def make_qp_solver(
             (default :data:`DEFAULT_MAX_ITER`).
         structure: for OSQP, the entries of ``C`` that may be non-zero (the
             sparsity pattern kept for in-place updates); default all.
+        polish: for proxsuite, polish each solution on its active set (reproducible to
+            the bit in every process); False: ProxQP's own solution.
 
     Raises:
         InvalidParameterError: unknown name, or a tolerance or cap out of range.
@@ -320,7 +349,7 @@ def make_qp_solver(
     eps_abs = DEFAULT_EPS_ABS[name] if eps_abs is None else eps_abs
     max_iter = DEFAULT_MAX_ITER[name] if max_iter is None else max_iter
     if name == "proxsuite":
-        return ProxsuiteSolver(eps_abs, max_iter)
+        return ProxsuiteSolver(eps_abs, max_iter, polish)
     solver = OsqpSolver(eps_abs, max_iter)
     solver.structure = structure
     return solver
