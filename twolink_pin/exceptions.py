@@ -12,9 +12,19 @@ from typing import Any
 
 from twolink_pin.controllers.exceptions import InvalidParameterError
 
+from .messages import printable
+
 
 class TwoLinkPinError(Exception):
-    """Root of every error raised by twolink_pin."""
+    """Root of every error raised by twolink_pin.
+
+    Its text is one printable line whatever the user typed: control characters,
+    line breaks and undecodable bytes of the values it quotes are escaped
+    (:func:`twolink_pin.messages.printable`).
+    """
+
+    def __str__(self) -> str:
+        return printable(super().__str__())
 
 
 class ParameterError(TwoLinkPinError, InvalidParameterError):

@@ -100,11 +100,27 @@ class StdoutError(Exception):
         super().__init__(error.strerror or str(error))
 
 
+class _ClosedStdout:
+    """What stands for a standard output that was closed before the start (``>&-``):
+    Python then has no ``sys.stdout`` at all; writing to it is an error like any other."""
+
+    def write(self, text: str) -> int:
+        import errno
+
+        raise OSError(errno.EBADF, "standard output is closed")
+
+    def flush(self) -> None:
+        pass
+
+    def isatty(self) -> bool:
+        return False
+
+
 class _GuardedStdout:
     """``sys.stdout`` whose write errors (other than a closed pipe) raise :class:`StdoutError`."""
 
     def __init__(self, stream) -> None:
-        self._stream = stream
+        self._stream = _ClosedStdout() if stream is None else stream
 
     def write(self, text: str) -> int:
         try:
@@ -142,9 +158,18 @@ def say_wrote(paths, folder=None, detail: str = "") -> None:
 
 
 def _say(line: str) -> None:
-    """One line on stderr (ignored if stderr itself cannot be written)."""
+    """One line on stderr (ignored if stderr itself cannot be written or is closed).
+
+    The line goes through :func:`twolink_pin.messages.printable`, the one formatter of
+    user text in messages: whatever a path, a key or an argument holds, it is one line
+    and no escape sequence reaches the terminal.
+    """
+    from ..messages import printable
+
+    if sys.stderr is None:  # `2>&-`: print(file=None) would write to stdout
+        return
     try:
-        print(line, file=sys.stderr, flush=True)
+        print(printable(line), file=sys.stderr, flush=True)
     except (OSError, ValueError):
         pass
 
@@ -159,6 +184,23 @@ def _silence_stdout(stream) -> None:
         os.close(devnull)
     except (OSError, ValueError, AttributeError):  # capsys and other in-memory streams
         pass
+
+
+def _reserve_stdout_descriptor() -> None:
+    """With descriptor 1 closed (``>&-``), hold it with /dev/null: a file the command
+    opens must not become descriptor 1, where C libraries print."""
+    import os
+
+    try:
+        os.fstat(1)
+    except OSError:
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            if devnull != 1:
+                os.dup2(devnull, 1)
+                os.close(devnull)
+        except OSError:  # pragma: no cover - no /dev/null
+            pass
 
 
 def _swallowing_imports_needed(args) -> bool:
@@ -201,6 +243,8 @@ def _run(argv: Sequence[str] | None) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     real_stdout = sys.stdout
+    if real_stdout is None:
+        _reserve_stdout_descriptor()
     with interrupts.stop_signals_raise():
         sys.stdout = _GuardedStdout(real_stdout)
         try:

@@ -21,21 +21,24 @@ def check_robot_flags(args) -> None:
     """Flags that go together: ``--robot`` names its own URDF and meshes; folders exist."""
     if getattr(args, "robot", None) is not None and args.urdf is not None:
         raise UsageError("give either --robot or --urdf, not both")
+    from ..input_paths import folder_problem
+
     for folder in getattr(args, "package_dir", None) or ():
-        if not folder.is_dir():
-            raise UsageError(f"--package-dir {folder}: no such folder")
+        if (problem := folder_problem(folder)) is not None:
+            raise UsageError(f"--package-dir {folder}: {problem}")
     if getattr(args, "package_dir", None) and args.urdf is None:
         raise UsageError("--package-dir goes with --urdf (a --robot knows its meshes)")
 
 
 def robot_section(args, gravity: float | None = None) -> RobotSection:
     """The ``[robot]`` section of the flags (``gravity``: instead of ``--gravity``)."""
+    from ..input_paths import resolved
     from ..studies.scenario import RobotSection
 
     check_robot_flags(args)
     return RobotSection(
         name=getattr(args, "robot", None),
-        urdf=None if args.urdf is None else args.urdf.resolve(),
+        urdf=None if args.urdf is None else resolved(args.urdf),
         package_dirs=tuple(getattr(args, "package_dir", None) or ()),
         lock=tuple(getattr(args, "lock", None) or ()),
         ee_frame=getattr(args, "ee_frame", None),

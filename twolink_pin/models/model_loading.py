@@ -35,6 +35,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..exceptions import ParameterError, UrdfError, UrdfNotFoundError
+from ..input_paths import NO_SUCH_FILE, file_problem
 from ..limits import check_urdf_file
 
 Vector = NDArray[np.float64]
@@ -127,10 +128,11 @@ def load_urdf(
             parent frame.
     """
     path = Path(path)
-    if path.is_dir():
-        raise UrdfError(path, "it is a folder, expected a .urdf file")
-    if not path.is_file():
+    problem = file_problem(path)
+    if problem == NO_SUCH_FILE:
         raise UrdfNotFoundError(path)
+    if problem is not None:
+        raise UrdfError(path, f"{problem} (expected a .urdf file)")
     check_urdf_file(path)
     locked = list(dict.fromkeys(locked_joints))
     if validate:

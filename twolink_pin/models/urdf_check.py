@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..exceptions import UrdfError, UrdfNotFoundError
+from ..input_paths import NO_SUCH_FILE, file_problem
 
 if TYPE_CHECKING:  # pragma: no cover
     import yourdfpy
@@ -65,10 +66,11 @@ def validate_urdf(path: str | Path, locked_joints: Iterable[str] = ()) -> yourdf
             its line in the file.
     """
     path = Path(path)
-    if path.is_dir():
-        raise UrdfError(path, "it is a folder, expected a .urdf file")
-    if not path.is_file():
+    problem = file_problem(path)
+    if problem == NO_SUCH_FILE:
         raise UrdfNotFoundError(path)
+    if problem is not None:
+        raise UrdfError(path, f"{problem} (expected a .urdf file)")
     try:
         data = path.read_bytes()
     except OSError as error:

@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import OutputPathError, TrajectoryFileError
+from ..input_paths import file_problem
 from ..outputs import write_outputs
 
 Array = NDArray[np.float64]
@@ -312,10 +313,8 @@ class Trajectory:
     def load(cls, path: str | Path) -> Trajectory:
         """Read a CSV or NPZ trajectory according to its suffix."""
         path = Path(path)
-        if path.is_dir():
-            raise TrajectoryFileError(path, "it is a folder, expected a .csv or .npz file")
-        if not path.is_file():
-            raise TrajectoryFileError(path, "no such file")
+        if (problem := file_problem(path)) is not None:  # a folder, a FIFO, /dev/null...
+            raise TrajectoryFileError(path, problem)
         if path.suffix.lower() == ".npz":
             return cls.from_npz(path)
         return cls.from_csv(path)

@@ -17,6 +17,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any, NamedTuple
 
+from .. import input_paths
 from ..exceptions import ScenarioError
 from ..numbers import NumberSyntaxError, parse_number
 
@@ -306,14 +307,13 @@ def _resolve(value: Any, w: Where, base: Path | None, folder: bool) -> Path:
         value = str(value)
     if not isinstance(value, str) or not value:
         raise w.error(f"expected a path (a string), got {show(value)}")
-    resolved = Path(value).expanduser()
-    if not resolved.is_absolute() and base is not None:
-        resolved = base / resolved
-    resolved = resolved.resolve()
-    if folder and not resolved.is_dir():
-        raise w.error(f"no such folder: {resolved}")
-    if not folder and not resolved.is_file():
-        raise w.error(f"no such file: {resolved}")
+    path = Path(value).expanduser()
+    if not path.is_absolute() and base is not None:
+        path = base / path
+    resolved = input_paths.resolved(path)
+    problem = (input_paths.folder_problem if folder else input_paths.file_problem)(resolved)
+    if problem is not None:
+        raise w.error(f"{problem}: {resolved}")
     return resolved
 
 

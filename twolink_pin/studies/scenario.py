@@ -37,6 +37,7 @@ from typing import Any
 
 import tomllib
 
+from .. import input_paths
 from ..exceptions import ScenarioError
 from . import fields as f
 from . import paths
@@ -279,8 +280,9 @@ def load_scenario(path: str | Path) -> Scenario:
             (the message names the file and the dotted key).
     """
     path = Path(path)
-    if not path.is_file():
-        raise ScenarioError(path, "", "no such file" if not path.exists() else "not a file")
+    problem = input_paths.file_problem(path)
+    if problem is not None:
+        raise ScenarioError(path, "", problem)
     size = path.stat().st_size
     if size > MAX_SCENARIO_BYTES:
         raise ScenarioError(
@@ -292,7 +294,8 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ScenarioError(path.name, "", "not a text file (expected UTF-8 TOML)") from None
     except tomllib.TOMLDecodeError as error:
         raise ScenarioError(path.name, "", f"not valid TOML: {error}") from None
-    return scenario_from_dict(data, source=path.resolve(), base=path.resolve().parent)
+    source = input_paths.resolved(path)
+    return scenario_from_dict(data, source=source, base=source.parent)
 
 
 def scenario_from_dict(
