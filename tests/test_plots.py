@@ -50,6 +50,19 @@ def _assert_line(ax, label, x, y):
     return line
 
 
+def _rows(fig):
+    """The figure's panels by row (joint): ``[[left, right], ...]`` in column order."""
+    rows: dict[int, list] = {}
+    for ax in fig.axes:
+        spec = ax.get_subplotspec()
+        rows.setdefault(spec.rowspan.start, []).append((spec.colspan.start, ax))
+    return [[ax for _, ax in sorted(row, key=lambda c: c[0])] for _, row in sorted(rows.items())]
+
+
+def _legend_texts(fig) -> list[str]:
+    return [t.get_text() for legend in fig.legends for t in legend.get_texts()]
+
+
 @pytest.mark.parametrize(
     ("plot", "column", "unit"),
     [
@@ -62,32 +75,78 @@ def _assert_line(ax, label, x, y):
 def test_time_series_draw_each_joint_of_both_runs(runs, plot, column, unit):
     mpc, lq = runs
     fig = plot(mpc, lq)
-    axes = fig.axes
-    assert len(axes) == 2  # one panel per joint
-    for j, ax in enumerate(axes):
-        full = _assert_line(ax, "MPC", mpc.t, getattr(mpc, column)[:, j])
-        dotted = _assert_line(ax, "LQ", lq.t, getattr(lq, column)[:, j])
-        assert full.get_linestyle() == "-"
-        assert dotted.get_linestyle() == ":"
-        assert full.get_color() != dotted.get_color()
-        assert ax.get_ylabel().endswith(unit), ax.get_ylabel()
-        assert ax.get_legend() is not None
-    assert "[s]" in axes[-1].get_xlabel()
+    rows = _rows(fig)
+    assert len(rows) == 2  # one row of panels per joint
+    for j, row in enumerate(rows):
+        linear = row[:1] if plot is plot_errors else row  # the errors' right panel is |e|
+        for ax in linear:
+            full = _assert_line(ax, "MPC", mpc.t, getattr(mpc, column)[:, j])
+            dotted = _assert_line(ax, "LQ", lq.t, getattr(lq, column)[:, j])
+            assert full.get_linestyle() == "-"
+            assert dotted.get_linestyle() == ":"
+            assert full.get_color() != dotted.get_color()
+        assert row[0].get_ylabel().endswith(unit), row[0].get_ylabel()
+    assert {"MPC", "LQ"} <= set(_legend_texts(fig))  # one legend names every run
+    assert all("[s]" in ax.get_xlabel() for ax in rows[-1])
+
+
+def test_time_axes_zoom_on_the_action_beside_the_whole_run(runs):
+    """The left panel spans the first seconds where the runs move; the right one the run."""
+    mpc, lq = runs
+    long_mpc = synthetic_run(0.9, label="MPC", duration=10.0, n=1001)
+    long_lq = synthetic_run(math.sqrt(0.5), label="LQ", duration=10.0, n=1001)
+    rows = _rows(plot_torques(long_mpc, long_lq))
+    for zoom, whole in rows:
+        lo, hi = zoom.get_xlim()
+        assert lo == 0.0 and 1.0 <= hi <= 4.0, (lo, hi)  # both settle by ~2.5 s
+        assert whole.get_xlim()[1] >= 10.0
+        for label, run in (("MPC", long_mpc), ("LQ", long_lq)):
+            late = run.t > hi
+            # past the window every torque stays within 2 % of its range of its final value
+            tau = run.tau
+            span = np.ptp(np.vstack([long_mpc.tau, long_lq.tau]), axis=0)
+            assert np.all(np.abs(tau[late] - tau[-1]) <= 0.02 * span + 1e-12), label
+
+
+def test_error_figure_has_a_log_panel_of_the_magnitude_with_the_band(runs):
+    mpc, lq = runs
+    fig = plot_errors(mpc, lq, band=0.05)
+    for j, (linear, log) in enumerate(_rows(fig)):
+        assert linear.get_yscale() == "linear" and log.get_yscale() == "log"
+        _assert_line(log, "LQ", lq.t, np.abs(lq.error[:, j]))
+        band = _line(log, "settling band 0.05 rad")
+        assert set(band.get_ydata()) == {0.05}
+        # labelled decades: every major tick a power of ten
+        ticks = [t for t in log.get_yticks() if log.get_ylim()[0] <= t <= log.get_ylim()[1]]
+        assert ticks and all(math.log10(t) == round(math.log10(t)) for t in ticks)
+
+
+def test_every_run_is_distinct_in_colour_and_line_style():
+    from twolink_pin.visualization.figure_layout import COLORS, LINESTYLES
+
+    runs = [synthetic_run(0.6 + 0.05 * k, label=f"run {k}") for k in range(6)]
+    fig = plot_torques(runs[0], runs[1], extra=runs[2:])
+    lines = [_line(_rows(fig)[0][0], f"run {k}") for k in range(6)]
+    assert len({line.get_color() for line in lines}) == 6
+    # each run's dash pattern differs from every other's (full line: no pattern)
+    assert len({str(line._unscaled_dash_pattern) for line in lines}) == 6
+    assert len(set(COLORS)) == len(COLORS) and len(set(map(str, LINESTYLES))) == len(LINESTYLES)
 
 
 def test_joint_angles_show_the_reference(runs):
     mpc, lq = runs
     fig = plot_joint_angles(mpc, lq)
-    for j, ax in enumerate(fig.axes):
-        # Both runs share the reference: drawn once.
-        _assert_line(ax, "reference", mpc.t, np.full(mpc.n_samples, QD[j]))
+    for j, row in enumerate(_rows(fig)):
+        for ax in row:
+            # Both runs share the reference: drawn once.
+            _assert_line(ax, "reference", mpc.t, np.full(mpc.n_samples, QD[j]))
 
 
 def test_errors_are_reference_minus_angle(runs):
     mpc, lq = runs
     fig = plot_errors(mpc, lq)
-    for j, ax in enumerate(fig.axes):
-        np.testing.assert_allclose(_line(ax, "LQ").get_ydata(), QD[j] - lq.q[:, j], atol=1e-15)
+    for j, row in enumerate(_rows(fig)):
+        np.testing.assert_allclose(_line(row[0], "LQ").get_ydata(), QD[j] - lq.q[:, j], atol=1e-15)
 
 
 def test_end_effector_path_poses_and_target(runs, robot):
@@ -122,7 +181,7 @@ def test_end_effector_path_poses_and_target(runs, robot):
 
 def test_single_run_is_accepted(runs):
     fig = plot_torques(runs[0])
-    assert [line.get_label() for line in fig.axes[0].get_lines()] == ["MPC"]
+    assert [line.get_label() for line in _rows(fig)[0][0].get_lines()] == ["MPC"]
 
 
 def test_runs_with_different_joint_counts_are_rejected(runs):
@@ -189,13 +248,14 @@ def test_time_series_legends_and_titles_name_the_tunings(api_runs, plot):
     fig = plot(mpc, lq)
     title = fig.get_suptitle()
     assert f"{MPC_LABEL} vs {LQ_LABEL}" in title, title
-    for j, ax in enumerate(fig.axes):
+    for j, row in enumerate(_rows(fig)):
         _assert_line(
-            ax, MPC_LABEL, mpc.t, mpc.tau[:, j] if plot is plot_torques else _col(plot, mpc, j)
-        )
-        legend = [t.get_text() for t in ax.get_legend().get_texts()]
-        assert MPC_LABEL in legend and LQ_LABEL in legend
-        assert not any(text.startswith("trajectory") for text in legend)
+            row[0], MPC_LABEL, mpc.t,
+            mpc.tau[:, j] if plot is plot_torques else _col(plot, mpc, j),
+        )  # fmt: skip
+    legend = _legend_texts(fig)
+    assert MPC_LABEL in legend and LQ_LABEL in legend
+    assert not any(text.startswith("trajectory") for text in legend)
 
 
 def _col(plot, run, j):

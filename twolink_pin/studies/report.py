@@ -89,6 +89,7 @@ def report_files(
                 limits=comparison.prepared.torque_limits,
                 tracking=comparison.prepared.moving_reference,
                 title=comparison.scenario.name,
+                band=comparison.scenario.simulation.settling_band,
             )
         )
     signals = [(run.label, run.signals) for run in comparison.runs if run.signals is not None]

@@ -2,13 +2,16 @@
 
 The paper's Figures 3-7 (:mod:`twolink_pin.visualization.plots`) compare two
 runs of the two-link arm; these compare every run of a scenario, one colour
-per controller (the same colours as the replay), with one panel per joint:
+per controller, with one row of panels per joint; each time axis shows the
+first seconds, where the runs move, beside the whole run
+(:mod:`twolink_pin.visualization.time_series`):
 
 - ``joint_angles.png``: ``q_i(t)`` and the reference [rad];
 - ``torques.png``: applied ``tau_i(t)`` [N m], with the clipping limits if any;
 - ``errors.png``: ``e_i = q_ref (-) q`` [rad] -- the tracking error for a
-  moving reference (titled so), on a symmetric-log scale so that steady-state
-  errors of 1e-4 rad stay visible beside a step of pi;
+  moving reference (titled so): linear where it moves, and ``|e_i|`` over the
+  whole run on a log scale with labelled decades and the settling band, so that
+  steady-state errors of 1e-4 rad stay visible beside a step of pi;
 - ``end_effector.png``: the end-effector path projected on the plane in which
   it moves most (x-z for the two-link arm), with the start and the target;
 - ``controller_signals.png`` (:func:`render_signals_figure`): the per-sample
@@ -26,7 +29,19 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .plots import COLORS, DPI, LINESTYLES, TARGET_COLOR
+from ..simulation.metrics_record import DEFAULT_BAND
+from .figure_layout import (
+    COLORS,
+    LINESTYLES,
+    TARGET_COLOR,
+    Layout,
+    axes_handles,
+    display_label,
+    legend_columns,
+    legend_rows,
+)
+from .plots import DPI, LINEWIDTHS
+from .time_series import MAX_LEGEND_ENTRIES, time_series_figure
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -56,45 +71,16 @@ def legend_label(label: str) -> str:
     return label if len(label) <= MAX_LEGEND_LABEL else label[: MAX_LEGEND_LABEL - 1] + "\u2026"
 
 
-#: Most entries of a legend; more runs are summed up in a last entry ("... 85 more").
-MAX_LEGEND_ENTRIES: int = 16
-
-
-def _legend(ax, runs: int) -> None:
-    """The legend: at most :data:`MAX_LEGEND_ENTRIES` entries, so the panel keeps its room.
-
-    The first ``runs`` entries are the runs; the others (reference, limits, start,
-    target) are always kept.
-    """
-    handles, labels = ax.get_legend_handles_labels()
-    if len(labels) > MAX_LEGEND_ENTRIES:
-        from matplotlib.lines import Line2D
-
-        extra = len(labels) - runs
-        keep = max(1, MAX_LEGEND_ENTRIES - 1 - extra)
-        handles = [*handles[:keep], Line2D([], [], linestyle="none"), *handles[runs:]]
-        labels = [*labels[:keep], f"\u2026 {runs - keep} more (see metrics.csv)", *labels[runs:]]
-    ax.legend(handles, labels, loc="best", fontsize="small" if len(labels) <= 8 else "x-small",
-              ncols=1 + len(labels) // 9)  # fmt: skip
-
-
 def _style(index: int) -> dict:
     return {
         "color": COLORS[index % len(COLORS)],
         "linestyle": LINESTYLES[index % len(LINESTYLES)],
-        "linewidth": 1.5,
+        "linewidth": LINEWIDTHS[min(index, len(LINEWIDTHS) - 1)],
     }
 
 
-def _panels(runs: Sequence[Trajectory], title: str) -> tuple[Figure, list]:
-    from matplotlib.figure import Figure
-
-    n = min(runs[0].nv, MAX_PANELS)
-    fig = Figure(figsize=(8.0, 1.9 * n + 1.0), layout="constrained")
-    axes = list(fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0])
-    fig.suptitle(title)
-    axes[-1].set_xlabel("t [s]")
-    return fig, axes
+def _labels(runs: Sequence[Trajectory]) -> list[str]:
+    return [legend_label(display_label(run.label)) for run in runs]
 
 
 def _joint_values(robot: RobotModel, q: np.ndarray) -> np.ndarray:
@@ -104,53 +90,47 @@ def _joint_values(robot: RobotModel, q: np.ndarray) -> np.ndarray:
     return robot.difference_batch(np.tile(robot.neutral(), (len(q), 1)), q)
 
 
-def plot_joint_angles(runs: Sequence[Trajectory], robot: RobotModel, title: str = "") -> Figure:
-    """Joint angles of every run beside the reference (one panel per joint)."""
-    fig, axes = _panels(runs, title or "joint angles")
+def _series(runs, values, title: str, ylabel: str, **keywords) -> Figure:
+    n = min(runs[0].nv, MAX_PANELS)
     names = runs[0].joint_names
+    return time_series_figure(
+        [run.t for run in runs],
+        [v[:, :n] for v in values],
+        _labels(runs),
+        title=title,
+        ylabels=[ylabel.format(name=names[j]) for j in range(n)],
+        styles=[_style(i) for i in range(len(runs))],
+        **keywords,
+    )
+
+
+def plot_joint_angles(runs: Sequence[Trajectory], robot: RobotModel, title: str = "") -> Figure:
+    """Joint angles of every run beside the reference (one row of panels per joint)."""
     angles = [_joint_values(robot, run.q) for run in runs]
-    ref = _joint_values(robot, runs[0].q_ref)
-    for j, ax in enumerate(axes):
-        for i, run in enumerate(runs):
-            ax.plot(run.t, angles[i][:, j], label=legend_label(run.label), **_style(i))
-        ax.plot(runs[0].t, ref[:, j], color="k", linewidth=0.8, linestyle="--", label="reference")
-        ax.set_ylabel(f"{names[j]} [rad]")
-        ax.grid(True, alpha=0.3)
-    _legend(axes[0], len(runs))
-    return fig
+    ref = _joint_values(robot, runs[0].q_ref)[:, :MAX_PANELS]
+    return _series(runs, angles, title or "joint angles", "{name} [rad]",
+                   references=[ref] * len(runs))  # fmt: skip
 
 
 def plot_torques(
     runs: Sequence[Trajectory], limits: np.ndarray | None = None, title: str = ""
 ) -> Figure:
-    """Applied torques of every run; the clipping limits as grey lines when given."""
-    fig, axes = _panels(runs, title or "applied torques")
-    names = runs[0].joint_names
-    for j, ax in enumerate(axes):
-        for i, run in enumerate(runs):
-            ax.plot(run.t, run.tau[:, j], label=legend_label(run.label), **_style(i))
-        if limits is not None and np.isfinite(limits[j]):
-            for sign in (-1, 1):
-                ax.axhline(sign * limits[j], color="0.5", linewidth=0.8, linestyle=":")
-        ax.set_ylabel(f"tau {names[j]} [N m]")
-        ax.grid(True, alpha=0.3)
-    _legend(axes[0], len(runs))
-    return fig
+    """Applied torques of every run; the clipping limits as grey dotted lines when given."""
+    return _series(runs, [run.tau for run in runs], title or "applied torques",
+                   "\u03c4 {name} [N m]", limits=limits)  # fmt: skip
 
 
-def plot_errors(runs: Sequence[Trajectory], tracking: bool = False, title: str = "") -> Figure:
-    """Errors ``q_ref (-) q`` of every run, symmetric-log scale below 1e-3 rad."""
+def plot_errors(
+    runs: Sequence[Trajectory],
+    tracking: bool = False,
+    title: str = "",
+    band: float = DEFAULT_BAND,
+) -> Figure:
+    """Errors ``q_ref (-) q`` of every run: linear where they move, ``|e|`` on a log
+    scale over the whole run with the settling band ``band`` [rad]."""
     default = "tracking error q_ref(t) - q(t)" if tracking else "error q_ref - q"
-    fig, axes = _panels(runs, title or default)
-    names = runs[0].joint_names
-    for j, ax in enumerate(axes):
-        for i, run in enumerate(runs):
-            ax.plot(run.t, run.error[:, j], label=legend_label(run.label), **_style(i))
-        ax.set_yscale("symlog", linthresh=1e-3)
-        ax.set_ylabel(f"e {names[j]} [rad]")
-        ax.grid(True, alpha=0.3)
-    _legend(axes[0], len(runs))
-    return fig
+    return _series(runs, [run.error for run in runs], title or default, "e {name} [rad]",
+                   band=band)  # fmt: skip
 
 
 def projection_axes(points: np.ndarray) -> tuple[int, int]:
@@ -161,26 +141,32 @@ def projection_axes(points: np.ndarray) -> tuple[int, int]:
 
 
 def plot_end_effector(runs: Sequence[Trajectory], robot: RobotModel, title: str = "") -> Figure:
-    """End-effector paths, projected on the plane of largest extent, start and target."""
-    from matplotlib.figure import Figure
-
+    """End-effector paths, projected on the plane of largest extent, start and target [m]."""
     paths = [run.ee if np.all(np.isfinite(run.ee)) else robot.ee_positions(run.q) for run in runs]
     a, b = projection_axes(np.vstack(paths))
     axis = "xyz"
     target = robot.ee_position(runs[0].q_ref[-1])
-    fig = Figure(figsize=(7.0, 6.0), layout="constrained")
-    ax = fig.subplots()
-    fig.suptitle(title or "end-effector path")
-    for i, (run, p) in enumerate(zip(runs, paths, strict=True)):
-        ax.plot(p[:, a], p[:, b], label=legend_label(run.label), **_style(i))
+    labels = _labels(runs)
+    shown = labels[: MAX_LEGEND_ENTRIES - 1] if len(labels) > MAX_LEGEND_ENTRIES else labels
+    layout = Layout(rows=1, width=7.5, panel_height=5.2, left=0.9,
+                    legend_rows=legend_rows([*shown, "start", "final target"], 7.0))  # fmt: skip
+    fig, ((ax,),) = layout.figure(title or "end-effector path", sharex=False)
+    for i, p in enumerate(paths):
+        ax.plot(p[:, a], p[:, b], label=labels[i], **_style(i))
     ax.plot([paths[0][0, a]], [paths[0][0, b]], "o", color="0.3", label="start")
-    ax.plot([target[a]], [target[b]], "*", markersize=14, color=TARGET_COLOR,
-            linestyle="none", label="final target")  # fmt: skip
+    ax.plot([target[a]], [target[b]], "*", markersize=15, markerfacecolor=TARGET_COLOR,
+            markeredgecolor="black", linestyle="none", label="final target")  # fmt: skip
     ax.set_xlabel(f"{axis[a]} [m]")
     ax.set_ylabel(f"{axis[b]} [m]")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
-    _legend(ax, len(runs))
+    handles, names = axes_handles([ax])
+    if len(runs) > MAX_LEGEND_ENTRIES:
+        keep = MAX_LEGEND_ENTRIES - 1
+        handles = [*handles[:keep], *handles[len(runs) :]]
+        names = [*names[:keep], *names[len(runs) :]]
+        names[keep - 1] += f" (\u2026 {len(runs) - keep} more in metrics.csv)"
+    layout.legend(fig, handles, names, legend_columns(names, 7.0))
     return fig
 
 
@@ -192,14 +178,18 @@ def render_comparison_figures(
     tracking: bool = False,
     title: str = "",
     dpi: int = DPI,
+    band: float = DEFAULT_BAND,
 ) -> dict[str, bytes]:
-    """The four figures as ``{file name: PNG bytes}`` (:data:`COMPARISON_FIGURES`)."""
+    """The four figures as ``{file name: PNG bytes}`` (:data:`COMPARISON_FIGURES`).
+
+    ``band``: the settling band [rad] drawn in ``errors.png``.
+    """
     prefix = f"{title}: " if title else ""
     figures = {
         "joint_angles.png": lambda: plot_joint_angles(runs, robot, prefix + "joint angles"),
         "torques.png": lambda: plot_torques(runs, limits, prefix + "applied torques"),
         "errors.png": lambda: plot_errors(
-            runs, tracking, prefix + ("tracking error" if tracking else "error q_ref - q")
+            runs, tracking, prefix + ("tracking error" if tracking else "error q_ref - q"), band
         ),
         "end_effector.png": lambda: plot_end_effector(runs, robot, prefix + "end-effector path"),
     }
@@ -214,21 +204,29 @@ def render_comparison_figures(
 def plot_signals(signals: Sequence[tuple[str, ControllerSignals]], title: str = "") -> Figure:
     """The controllers' signals against time: one panel per ``(label, signals)``
     (at most :data:`MAX_PANELS`), one line per component, ``name [unit]`` in the legend."""
-    from matplotlib.figure import Figure
-
     shown = list(signals)[:MAX_PANELS]
-    fig = Figure(figsize=(8.0, 2.2 * len(shown) + 1.0), layout="constrained")
-    axes = list(fig.subplots(len(shown), 1, sharex=True, squeeze=False)[:, 0])
-    fig.suptitle(title or "controller signals")
-    axes[-1].set_xlabel("t [s]")
-    for ax, (label, sig) in zip(axes, shown, strict=True):
+    names = [legend_label(n) for _, sig in shown for n in sig.header()[1:]]
+    columns = max((1 + min(len(sig.header()) - 1, MAX_LEGEND_ENTRIES) // 9 for _, sig in shown),
+                  default=1)  # fmt: skip
+    right = 0.3 + columns * (0.7 + 0.065 * max((len(n) for n in names), default=8))
+    layout = Layout(rows=len(shown), width=6.8 + right, panel_height=2.0, right=right, hspace=0.5)
+    fig, grid = layout.figure(title or "controller signals")
+    grid[-1][0].set_xlabel("time $t$ [s]")
+    for (ax,), (label, sig) in zip(grid, shown, strict=True):
         header = sig.header()[1:]
         for k, name in enumerate(header):
             ax.plot(sig.t, sig.values[:, k], label=legend_label(name), **_style(k))
-        ax.set_title(legend_label(f"{label}: {sig.title}"), fontsize="medium")
+        ax.set_title(legend_label(display_label(f"{label}: {sig.title}")), fontsize="small",
+                     loc="left")  # fmt: skip
         ax.grid(True, alpha=0.3)
         if header:
-            _legend(ax, len(header))
+            handles, names = ax.get_legend_handles_labels()
+            if len(names) > MAX_LEGEND_ENTRIES:
+                handles, names = handles[:MAX_LEGEND_ENTRIES], names[:MAX_LEGEND_ENTRIES]
+                names[-1] = f"\u2026 {len(header) - MAX_LEGEND_ENTRIES + 1} more (see the CSV)"
+            ax.legend(handles, names, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                      fontsize="small" if len(names) <= 8 else "x-small",
+                      ncols=1 + len(names) // 9, frameon=False)  # fmt: skip
     return fig
 
 

@@ -36,10 +36,22 @@ from numpy.typing import NDArray
 
 from ..exceptions import ParameterError
 from ..outputs import prepare_output_dir, write_outputs
+from ..simulation.metrics_record import DEFAULT_BAND
 from ..simulation.trajectory import Trajectory
+from .figure_layout import (
+    COLORS,
+    LINESTYLES,
+    TARGET_COLOR,
+    Layout,
+    axes_handles,
+    display_label,
+    legend_columns,
+    legend_rows,
+    wrap_title,
+)
+from .time_series import time_series_figure
 
 if TYPE_CHECKING:
-    from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
     from ..models.robot_model import RobotModel
@@ -58,11 +70,6 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
-#: Colours of the 1st, 2nd, ... run (the same as :data:`twolink_pin.visualization.replay.PALETTE`).
-COLORS: tuple[str, ...] = ("#1f77b4", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf")
-#: Line styles of the 1st, 2nd, ... run: MPC full, LQ dotted (as in the paper).
-LINESTYLES: tuple[str, ...] = ("-", ":", "--", "-.")
-TARGET_COLOR = "#2ca02c"
 #: File names written by :func:`save_paper_figures`, in order.
 FIGURE_FILES: tuple[str, ...] = (
     "fig3_end_effector.png",
@@ -73,6 +80,9 @@ FIGURE_FILES: tuple[str, ...] = (
 )
 #: Resolution of the saved PNGs [dots per inch].
 DPI: int = 120
+#: Line widths of the 1st, 2nd, ... run [pt]: each narrower than the one it is drawn over,
+#: so that runs that coincide (the paper's symmetric paths) still show each colour.
+LINEWIDTHS: tuple[float, ...] = (2.8, 2.2, 1.9, 1.6, 1.4)
 #: Half-width of the zoomed panel at least [m].
 MIN_ZOOM_HALF_WIDTH: float = 0.01
 
@@ -91,29 +101,20 @@ def _runs(
 
 
 def _label(run: Trajectory, index: int) -> str:
-    return run.label or f"run {index + 1}"
+    return display_label(run.label) if run.label else f"run {index + 1}"
 
 
 def _title(title: str, runs: Sequence[Trajectory]) -> str:
-    """``"Fig. 4: joint angles\nMPC (w0 = 3.5, ζ = 0.9) vs LQ (R = 1/150)"``."""
-    return f"{title}\n{' vs '.join(_label(run, i) for i, run in enumerate(runs))}"
+    """``"Fig. 4: joint angles\nMPC (w0 = 3.5, ζ = 0.9) vs LQ (R = 1/150)"`` (wrapped)."""
+    return wrap_title(title, [_label(run, i) for i, run in enumerate(runs)])
 
 
 def _style(index: int) -> dict:
     return {
         "color": COLORS[index % len(COLORS)],
         "linestyle": LINESTYLES[index % len(LINESTYLES)],
-        "linewidth": 1.6 if index == 0 else 2.0,
+        "linewidth": LINEWIDTHS[min(index, len(LINEWIDTHS) - 1)],
     }
-
-
-def _new_figure(n_panels: int, title: str) -> tuple[Figure, list[Axes]]:
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(7.0, 2.6 * n_panels + 0.6), layout="constrained")
-    axes = list(fig.subplots(n_panels, 1, sharex=True, squeeze=False)[:, 0])
-    fig.suptitle(title)
-    return fig, axes
 
 
 # --------------------------------------------------------------- time series
@@ -124,31 +125,33 @@ def _time_series(
     unit: str,
     title: str,
     reference: Callable[[Trajectory], Array] | None = None,
+    band: float | None = None,
 ) -> Figure:
-    """One panel per column of ``values(run)``; every run on the same axes."""
+    """One row of panels per column of ``values(run)``; every run on the same axes
+    (:func:`~twolink_pin.visualization.time_series.time_series_figure`)."""
     n = values(runs[0]).shape[1]
     for run in runs[1:]:
         if values(run).shape[1] != n:
             raise ParameterError(
                 "trajectories", [values(r).shape[1] for r in runs], f"the same number of {symbol}"
             )
-    fig, axes = _new_figure(n, _title(title, runs))
-    for j, ax in enumerate(axes):
-        for i, run in enumerate(runs):
-            ax.plot(run.t, values(run)[:, j], label=_label(run, i), **_style(i))
-        if reference is not None:
-            drawn: list[Array] = []
-            for run in runs:
-                ref = reference(run)[:, j]
-                if any(r.shape == ref.shape and np.array_equal(r, ref) for r in drawn):
-                    continue
-                ax.plot(run.t, ref, color="black", linestyle="--", linewidth=0.9, label="reference")
-                drawn.append(ref)
-        ax.set_ylabel(f"${symbol}_{{{j + 1}}}$ [{unit}]")
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize="small")
-    axes[-1].set_xlabel("time $t$ [s]")
-    return fig
+    return time_series_figure(
+        [run.t for run in runs],
+        [values(run) for run in runs],
+        [_label(run, i) for i, run in enumerate(runs)],
+        title=_title(title, runs),
+        ylabels=[f"${symbol}_{{{j + 1}}}$ [{unit}]" for j in range(n)],
+        magnitude=_plain(symbol),
+        references=None if reference is None else [reference(run) for run in runs],
+        band=band,
+        unit=unit,
+        styles=[_style(i) for i in range(len(runs))],
+    )
+
+
+def _plain(symbol: str) -> str:
+    """``r"\\theta"`` -> ``"θ"`` for plain-text titles."""
+    return {r"\theta": "\u03b8", r"\tau": "\u03c4"}.get(symbol, symbol)
 
 
 def plot_joint_angles(
@@ -188,11 +191,19 @@ def plot_synthetic_controls(
 
 
 def plot_errors(
-    mpc: Trajectory, lq: Trajectory | None = None, *, extra: Sequence[Trajectory] = ()
+    mpc: Trajectory,
+    lq: Trajectory | None = None,
+    *,
+    extra: Sequence[Trajectory] = (),
+    band: float = DEFAULT_BAND,
 ) -> Figure:
-    """Fig. 7: tracking errors ``e_i(t) = q_id - q_i`` [rad] of both runs."""
+    """Fig. 7: tracking errors ``e_i(t) = q_id - q_i`` [rad] of both runs.
+
+    Left: ``e_i`` on a linear axis where it moves; right: ``|e_i|`` over the
+    whole run on a log scale with the settling band ``band`` [rad].
+    """
     return _time_series(
-        _runs(mpc, lq, extra), lambda r: r.error, "e", "rad", "Fig. 7: tracking errors"
+        _runs(mpc, lq, extra), lambda r: r.error, "e", "rad", "Fig. 7: tracking errors", band=band
     )
 
 
@@ -244,8 +255,6 @@ def plot_end_effector(
         extra: further runs drawn beside them (the constrained MPC and the PID of
             ``reproduce``).
     """
-    from matplotlib.figure import Figure
-
     runs = _runs(mpc, lq, extra)
     if robot is None:
         from ..models.assets import load_two_link
@@ -257,15 +266,20 @@ def plot_end_effector(
     ]
     target = robot.ee_position(runs[0].q_ref[-1])[[0, 2]]
 
-    fig = Figure(figsize=(11.0, 5.0), layout="constrained")
-    ax_full, ax_zoom = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.4, 1.0]})
-    fig.suptitle(_title("Fig. 3: end-effector path in the vertical plane", runs))
+    labels = [_label(run, i) for i, run in enumerate(runs)]
+    title = _title("Fig. 3: end-effector path in the vertical plane", runs)
+    entries = [*labels, "target", "initial pose", "final pose"]
+    layout = Layout(
+        rows=1, cols=2, width=11.0, panel_height=4.2, width_ratios=(1.4, 1.0), wspace=0.8,
+        title_lines=title.count("\n") + 1, legend_rows=legend_rows(entries, 10.5),
+    )  # fmt: skip
+    fig, ((ax_full, ax_zoom),) = layout.figure(title, sharex=False)
     for ax in (ax_full, ax_zoom):
-        for i, (run, xz) in enumerate(zip(runs, paths, strict=True)):
-            ax.plot(xz[:, 0], xz[:, 1], label=_label(run, i), **_style(i))
+        for i, xz in enumerate(paths):
+            ax.plot(xz[:, 0], xz[:, 1], label=labels[i], **_style(i))
         ax.plot(
-            [target[0]], [target[1]], marker="*", markersize=14, color=TARGET_COLOR,
-            linestyle="none", label="target",
+            [target[0]], [target[1]], marker="*", markersize=15, markerfacecolor=TARGET_COLOR,
+            markeredgecolor="black", linestyle="none", label="target", zorder=6,
         )  # fmt: skip
         ax.set_xlabel("$x$ [m]")
         ax.set_ylabel("height $z$ [m]")
@@ -280,15 +294,15 @@ def plot_end_effector(
             alpha=0.8, label=name, zorder=1,
         )  # fmt: skip
     ax_full.set_aspect("equal", adjustable="datalim")
-    ax_full.set_title("(a) path and arm poses")
-    ax_full.legend(loc="best", fontsize="small")
+    ax_full.set_title("(a) path and arm poses", fontsize="small", loc="left")
 
     half = _zoom_half_width(paths, target, paths[0][0])
     ax_zoom.set_xlim(target[0] - half, target[0] + half)
     ax_zoom.set_ylim(target[1] - half, target[1] + half)
     ax_zoom.set_aspect("equal", adjustable="box")
-    ax_zoom.set_title(f"(b) around the goal (\u00b1{half:.3g} m)")
-    ax_zoom.legend(loc="best", fontsize="small")
+    ax_zoom.set_title(f"(b) around the goal (\u00b1{half:.3g} m)", fontsize="small", loc="left")
+    handles, names = axes_handles([ax_full])
+    layout.legend(fig, handles, names, legend_columns(names, 10.5))
     return fig
 
 

@@ -1,0 +1,128 @@
+"""Benchmark: what the figures of a report cost, against work measured in the same run.
+
+The figures of ``reproduce --out`` (Figures 3-7), of ``compare --out`` (four
+comparison figures) and of ``sweep --out`` (``pareto.png``, ``robustness.png``)
+are timed in one process, interleaved with two baselines:
+
+- **empty_savefig**: one ``savefig`` to PNG of an empty figure of the paper
+  figures' size and resolution (Agg). A stable unit of the machine's speed:
+  ``figures_over_empty`` says how many such saves the five figures cost, which
+  can be compared between two versions of the code run at different times.
+- **simulations**: the runs the figures draw (Section 5's four controllers,
+  :func:`twolink_pin.studies.paper.section5_comparison`), and for the sweep
+  figures the sweep itself (:func:`twolink_pin.studies.sweep.sweep` of
+  ``examples/scenarios/pareto.toml`` with one job, no files).
+
+Each figure is the median of ``--repeats`` interleaved timings, with the
+smallest and largest in brackets; the load average is printed first (the
+machine is shared). ``--command`` also times ``twolink-pin reproduce --out``
+end to end in a fresh process (once per repeat; the minimum-time solve and the
+imports included).
+
+Run: ``python benchmarks/bench_reports.py [--repeats 5] [--command]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _timed(fn: Callable[[], object]) -> float:
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
+
+
+def _fmt(values: list[float], scale: float = 1.0, digits: int = 3) -> str:
+    low, med, high = (f"{x * scale:.{digits}f}" for x in (min(values), statistics.median(values),
+                                                             max(values)))  # fmt: skip
+    return f"{med}  [{low} .. {high}]"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--command", action="store_true", help="also time reproduce --out")
+    args = parser.parse_args(argv)
+
+    from matplotlib.figure import Figure
+
+    from twolink_pin.studies.paper import section5_comparison
+    from twolink_pin.studies.scenario import load_scenario
+    from twolink_pin.studies.sweep import sweep
+    from twolink_pin.studies.sweep_report import pareto_figure, robustness_figure
+    from twolink_pin.visualization.comparison_plots import render_comparison_figures
+    from twolink_pin.visualization.plots import DPI, render_paper_figures
+    from twolink_pin.visualization.sweep_plots import figure_png
+
+    print(f"load_average: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+
+    def empty_savefig() -> None:
+        Figure(figsize=(7.0, 5.8)).savefig(io.BytesIO(), format="png", dpi=DPI)
+
+    section5 = section5_comparison()
+    trajectories = section5.trajectories
+    robot = section5.prepared.model
+    pareto_scenario = load_scenario(ROOT / "examples" / "scenarios" / "pareto.toml")
+    robust_scenario = load_scenario(ROOT / "examples" / "scenarios" / "robustness.toml")
+    pareto_result = sweep(pareto_scenario, jobs=1, progress=False)
+    robust_result = sweep(robust_scenario, jobs=1, progress=False)
+    empty_savefig()  # fonts and caches warm before the first timing
+
+    cases: dict[str, Callable[[], object]] = {
+        "empty_savefig": empty_savefig,
+        "simulations": section5_comparison,
+        "paper_figures": lambda: render_paper_figures(
+            trajectories[0], trajectories[1], robot=robot, extra=trajectories[2:]
+        ),
+        "comparison_figures": lambda: render_comparison_figures(
+            trajectories, robot, limits=section5.prepared.torque_limits, title="paper"
+        ),
+        "pareto_sweep": lambda: sweep(pareto_scenario, jobs=1, progress=False),
+        "pareto_figure": lambda: figure_png(pareto_figure(pareto_result, paper=True)),
+        "robustness_figure": lambda: figure_png(robustness_figure(robust_result, robust_scenario)),
+    }
+    times: dict[str, list[float]] = {name: [] for name in cases}
+    command: list[float] = []
+    for _ in range(args.repeats):
+        for name, fn in cases.items():
+            times[name].append(_timed(fn))
+        if args.command:
+            with tempfile.TemporaryDirectory() as folder:
+                exe = [sys.executable, "-m", "twolink_pin.cli", "reproduce", "--out", folder]
+                start = time.perf_counter()
+                subprocess.run(exe, check=True, capture_output=True)
+                command.append(time.perf_counter() - start)
+    for name, values in times.items():
+        print(f"{name}_ms: {_fmt(values, 1e3, 1)}")
+    if command:
+        print(f"reproduce_out_s: {_fmt(command)}")
+    print(f"pareto_rows: {len(pareto_result.rows)}")
+    ratios = {
+        "paper_figures_over_empty": ("paper_figures", "empty_savefig"),
+        "paper_figures_over_simulations": ("paper_figures", "simulations"),
+        "comparison_figures_over_simulations": ("comparison_figures", "simulations"),
+        "robustness_figure_over_empty": ("robustness_figure", "empty_savefig"),
+        "pareto_figure_over_empty": ("pareto_figure", "empty_savefig"),
+        "pareto_figure_over_rows": ("pareto_figure", "pareto_sweep"),
+    }
+    for label, (num, den) in ratios.items():
+        per = [a / b for a, b in zip(times[num], times[den], strict=True)]
+        print(f"{label}: {_fmt(per, 1.0, 2)}")
+    print(f"load_average_after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
