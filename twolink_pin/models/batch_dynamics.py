@@ -201,6 +201,18 @@ class BatchInverseDynamics:
             self._pass(q[rows].T, v[rows].T, a[rows].T, tau[rows].T)
         return tau
 
+    def columns(self, q: Matrix, v: Matrix, a: Matrix) -> Matrix:
+        """:meth:`__call__` on column layouts: torques ``(nv, N)`` for configurations
+        ``q`` ``(nq, N)``, velocities and accelerations ``(nv, N)`` (the layout of
+        the lock-step batch; the same numbers as :meth:`__call__`, state by state).
+        """
+        n = q.shape[1]
+        tau = np.empty((self.nv, n))
+        for start in range(0, n, self.chunk):
+            cols = slice(start, min(start + self.chunk, n))
+            self._pass(q[:, cols], v[:, cols], a[:, cols], tau[:, cols])
+        return tau
+
     def torques_and_position(
         self, q: Matrix, v: Matrix, a: Matrix, frame_id: int
     ) -> tuple[Matrix, Matrix]:

@@ -267,6 +267,17 @@ class _ClosedLoop:
         out = pin.rneaInParallel(self.threads, self.model_pool, q, v, a)
         return np.asarray(out).reshape(self.nv, -1)
 
+    def output_torques(self, q: Matrix, v: Matrix, a: Matrix) -> Matrix:
+        """``RNEA_model(q, v, a)`` ``(nv, n)`` at the output samples (columns): the
+        traced RNEA where the controller's model offers it for ``n`` states
+        (:meth:`~twolink_pin.models.batch_forms.BatchForms.traced_rnea`: fast paths
+        on, the cost model), else :meth:`rnea`; the same numbers as ``simulate``'s
+        torques at its samples (``RobotModel.inverse_dynamics_batch``)."""
+        traced = self.model.batch.traced_rnea(q.shape[1])
+        if traced is None:
+            return self.rnea(q, v, a)
+        return traced.columns(q, v, a)
+
     def __call__(self, t: Vector, q: Matrix, v: Matrix, rows: NDArray[np.intp]) -> Matrix:
         p = self.params(rows)
         tau = self.applied(self.control(t, q, v, p)[0], p)
@@ -295,6 +306,7 @@ def _outputs(
     store = {name: np.empty((B, size, N)) for name, size in sizes.items()} if keep else {}
     ee = np.full((B, N, 3), np.nan) if record_ee else None
     metrics = BatchMetrics.empty(B, nv, band)
+    final_error = np.full((B, nv), np.nan)
     params = {k: col[:, :, None] for k, col in loop.cols.items()}  # (n, B, 1)
     ref = None
     if loop.reference is not None:
@@ -319,13 +331,14 @@ def _outputs(
             v_cmd = linear_law(p["k1"], p["k2"], e, qd=V3)
         else:
             v_cmd = linear_law(p["k1"], p["k2"], e, ref[1] - V3, ref[2])
-        tau = loop.rnea(Q, V, v_cmd.reshape(nv, c * N)).reshape(nv, c, N)
+        tau = loop.output_torques(Q, V, v_cmd.reshape(nv, c * N)).reshape(nv, c, N)
         finite = np.isfinite(tau).all(axis=0)  # (c, N)
         lim = p.get("torque_limits")
         if lim is not None:
             np.clip(tau, -lim, lim, out=tau)
         same = model.is_euclidean and robot.is_euclidean
         error = e if same else _difference3(robot, Q3, q_ref)
+        final_error[chunk] = error[:, :, -1].T
         part = batch_step_metrics(
             t_out, *(a.transpose(1, 2, 0) for a in (error, tau, V3)), band,
             None if metric_limits is None else metric_limits[chunk],
@@ -343,7 +356,7 @@ def _outputs(
         if ee is not None:
             ee[chunk] = robot.ee_positions(Q.T).reshape(c, N, 3)
     failed = np.flatnonzero(np.array(status) != STATUS_OK)
-    for arr in (*store.values(), *(() if ee is None else (ee,)), *_fields(metrics)):
+    for arr in (*store.values(), *(() if ee is None else (ee,)), *_fields(metrics), final_error):
         arr[failed] = np.nan
     views = {k: a.transpose(0, 2, 1) for k, a in store.items()}
     law = None
@@ -360,7 +373,7 @@ def _outputs(
         metrics=metrics, q=views.get("q"), v=views.get("v"), tau=views.get("tau"),
         q_ref=views.get("q_ref"), ee=ee, steps=steps.steps, rejected=steps.rejected,
         evaluations=steps.evaluations, joint_names=robot.joint_names,
-        labels=tuple(labels) if labels else ("",) * B, law=law,
+        labels=tuple(labels) if labels else ("",) * B, law=law, final_error=final_error,
     )  # fmt: skip
 
 

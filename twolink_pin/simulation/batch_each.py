@@ -102,4 +102,5 @@ def simulate_each(
         tau=arrays["tau"] if keep else None, q_ref=q_ref if keep else None, ee=ee,
         steps=work[0], rejected=work[1], evaluations=work[2], joint_names=robot.joint_names,
         labels=tuple(labels) if labels else ("",) * B, law=law,
+        final_error=np.where(ok[:, None], errors[:, -1], np.nan),
     )  # fmt: skip

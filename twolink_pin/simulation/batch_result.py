@@ -91,6 +91,9 @@ class BatchResult:
         labels: one label per variant (may be empty strings).
         law: how ``error`` and ``v_cmd`` follow from the samples (``None``
             without samples).
+        final_error: the tracking error ``q_ref (-) q`` [rad] at the last
+            sample, ``(B, nv)`` (NaN for diverged variants), kept with or
+            without samples; ``None`` where the engine did not record it.
     """
 
     t: Array
@@ -109,6 +112,7 @@ class BatchResult:
     joint_names: tuple[str, ...]
     labels: tuple[str, ...]
     law: SampleLaw | None = field(default=None, repr=False)
+    final_error: Array | None = field(default=None, repr=False)
 
     def __len__(self) -> int:
         return len(self.status)

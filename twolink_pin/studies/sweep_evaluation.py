@@ -243,6 +243,7 @@ def _run_batch(group: list[_Ready], metric_names: Sequence[str]) -> dict[int, Sw
             viscous=np.array(viscous) if np.any(viscous) else None,
             band=first.scenario.simulation.settling_band,
             metric_limits=stacked([r.prepared.metric_limits for r in group]),
+            samples=False,  # a row keeps its metrics and final error, not its samples
         )
     except Exception as error:  # noqa: BLE001 - the whole batch failed: every row says why
         reason = f"{type(error).__name__}: {error}"
@@ -254,6 +255,6 @@ def _run_batch(group: list[_Ready], metric_names: Sequence[str]) -> dict[int, Sw
                 ready.row, ready.kind, metric_names, "diverged", result.message(i)
             )
             continue
-        final = np.abs(result.error[i, -1]).tolist()
+        final = np.abs(result.final_error[i]).tolist()
         out[ready.row.id] = _ok_row(ready, result.step_metrics(i), final, metric_names)
     return out

@@ -6,6 +6,8 @@ Rows go in *chunks* of :data:`CHUNK_ROWS` consecutive rows of one controller
 
 - in this process (:func:`run_here`);
 - a local :class:`concurrent.futures.ProcessPoolExecutor` (:func:`run_pool`),
+  the chunks handed out by their estimated cost, the longest first
+  (:mod:`~twolink_pin.studies.sweep_schedule`; the same for Dask),
   started through a fork server; its processes ignore SIGINT, which the parent
   handles: on Ctrl-C it stops handing out chunks, waits for the chunks already
   running, hands them to ``finished`` and re-raises ``KeyboardInterrupt``;
@@ -30,8 +32,10 @@ from typing import Any
 
 from ..exceptions import ParameterError, TwoLinkPinError
 from .grid import GridRow
+from .sweep_dask import SchedulerError, check_scheme, probe_scheduler
 from .sweep_evaluation import ChunkTask, evaluate_chunk
 from .sweep_results import failed_row
+from .sweep_schedule import longest_first
 
 #: Rows per chunk (one task of the pool or of Dask).
 CHUNK_ROWS: int = 32
@@ -40,10 +44,6 @@ CONNECT_TIMEOUT: float = 5.0
 
 #: What an executor hands each finished chunk's rows to.
 Finished = Callable[[list], None]
-
-
-class SchedulerError(TwoLinkPinError, ConnectionError):
-    """The Dask scheduler cannot be reached (or Dask is not installed)."""
 
 
 def chunk_rows(rows: Sequence[GridRow], size: int = CHUNK_ROWS) -> list[tuple[GridRow, ...]]:
@@ -100,7 +100,7 @@ def run_pool(jobs: int, tasks: Sequence[ChunkTask], finished: Finished) -> None:
         TwoLinkPinError: a worker process died (the rows finished so far are kept).
     """
     pool = cf.ProcessPoolExecutor(jobs, mp_context=_pool_context(), initializer=_ignore_sigint)
-    futures = [pool.submit(evaluate_chunk, task) for task in tasks]
+    futures = [pool.submit(evaluate_chunk, tasks[k]) for k in longest_first(tasks)]
     handled: set[int] = set()
     try:
         for future in cf.as_completed(futures):
@@ -129,18 +129,24 @@ def run_pool(jobs: int, tasks: Sequence[ChunkTask], finished: Finished) -> None:
 def connect(client: Any) -> tuple[bool, Any]:
     """``(we opened it, client)`` for a client, an address or ``None``.
 
+    An address is checked before a client is made of it
+    (:mod:`~twolink_pin.studies.sweep_dask`: its scheme, then Dask's handshake and
+    the scheduler's identity within :data:`CONNECT_TIMEOUT` seconds).
+
     Raises:
-        SchedulerError: Dask is not installed, or the address does not answer in
-            :data:`CONNECT_TIMEOUT` seconds.
+        SchedulerError: Dask is not installed, the address is not a scheduler's,
+            or it does not answer in :data:`CONNECT_TIMEOUT` seconds.
     """
     if client is None or not isinstance(client, str):
         return False, client
+    check_scheme(client)
     try:
         from distributed import Client
     except ImportError:
         raise SchedulerError(
             f"--scheduler {client}: Dask is not installed (pip install 'twolink-pin[dask]')"
         ) from None
+    probe_scheduler(client, CONNECT_TIMEOUT)
     try:
         return True, Client(client, timeout=CONNECT_TIMEOUT, set_as_default=False)
     except (OSError, TimeoutError, ValueError, TypeError) as error:
@@ -154,11 +160,15 @@ def run_dask(client: Any, tasks: Sequence[ChunkTask], finished: Finished, identi
     """Every chunk as one Dask task; a task that failed for good gives failed rows."""
     from distributed import as_completed
 
+    order = longest_first(tasks)
     futures = [
-        client.submit(evaluate_chunk, task, pure=False, key=f"twolink-sweep-{identity[:12]}-{k}")
-        for k, task in enumerate(tasks)
-    ]
-    by_key = {f.key: t for f, t in zip(futures, tasks)}
+        client.submit(
+            evaluate_chunk, tasks[k], pure=False, key=f"twolink-sweep-{identity[:12]}-{k}",
+            priority=len(order) - rank,  # the longest first (Dask runs high priorities first)
+        )
+        for rank, k in enumerate(order)
+    ]  # fmt: skip
+    by_key = {f.key: tasks[k] for f, k in zip(futures, order)}
     try:
         for future in as_completed(futures, loop=client.loop):
             try:
