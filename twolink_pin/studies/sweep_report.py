@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from ..visualization.figure_layout import format_number
 from . import paths
 from .paper import Q0, Q_REF, TABLE1, TABLE2, ZETA
 from .scenario import Scenario
@@ -42,7 +43,9 @@ def summarize(result: SweepResult) -> dict:
     """``summary.json``: counts, timing, and per controller its front and best rows.
 
     ``fastest_under`` gives, for each torque budget, the row that settles first
-    among those whose ``peak_torque`` stays within it.
+    among those whose ``peak_torque`` stays within it, and, when the grid has
+    plant axes, ``worst_case`` the worst of each metric over the plant values
+    (:func:`worst_case`).
     """
     fronts = result.pareto("peak_torque", "settling_time", by="controller")
     per_controller = {}
@@ -54,6 +57,8 @@ def summarize(result: SweepResult) -> dict:
             f"{budget:g}": brief(best) if (best := fastest_under(rows, budget)) else None
             for budget in BUDGETS
         }
+        if plant_axes(result):
+            entry["worst_case"] = worst_case(rows, plant_axes(result))
         per_controller[label] = entry
     run_time = float(result.extra.get("run_time", result.elapsed))
     return {
@@ -69,12 +74,116 @@ def summarize(result: SweepResult) -> dict:
 
 
 def fastest_under(rows: list[SweepRow], budget: float) -> SweepRow | None:
-    """The ``ok`` row that settles first with ``peak_torque <= budget`` (lowest id on ties)."""
+    """The ``ok`` row that settles first with ``peak_torque <= budget`` (lowest id on ties).
+
+    Over plant axes this is the most favourable plant; :func:`worst_case` gives
+    the other end.
+    """
     within = [
         r for r in rows
         if r.ok and r["peak_torque"] <= budget and math.isfinite(r["settling_time"])
     ]  # fmt: skip
     return min(within, key=lambda r: (r["settling_time"], r.id)) if within else None
+
+
+def plant_axes(result: SweepResult) -> list[str]:
+    """The grid's axes that address no controller (plant, reference, simulation)."""
+    return [p for p in result.axes if paths.parse(p).controller is None]
+
+
+#: Metrics of :func:`worst_case`, each worst at its largest value.
+WORST_METRICS: tuple[str, ...] = ("settling_time", "overshoot", "steady_state_error",
+                                  "peak_torque")  # fmt: skip
+
+
+def worst_case(rows: list[SweepRow], axes: list[str]) -> dict:
+    """The worst of each metric over the plant values of ``rows`` (one controller).
+
+    ``{"over": {axis: [min, max]}, "never_settles": n, "failed": n, metric:
+    {"value": v, "at": {axis: value}, "row": id}}``: the largest value of each of
+    :data:`WORST_METRICS` among the ``ok`` rows and the plant values where it
+    occurs; a settling time is ``None`` when some plant never settles (then
+    ``at`` is the first such plant).
+    """
+    ok = [r for r in rows if r.ok]
+    out: dict[str, Any] = {
+        "over": {
+            axis: [min(dict(r.values)[axis] for r in rows), max(dict(r.values)[axis] for r in rows)]
+            for axis in axes if rows
+        },
+        "never_settles": sum(1 for r in ok if not math.isfinite(r["settling_time"])),
+        "failed": len(rows) - len(ok),
+    }  # fmt: skip
+    for key in WORST_METRICS:
+        values = [(r[key] if math.isfinite(r[key]) else math.inf, -r.id, r) for r in ok
+                  if not math.isnan(r[key])]  # fmt: skip
+        if not values:
+            out[key] = None
+            continue
+        value, _, row = max(values, key=lambda v: (v[0], v[1]))
+        at = {axis: dict(row.values)[axis] for axis in axes}
+        out[key] = {"value": value if math.isfinite(value) else None, "at": at, "row": row.id}
+    return out
+
+
+def worst_case_lines(result: SweepResult) -> list[str]:
+    """One line per controller: its worst settling time and error over the plant axes."""
+    axes = plant_axes(result)
+    if not axes:
+        return []
+    lines = []
+    for label in dict.fromkeys(r.controller for r in result.rows):
+        rows = [r for r in result.rows if r.controller == label]
+        worst = worst_case(rows, axes)
+        over = ", ".join(
+            f"{axis.rpartition('.')[2]} {format_number(a)}-{format_number(b)}{_unit(axis)}"
+            for axis, (a, b) in worst["over"].items()
+        )
+        settle = worst["settling_time"]
+        if settle is None:
+            lines.append(f"  {label}: over {over}: no run finished")
+            continue
+        at = ", ".join(f"{p.rpartition('.')[2]} = {format_number(v)}" for p, v in
+                       settle["at"].items())  # fmt: skip
+        if settle["value"] is None:
+            text = f"never settles for {worst['never_settles']} of {len(rows)} plants (first: {at})"
+        else:
+            text = f"settles in {settle['value']:.3f} s at worst ({at})"
+        error = worst["steady_state_error"]
+        if error is not None:
+            where = ", ".join(f"{p.rpartition('.')[2]} = {format_number(v)}"
+                              for p, v in error["at"].items())  # fmt: skip
+            text += f"; worst final error {error['value']:.3g} rad ({where})"
+        lines.append(f"  {label}: over {over}: {text}")
+    return lines
+
+
+def _unit(axis: str) -> str:
+    unit = axis_unit(axis)
+    return f" {unit}" if unit else ""
+
+
+#: Units of the scenario values a plant axis may vary, by the path's last name.
+UNITS: dict[str, str] = {
+    "payload": "kg", "gravity": "m/s\u00b2", "viscous": "N m s/rad", "coulomb": "N m",
+    "q_std": "rad", "v_std": "rad/s", "rate": "Hz", "torque_limit": "N m", "duration": "s",
+    "control_rate": "Hz", "settling_band": "rad", "amplitude": "rad", "frequency": "Hz",
+    "velocity": "rad/s", "q0": "rad", "target": "rad", "w0": "rad/s", "kp": "1/s\u00b2",
+    "kd": "1/s", "ki": "1/s\u00b3", "tau_max": "N m", "horizon": "steps", "dt": "s",
+}  # fmt: skip
+
+
+def axis_unit(path: str) -> str:
+    """The unit of the value at ``path`` (``"kg"`` for ``plant.payload``; ``""`` if none)."""
+    name = path.rpartition(".")[2].split("[")[0]
+    return UNITS.get(name, "")
+
+
+def axis_label(path: str) -> str:
+    """``"payload [kg] (plant.payload)"``: the value's name, its unit and its path."""
+    name = path.rpartition(".")[2].replace("_", " ")
+    unit = axis_unit(path)
+    return f"{name}{f' [{unit}]' if unit else ''} ({path})"
 
 
 def brief(row: SweepRow) -> dict:
@@ -125,8 +234,18 @@ def is_paper_maneuver(scenario: Scenario) -> bool:
 
 
 # ------------------------------------------------------------------ figures
-def pareto_figure(result: SweepResult, *, paper: bool = False, by: str = "controller"):
-    """Peak torque against settling time per family, fronts drawn, paper rows if asked."""
+def pareto_figure(
+    result: SweepResult,
+    *,
+    paper: bool = False,
+    by: str = "controller",
+    scenario: Scenario | None = None,
+):
+    """Settling time against peak torque per family, fronts drawn, paper rows if asked.
+
+    With ``scenario`` (the sweep's base scenario), only the paper's rows whose
+    tuning the sweep ran are marked (:func:`paper_rows_run`).
+    """
     from ..visualization.sweep_plots import ParetoSeries, plot_pareto
 
     series = []
@@ -139,10 +258,50 @@ def pareto_figure(result: SweepResult, *, paper: bool = False, by: str = "contro
         front_rows = result.pareto(by=by).get(label, ())
         index = {r.id: i for i, r in enumerate(rows)}
         series.append(ParetoSeries(label, x, y, np.array([index[r.id] for r in front_rows])))
+    marks = paper_points() if paper else []
+    if paper and scenario is not None:
+        marks = paper_rows_run(result, scenario)
     return plot_pareto(
-        series, paper_points() if paper else (), budget=ARM_EFFORT_LIMIT,
-        title="Peak torque against settling time" + (" (paper's rows marked)" if paper else ""),
+        series, marks, budget=ARM_EFFORT_LIMIT,
+        title="Settling time against peak torque" + (" (paper's rows marked)" if marks else ""),
     )  # fmt: skip
+
+
+def _tuning(row: SweepRow, scenario: Scenario, key: str) -> float | None:
+    """The value of ``key`` (``"w0"``, ``"zeta"``, ``"R"``) the row's controller ran with."""
+    for path, value in row.values:
+        parsed = paths.parse(path)
+        if parsed.controller is not None and path.rpartition(".")[2] == key:
+            return float(value)
+    try:
+        value = paths.get(scenario, f"controllers.{row.controller}.{key}")
+    except paths.PathError:
+        return None
+    if value is None:
+        from .controller_specs import DEFAULT_R, DEFAULT_W0, DEFAULT_ZETA
+
+        value = {"w0": DEFAULT_W0, "zeta": DEFAULT_ZETA, "R": DEFAULT_R}.get(key)
+    if isinstance(value, (tuple, list)):
+        return float(value[0]) if len(set(value)) == 1 else None
+    return None if value is None else float(value)
+
+
+def paper_rows_run(result: SweepResult, scenario: Scenario):
+    """The paper's rows (:func:`paper_points`) whose tuning some ``ok`` row of the sweep ran:
+    an analytic MPC at the row's ``w0`` with ``zeta = 0.9``, an LQ at the row's ``R``."""
+    points = paper_points()
+    ran = []
+    mpc = [r for r in result.rows if r.ok and r.kind == "mpc"]
+    lq = [r for r in result.rows if r.ok and r.kind == "lq"]
+    for point, row in zip(points[: len(TABLE1)], TABLE1, strict=True):
+        if any(math.isclose(_tuning(r, scenario, "w0") or -1, row.w0, rel_tol=1e-9)
+               and math.isclose(_tuning(r, scenario, "zeta") or -1, ZETA, rel_tol=1e-9)
+               for r in mpc):  # fmt: skip
+            ran.append(point)
+    for point, row in zip(points[len(TABLE1) :], TABLE2, strict=True):
+        if any(math.isclose(_tuning(r, scenario, "R") or -1, row.R, rel_tol=1e-9) for r in lq):
+            ran.append(point)
+    return ran
 
 
 def plant_axis(result: SweepResult) -> str | None:
@@ -180,14 +339,19 @@ def robustness_figure(result: SweepResult, scenario: Scenario, parameter: str | 
     series = []
     for (label, others), rows in list(groups.items())[:MAX_LINES]:
         rows = sorted(rows, key=lambda r: r[parameter])
-        text = label + "".join(f", {p.rpartition('.')[2]} = {v:g}" for p, v in others)
+        text = label + "".join(f", {p.rpartition('.')[2]} = {format_number(v)}" for p, v in others)
         series.append(
             RobustnessSeries(
                 text, result.column(parameter, rows), result.column("settling_time", rows),
                 result.column("overshoot", rows), result.column("steady_state_error", rows),
             )
         )  # fmt: skip
-    return plot_robustness(series, parameter=parameter, nominal=nominal_value(scenario, parameter))
+    unit = axis_unit(parameter)
+    return plot_robustness(
+        series, parameter=axis_label(parameter), nominal=nominal_value(scenario, parameter),
+        title=f"Robustness to the plant: {parameter.rpartition('.')[2].replace('_', ' ')}"
+        + (f" [{unit}]" if unit else ""), unit=unit,
+    )  # fmt: skip
 
 
 def render_figures(result: SweepResult, scenario: Scenario) -> dict[str, bytes]:
@@ -201,7 +365,9 @@ def render_figures(result: SweepResult, scenario: Scenario) -> dict[str, bytes]:
     if any(n >= 2 for n in counts.values()) and any(
         paths.parse(p).controller is not None for p in result.axes
     ):
-        out["pareto.png"] = figure_png(pareto_figure(result, paper=is_paper_maneuver(scenario)))
+        out["pareto.png"] = figure_png(
+            pareto_figure(result, paper=is_paper_maneuver(scenario), scenario=scenario)
+        )
     if plant_axis(result) is not None:
         out["robustness.png"] = figure_png(robustness_figure(result, scenario))
     return out
