@@ -13,7 +13,7 @@ from _cli import assert_user_error, run, run_quietly
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
 REPORT = {
     "metrics.csv", "metrics.json", "joint_angles.png", "torques.png", "errors.png",
-    "end_effector.png", "replay.html",
+    "end_effector.png", "replay.html", "index.html",
 }  # fmt: skip
 
 
@@ -42,7 +42,7 @@ def test_out_writes_the_whole_report(tmp_path, capsys):
     assert status == 0, err
     csvs = {"mpc.csv", "lq.csv", "cmpc_n_30_tau_100.csv", "pid.csv", "pid_signals.csv"}
     assert {p.name for p in out_dir.iterdir()} == REPORT | csvs | {"controller_signals.png"}
-    assert "wrote 13 files" in err
+    assert "wrote 14 files" in err
     rows = list(csv.DictReader(io.StringIO((out_dir / "metrics.csv").read_text())))
     assert [r["controller"] for r in rows][:4] == ["MPC", "MPC", "LQ", "LQ"]
     html = (out_dir / "replay.html").read_text()

@@ -49,8 +49,8 @@ def test_sweep_writes_its_files_and_says_what_it_found(run, tmp_path):
     assert status == 0, err
     # No progress bar in a pipe: stderr only says what was written.
     assert err.splitlines() == [
-        f"twolink-pin: wrote 5 files to {out} (sweep.json, results.csv, summary.json, "
-        "pareto.png, robustness.png)"
+        f"twolink-pin: wrote 6 files to {out} (sweep.json, results.csv, summary.json, "
+        "pareto.png, robustness.png, index.html)"
     ]
     assert "sweep: 8 rows (6 MPC, 2 LQ): 8 ok; 8 computed, 0 reused" in stdout
     assert "MPC: fastest with peak |tau| <= 100 N m" in stdout

@@ -16,7 +16,10 @@ or none through :func:`twolink_pin.outputs.write_outputs`. The files:
 - ``controller_signals.png``: those signals, one panel per run that has some
   (absent when none has);
 - ``replay.html``: every controller's arm and end-effector trace in one
-  self-contained Meshcat scene, one colour each, with a legend.
+  self-contained Meshcat scene, one colour each, with a legend;
+- ``index.html``: one page with the scenario, the metrics table, every figure
+  and the replay, read from disk with no server
+  (:func:`twolink_pin.studies.report_page.comparison_page`).
 """
 
 from __future__ import annotations
@@ -101,6 +104,13 @@ def report_files(
         from ..visualization.replay import replay_page
 
         files["replay.html"] = replay_page(trajectories, robot=robot, speed=speed).encode()
+    from .report_page import INDEX, comparison_page
+
+    notes = comparison.describe().splitlines()
+    notes += [f"{run.label}: {run.status}: {run.reason}" for run in comparison.runs if not run.ok]
+    files[INDEX] = comparison_page(
+        comparison.scenario.name or "comparison", comparison.scenario.to_dict(), files, notes
+    )
     return files
 
 

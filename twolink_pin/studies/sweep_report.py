@@ -10,8 +10,10 @@
   scenario is the paper's maneuver;
 - :func:`robustness_figure`: settling time, overshoot and steady-state error
   against the first grid axis that is not a controller's (a plant parameter);
-- :func:`render_figures`: the PNGs a sweep's folder gets (``pareto.png`` when a
-  family has two runs or more, ``robustness.png`` when a plant axis exists).
+- :func:`render_figures`: the pictures a sweep's folder gets (``pareto.png``
+  when a family has two runs or more, ``robustness.png`` when a plant axis
+  exists) and its page, ``index.html``
+  (:func:`~twolink_pin.studies.report_page.sweep_page`).
 
 Peak torque is ``max_j max_t |tau_j|`` and settling time the slowest joint's
 (see :mod:`twolink_pin.studies.sweep_results`); for the paper's rows the same
@@ -355,7 +357,8 @@ def robustness_figure(result: SweepResult, scenario: Scenario, parameter: str | 
 
 
 def render_figures(result: SweepResult, scenario: Scenario) -> dict[str, bytes]:
-    """``{file name: PNG}``: ``pareto.png`` and/or ``robustness.png`` where they apply."""
+    """``{file name: bytes}``: ``pareto.png`` and/or ``robustness.png`` where they apply,
+    and ``index.html``, the page that shows them with the summary."""
     from ..visualization.sweep_plots import figure_png
 
     out = {}
@@ -370,4 +373,8 @@ def render_figures(result: SweepResult, scenario: Scenario) -> dict[str, bytes]:
         )
     if plant_axis(result) is not None:
         out["robustness.png"] = figure_png(robustness_figure(result, scenario))
+    from .report_page import INDEX, sweep_page
+
+    title = f"sweep of {scenario.name}" if scenario.name else "sweep"
+    out[INDEX] = sweep_page(title, scenario.to_dict(), summarize(result), list(out))
     return out
