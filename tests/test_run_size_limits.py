@@ -125,7 +125,7 @@ def test_minimum_time_refuses_a_billion_intervals_before_casadi():
     q0, q1 = np.array([-np.pi / 2, np.pi / 2]), np.array([np.pi / 2, -np.pi / 2])
     with deadline(REFUSAL_SECONDS), peak_traced_bytes() as peak:
         with pytest.raises(ParameterError, match="nodes") as caught:
-            minimum_time(robot, q0, q1, 100.0, nodes=10**9)
+            minimum_time(robot, q0, q1, 100.0, nodes=10**9, substeps=4)
     assert peak() < REFUSAL_BYTES
     assert "at most 2500 intervals of 4 steps" in caught.value.expected
     with pytest.raises(ParameterError, match="substeps"):
@@ -147,16 +147,14 @@ def test_min_time_cli_refuses_problems_above_the_bound(capsys, argv, fragment):
     assert out == ""
 
 
-def test_min_time_that_ipopt_cannot_solve_is_exit_1_with_one_line(capsys):
+def test_min_time_that_ipopt_cannot_solve_is_exit_2_with_one_line(capsys):
     """A 1000-rad maneuver overflows the first trial step: no numpy or CasADi warnings."""
     with _no_warnings():
         status, out, err = cli(
             capsys, "min-time", "--qref", "1000", "-1000", "--tau-max", "100", "--nodes", "10"
         )
-    assert status == 1
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and "IPOPT did not converge" in lines[0], err
-    assert "minimum time" in out
+    assert_user_error(status, err, "IPOPT converged from none", "no bound")
+    assert out == ""
 
 
 class _no_warnings:

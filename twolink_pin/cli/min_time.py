@@ -1,9 +1,14 @@
-"""``twolink-pin min-time``: the minimum-time maneuver under torque limits (the physical bound)."""
+"""``twolink-pin min-time``: the minimum-time maneuver under torque limits.
+
+The time printed is an upper bound on the true minimum time (the best local optimum
+of several starts, :mod:`twolink_pin.studies.min_time`). When no start converges
+there is no maneuver and so no bound: one line on stderr and exit status 2, like
+every error of the command line (:class:`~twolink_pin.studies.min_time.MinimumTimeError`).
+"""
 
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +17,7 @@ from ..models import robots
 from ..studies.min_time import (
     DEFAULT_NODES,
     DEFAULT_SUBSTEPS,
+    MinimumTimeError,
     MinimumTimeResult,
     check_shooting_size,
     minimum_time,
@@ -19,20 +25,20 @@ from ..studies.min_time import (
 from ._args import UsageError, number, positive
 from .robot_args import load_robot, robot_section
 
-#: Exit status when IPOPT stops without converging (the time is then no bound).
-EXIT_NOT_CONVERGED = 1
-
 
 def add_min_time(sub) -> None:
     parser = sub.add_parser(
         "min-time",
-        help="the shortest rest-to-rest maneuver under torque limits (a bound for any controller)",
+        help="the shortest rest-to-rest maneuver under torque limits (an upper bound on it)",
         description=(
             "Minimum-time maneuver from rest at q0 to rest at q_ref with |tau_i| <= tau_max_i: "
-            "direct multiple shooting (torque held on each of --nodes intervals, RK4 on "
-            "Pinocchio's forward dynamics with its analytic derivatives) solved by CasADi "
-            "with IPOPT. Defaults: the bundled two-link arm and the paper's q0 and q_ref "
-            "(with --robot NAME, that robot's documented step), the URDF's effort limits."
+            "direct multiple shooting (torque held on each of --nodes intervals, RK4 on the "
+            "robot's forward dynamics as CasADi expressions, exact derivatives) solved by "
+            "IPOPT from several starts on a coarse grid, the best refined on --nodes. The "
+            "time is a local optimum, so an upper bound on the true minimum time. Defaults: "
+            "the bundled two-link arm and the paper's q0 and q_ref (with --robot NAME, that "
+            "robot's documented step), the URDF's effort limits. Exit status 2 with one line "
+            "when no start converges."
         ),
     )
     robot = parser.add_argument_group("robot")
@@ -76,6 +82,11 @@ def add_min_time(sub) -> None:
         default=DEFAULT_SUBSTEPS,
         help=f"RK4 steps per interval (default {DEFAULT_SUBSTEPS})",
     )
+    run.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="solve even when a stored solution of this very problem exists",
+    )
     run.add_argument("--format", choices=("table", "json"), default="table")
     parser.set_defaults(run=run_min_time)
 
@@ -99,7 +110,12 @@ def run_min_time(args) -> int:
     if args.qref is not None:
         q_ref = robot.configuration(args.qref, "q_ref")
     tau_max = torque_limits(args, robot)
-    result = minimum_time(robot, q0, q_ref, tau_max, nodes=args.nodes, substeps=args.substeps)
+    result = minimum_time(
+        robot, q0, q_ref, tau_max, nodes=args.nodes, substeps=args.substeps,
+        cache=not args.no_cache,
+    )  # fmt: skip
+    if not result.success:
+        raise MinimumTimeError(not_converged(result), result)
     if args.format == "json":
         doc = {
             "robot": {"name": robot.name, "joints": list(robot.joint_names)},
@@ -111,14 +127,18 @@ def run_min_time(args) -> int:
         print(json.dumps(doc, indent=2))
     else:
         print(format_result(robot.name, robot.joint_names, robot.gravity, q0, q_ref, result))
-    if not result.success:
-        print(
-            f"twolink-pin: min-time: IPOPT did not converge ({result.status}); "
-            "the time above is not a bound",
-            file=sys.stderr,
-        )
-        return EXIT_NOT_CONVERGED
     return 0
+
+
+def not_converged(result: MinimumTimeResult) -> str:
+    """The one line of a search that found no maneuver: each start's IPOPT status."""
+    statuses = sorted({s.status for s in result.starts})
+    return (
+        f"min-time: IPOPT converged from none of the {len(result.starts)} starts "
+        f"({', '.join(statuses)}): no maneuver found, so no bound; the limits may not hold "
+        "the robot against gravity (--tau-max, --gravity) or the step may be too large "
+        "(--q0, --qref)"
+    )
 
 
 def torque_limits(args, robot) -> np.ndarray:
@@ -147,13 +167,19 @@ def format_result(name, joints, gravity, q0, q_ref, result: MinimumTimeResult) -
         return "[" + ", ".join(f"{v:.4g}" for v in values) + "]"
 
     peak = np.abs(result.tau).max(axis=0)
+    search = result.search
+    converged = sum(s.success for s in search)
+    grid = f"{search[0].nodes} x {search[0].substeps}" if search else "-"
+    spread = "" if result.spread is None else f", local optima within {result.spread:.2g} s"
     lines = [
         f"robot: {name}, {len(joints)} joints, gravity {gravity:g} m/s^2",
         f"maneuver: q0 = {fmt(q0)} -> q_ref = {fmt(q_ref)} [rad], from rest to rest",
         f"torque limits: {fmt(result.tau_max)} N m",
-        f"minimum time: {result.time:.4f} s",
-        f"solver: IPOPT {result.status}, {result.iterations} iterations, "
-        f"{result.nodes} intervals x {result.substeps} RK4 steps",
+        f"minimum time: {result.time:.4f} s (an upper bound: the best local optimum found)",
+        f"starts: {converged} of {len(search)} converged on {grid}{spread}",
+        f"solver: IPOPT {result.status}, {result.iterations} iterations in all, "
+        f"{result.nodes} intervals x {result.substeps} RK4 steps"
+        + (" (a stored solution of this problem, replayed and checked)" if result.cached else ""),
         f"peak |tau| / limit: {fmt(peak / result.tau_max)}; "
         f"intervals with a joint at its limit: {100 * result.saturation:.0f} %",
     ]

@@ -1,4 +1,4 @@
-"""The minimum-time rest-to-rest maneuver under torque limits: the physical bound.
+"""The minimum-time rest-to-rest maneuver under torque limits: an upper bound for any controller.
 
 Problem. For a robot ``M(q) qdd + C(q, qd) + G(q) = tau`` (Guechi et al.,
 Eq. 6) find the shortest time ``T`` and torques ``|tau_i(t)| <= tau_max_i``
@@ -14,166 +14,80 @@ Method: direct multiple shooting with CasADi and IPOPT. The horizon is split
 into ``nodes`` intervals of length ``h = T / nodes``; the torque is constant
 on each interval (a zero-order hold, as the simulator applies it); each
 interval is integrated by ``substeps`` classical Runge-Kutta steps of the
-forward dynamics ``qdd = ABA(q, qd, tau)``; continuity of the state at the
-nodes is an equality constraint.
+forward dynamics, written as CasADi expressions from the project's traced RNEA
+(:mod:`.shooting_dynamics`: exact derivatives, no Python in IPOPT's loop);
+continuity of the state at the nodes is an equality constraint. IPOPT uses a
+limited-memory (L-BFGS) Hessian.
 
-Dynamics. ``pinocchio.casadi`` is not in the ``pin`` wheel, so the dynamics
-enter CasADi as a callback: the shooting map is evaluated with Pinocchio's
-ABA and differentiated exactly with its analytic derivatives
-(``pinocchio.computeABADerivatives``) through the Runge-Kutta stages (chain
-rule). IPOPT then uses a limited-memory (L-BFGS) Hessian. This works for any
-robot of the registry whose configuration is a vector (``nq == nv``).
+**A local optimum, an upper bound.** The problem is not convex: IPOPT from one
+initial guess stops at a local optimum, and another guess can reach a shorter
+one. A converged solution is a feasible maneuver, so the true minimum time is
+at most its ``T``: a controller can never settle faster than the true minimum,
+but it may beat this bound by the gap between the two. The search therefore
+starts from several guesses (:data:`START_TIME_FACTORS`: quintic rest-to-rest
+blends over ``0.7, 1, 1.5`` times a bang-bang double-integrator estimate
+``T0``, and the bang-bang double integrator over ``T0``) on a coarse grid of
+:data:`SEARCH_NODES` intervals, then refines the best of them on the asked grid
+when that has more intervals (its solution resampled as the first guess). The
+result keeps every solve and the spread of the starts' local optima.
+
+Grid. On the paper's maneuver (g = 10, 100 N m) the time falls with the grid:
+0.436253 s on 40 x 4, 0.435888 on 100 x 1, 0.435845 on 200 x 1, 0.435834 on
+400 x 1 and 800 x 1; the default 200 x 1 is within 1.1e-5 s of the finest at
+the cost of 100 x 2. A stored solution of the same problem is used where one
+exists (:mod:`.min_time_cache`: keyed on everything that changes the answer,
+replayed and checked before use).
+
+This works for any robot of the registry whose configuration is a vector
+(``nq == nv``) of revolute or prismatic joints.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ..exceptions import ParameterError
+from ..exceptions import ParameterError, TwoLinkPinError
 from ..models.robot_model import RobotModel
-from .shooting_callbacks import shooting_callback, stop_callback, stop_requests
+from .min_time_result import MinimumTimeResult, ShootingStart
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
 
 #: Most Runge-Kutta steps ``nodes x substeps`` of a minimum-time problem. Each IPOPT
-#: iteration evaluates every step and its derivatives (~200 us a step here), and a
-#: solve takes 30-60 iterations (the paper's maneuver: 40 x 4 steps in 1.8 s, 400 x 4
-#: in 15 s), so 10000 steps take about two minutes.
+#: iteration evaluates every step and its derivatives; a solve on 200 x 1 takes 20-60
+#: iterations of 5-15 ms here (the whole search, five solves, about 2 s), and one of
+#: 10000 steps about 50 times as long per iteration.
 MAX_SHOOTING_STEPS: int = 10_000
 
 #: Default number of shooting intervals.
-DEFAULT_NODES: int = 40
+DEFAULT_NODES: int = 200
 #: Default Runge-Kutta steps per interval.
-DEFAULT_SUBSTEPS: int = 4
+DEFAULT_SUBSTEPS: int = 1
+#: Intervals (one RK4 step each) of the coarse grid on which the starts search.
+SEARCH_NODES: int = 40
+#: The starts: quintic blends over these multiples of ``T0``, and a bang-bang guess over ``T0``.
+START_TIME_FACTORS: tuple[float, ...] = (1.0, 0.7, 1.5)
+#: IPOPT iterations of one solve: converging solves take 15-90 here; a start that has not
+#: converged by then is abandoned, so that a search that finds nothing (limits that cannot
+#: hold the robot) ends in seconds (a Ctrl-C stops any solve at its next iteration).
+MAX_ITER: int = 200
 
 
-@dataclass(frozen=True)
-class MinimumTimeResult:
-    """The minimum-time maneuver.
+class MinimumTimeError(TwoLinkPinError, RuntimeError):
+    """No start of the minimum-time search converged: no maneuver, so no bound.
 
     Attributes:
-        time: the minimum time ``T`` [s].
-        t: node times [s], shape ``(nodes + 1,)``.
-        q: configurations at the nodes [rad], ``(nodes + 1, nv)``.
-        v: velocities at the nodes [rad/s], ``(nodes + 1, nv)``.
-        tau: torque held on each interval [N m], ``(nodes, nv)``.
-        tau_max: the limits [N m], ``(nv,)``.
-        status: IPOPT's return status (``"Solve_Succeeded"``...).
-        success: True when IPOPT converged.
-        iterations: IPOPT iterations.
-        substeps: Runge-Kutta steps per interval.
+        result: the best attempt (``success`` False).
     """
 
-    time: float
-    t: Vector = field(repr=False)
-    q: Matrix = field(repr=False)
-    v: Matrix = field(repr=False)
-    tau: Matrix = field(repr=False)
-    tau_max: Vector = field(repr=False)
-    status: str = ""
-    success: bool = False
-    iterations: int = 0
-    substeps: int = DEFAULT_SUBSTEPS
-
-    @property
-    def nodes(self) -> int:
-        """Number of shooting intervals."""
-        return int(self.tau.shape[0])
-
-    @property
-    def saturation(self) -> float:
-        """Share of the intervals on which some joint is at its limit (to 0.1 %)."""
-        at = np.abs(self.tau) >= (1.0 - 1e-3) * self.tau_max
-        return float(np.mean(np.any(at, axis=1)))
-
-    def as_dict(self) -> dict:
-        """JSON form: time [s], status, node values and torques."""
-        return {
-            "time": self.time,
-            "status": self.status,
-            "success": self.success,
-            "iterations": self.iterations,
-            "nodes": self.nodes,
-            "substeps": self.substeps,
-            "tau_max": self.tau_max.tolist(),
-            "saturation": self.saturation,
-            "t": self.t.tolist(),
-            "q": self.q.tolist(),
-            "v": self.v.tolist(),
-            "tau": self.tau.tolist(),
-        }
-
-
-class _RK4Shooting:
-    """``(x, tau, h) -> x(h)`` by RK4 substeps of Pinocchio's ABA, with its Jacobian."""
-
-    #: A Ctrl-C (or SIGTERM/SIGHUP) raised inside a CasADi callback (by a signal
-    #: handler other than those that ``shooting_callbacks.stop_requests`` holds).
-    #: CasADi would catch it and let IPOPT report a failure: the callbacks keep it
-    #: here and return NaN, IPOPT is stopped at its next iteration, and
-    #: :func:`minimum_time` raises it.
-    interrupt: BaseException | None = None
-
-    def __init__(self, robot: RobotModel, substeps: int) -> None:
-        self.model = robot.model
-        self.data = robot.model.createData()
-        n = self.n = robot.nv
-        self.substeps = substeps
-        m = 3 * n + 1
-        self._jx = np.zeros((2 * n, 2 * n))
-        self._jx[:n, n:] = np.eye(n)
-        self._jt = np.zeros((2 * n, n))
-        self._dtau = np.zeros((n, m))
-        self._dtau[:, 2 * n : 3 * n] = np.eye(n)
-        self._dx0 = np.zeros((2 * n, m))
-        self._dx0[:, : 2 * n] = np.eye(2 * n)
-        self._dhs = np.zeros(m)
-        self._dhs[-1] = 1.0 / substeps
-
-    def _f(self, x: Vector, tau: Vector) -> Vector:
-        """``xdot = (v, ABA(q, v, tau))``."""
-        n = self.n
-        return np.concatenate([x[n:], pin.aba(self.model, self.data, x[:n], x[n:], tau)])
-
-    def _df(self, x: Vector, tau: Vector, dx: Matrix) -> tuple[Vector, Matrix]:
-        """``xdot`` and its derivative along ``dx = d x / d z`` (``tau``'s through ``_dtau``)."""
-        n = self.n
-        a_dq, a_dv, minv = pin.computeABADerivatives(self.model, self.data, x[:n], x[n:], tau)
-        jx, jt = self._jx, self._jt
-        jx[n:, :n], jx[n:, n:] = a_dq, a_dv
-        jt[n:] = minv
-        xdot = np.concatenate([x[n:], self.data.ddq])
-        return xdot, jx @ dx + jt @ self._dtau
-
-    def step(self, x: Vector, tau: Vector, h: float, jacobian: bool) -> tuple[Vector, Matrix]:
-        """State after ``h`` and, if asked, ``d x(h) / d(x, tau, h)`` (``(2n, 3n + 1)``)."""
-        hs = h / self.substeps
-        if not jacobian:
-            f = self._f
-            for _ in range(self.substeps):
-                k1 = f(x, tau)
-                k2 = f(x + 0.5 * hs * k1, tau)
-                k3 = f(x + 0.5 * hs * k2, tau)
-                k4 = f(x + hs * k3, tau)
-                x = x + hs / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-            return x, None
-        dhs = self._dhs
-        dx = self._dx0
-        for _ in range(self.substeps):
-            k1, d1 = self._df(x, tau, dx)
-            k2, d2 = self._df(x + 0.5 * hs * k1, tau, dx + 0.5 * (hs * d1 + np.outer(k1, dhs)))
-            k3, d3 = self._df(x + 0.5 * hs * k2, tau, dx + 0.5 * (hs * d2 + np.outer(k2, dhs)))
-            k4, d4 = self._df(x + hs * k3, tau, dx + hs * d3 + np.outer(k3, dhs))
-            ksum = k1 + 2.0 * k2 + 2.0 * k3 + k4
-            dx = dx + (hs * (d1 + 2.0 * d2 + 2.0 * d3 + d4) + np.outer(ksum, dhs)) / 6.0
-            x = x + hs / 6.0 * ksum
-        return x, dx
+    def __init__(self, message: str, result: MinimumTimeResult) -> None:
+        self.result = result
+        super().__init__(message)
 
 
 def check_shooting_size(
@@ -217,10 +131,15 @@ def minimum_time(
     nodes: int = DEFAULT_NODES,
     substeps: int = DEFAULT_SUBSTEPS,
     tol: float = 1e-8,
-    max_iter: int = 3000,
+    max_iter: int = MAX_ITER,
     initial_time: float | None = None,
+    cache: bool = True,
 ) -> MinimumTimeResult:
-    """The shortest rest-to-rest maneuver from ``q0`` to ``q_target`` under ``|tau| <= tau_max``.
+    """The shortest rest-to-rest maneuver found from ``q0`` to ``q_target``, ``|tau| <= tau_max``.
+
+    An upper bound on the true minimum time: the best local optimum of several
+    starts (module docstring). ``success`` is False when no start converged
+    (the returned attempt is then no bound).
 
     Args:
         robot: the robot (its gravity included); ``nq == nv`` required.
@@ -229,24 +148,42 @@ def minimum_time(
         tau_max: torque limits [N m], one number or one per joint (> 0, finite).
         nodes: shooting intervals (>= 2).
         substeps: RK4 steps per interval (>= 1); ``nodes x substeps`` at most
-            :data:`~twolink_pin.limits.MAX_SHOOTING_STEPS`.
+            :data:`MAX_SHOOTING_STEPS`.
         tol: IPOPT's convergence tolerance.
-        max_iter: IPOPT's iteration cap.
-        initial_time: first guess of ``T`` [s]; default from a bang-bang
-            double integrator with the inertia at ``q0``.
+        max_iter: IPOPT's iteration cap, per solve.
+        initial_time: ``T0`` [s], the time the starts scale; default from a
+            bang-bang double integrator with the inertia at ``q0``.
+        cache: use a stored solution of this very problem when there is one
+            (:mod:`.min_time_cache`; also off with the fast paths).
 
     Raises:
         ParameterError: a bad size or value (naming the parameter), a problem
-            of more than :data:`~twolink_pin.limits.MAX_SHOOTING_STEPS` RK4 steps,
-            or a robot whose configuration is not a vector.
+            of more than :data:`MAX_SHOOTING_STEPS` RK4 steps, or a robot whose
+            configuration is not a vector of revolute or prismatic joints.
     """
-    import casadi as ca
+    from .. import fast_paths
+    from . import min_time_cache
+
+    q0, q_target, tau_max, settings = _problem(
+        robot, q0, q_target, tau_max, nodes, substeps, tol, max_iter, initial_time
+    )
+    if cache and fast_paths.enabled():
+        key = min_time_cache.problem_key(robot, q0, q_target, tau_max, settings)
+        stored = min_time_cache.lookup(key, robot, q0, q_target, tau_max)
+        if stored is not None:
+            return stored
+    return _search(robot, q0, q_target, tau_max, settings)
+
+
+def _problem(robot, q0, q_target, tau_max, nodes, substeps, tol, max_iter, initial_time):
+    """The arguments of :func:`minimum_time` checked: ``(q0, q_target, tau_max, settings)``."""
+    from . import shooting_dynamics
 
     n = robot.nv
-    if robot.nq != n:
+    if not shooting_dynamics.supports(robot.model):
         raise ParameterError(
-            "robot", robot.name, "a robot whose configuration is a vector (nq == nv): "
-            f"{robot.name} has nq = {robot.nq}, nv = {n} (continuous joints)",
+            "robot", robot.name, "a robot whose configuration is a vector (nq == nv) of "
+            f"revolute or prismatic joints: {robot.name} has nq = {robot.nq}, nv = {n}",
         )  # fmt: skip
     q0 = _vector("q0", q0, n)
     q_target = _vector("q_target", q_target, n)
@@ -254,78 +191,55 @@ def minimum_time(
     check_shooting_size(nodes, substeps)
     if not (math.isfinite(tol) and tol > 0):
         raise ParameterError("tol", tol, "a finite number > 0")
-    dq = q_target - q0
+    if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
+        raise ParameterError("max_iter", max_iter, "a whole number >= 1")
     if initial_time is None:
         accel = tau_max / np.diag(robot.mass_matrix(q0))
-        initial_time = float(max(2.0 * np.sqrt(np.abs(dq) / accel).max(), 1e-2))
+        initial_time = float(max(2.0 * np.sqrt(np.abs(q_target - q0) / accel).max(), 1e-2))
     elif not (math.isfinite(initial_time) and initial_time > 0):
         raise ParameterError("initial_time", initial_time, "a finite number > 0 [s]")
+    settings = {"nodes": nodes, "substeps": substeps, "tol": float(tol), "max_iter": max_iter,
+                "initial_time": float(initial_time)}  # fmt: skip
+    return q0, q_target, tau_max, settings
 
-    shooting = _RK4Shooting(robot, substeps)
-    step = shooting_callback(shooting)
-    X = ca.MX.sym("X", 2 * n, nodes + 1)
-    U = ca.MX.sym("U", n, nodes)
-    T = ca.MX.sym("T")
-    h = T / nodes
-    mapped = step.map(nodes, "serial")
-    X_next = mapped(X[:, :-1], U, ca.repmat(h, 1, nodes))
-    x0 = np.concatenate([q0, np.zeros(n)])
-    xf = np.concatenate([q_target, np.zeros(n)])
-    g = ca.vertcat(
-        ca.vec(X[:, 1:] - X_next),
-        X[:, 0] - x0,
-        X[:, -1] - xf,
-    )
-    w = ca.vertcat(ca.vec(X), ca.vec(U), T)
-    nlp = {"x": w, "f": T, "g": g}
-    opts = {
-        "ipopt.hessian_approximation": "limited-memory",
-        "ipopt.tol": tol,
-        "ipopt.bound_relax_factor": 0.0,  # torques strictly within the limits
-        "ipopt.max_iter": max_iter,
-        "ipopt.print_level": 0,
-        "ipopt.sb": "yes",
-        "print_time": False,
-        "show_eval_warnings": False,  # a NaN in a trial step is IPOPT's to handle, not a line
-    }
-    stopped = {"requested": lambda: False}
-    stop = stop_callback(lambda: stopped["requested"](), {"x": w.numel(), "g": g.numel(), "p": 0})
-    opts["iteration_callback"] = stop  # kept alive by this frame for the solve
-    solver = ca.nlpsol("min_time", "ipopt", nlp, opts)
-    # Initial guess: a quintic rest-to-rest blend, its inverse-dynamics torques clipped.
-    s = np.linspace(0.0, 1.0, nodes + 1)
-    blend = s**3 * (10 - 15 * s + 6 * s**2)
-    dblend = 30 * s**2 * (1 - s) ** 2 / initial_time
-    ddblend = 60 * s * (1 - s) * (1 - 2 * s) / initial_time**2
-    Qg = q0 + np.outer(blend, dq)
-    Vg = np.outer(dblend, dq)
-    Ag = np.outer(ddblend, dq)
-    Ug = np.array([robot.inverse_dynamics(Qg[k], Vg[k], Ag[k]) for k in range(nodes)])
-    Ug = np.clip(Ug, -tau_max, tau_max)
-    w0 = np.concatenate([np.hstack([Qg, Vg]).ravel(), Ug.ravel(), [initial_time]])
-    lbw = np.concatenate([np.full(2 * n * (nodes + 1), -np.inf), np.tile(-tau_max, nodes), [1e-3]])
-    ubw = np.concatenate([np.full(2 * n * (nodes + 1), np.inf), np.tile(tau_max, nodes), [1e3]])
-    with stop_requests(shooting) as requested, np.errstate(all="ignore"):
-        stopped["requested"] = requested  # overflowing trial steps: IPOPT backs off or says
-        sol = solver(x0=w0, lbx=lbw, ubx=ubw, lbg=0.0, ubg=0.0)
-    stats = solver.stats()
-    wopt = np.array(sol["x"]).reshape(-1)
-    nx = 2 * n * (nodes + 1)
-    Xo = wopt[:nx].reshape(nodes + 1, 2 * n)  # CasADi's vec is column-major: one node per row
-    Uo = wopt[nx : nx + n * nodes].reshape(nodes, n)
-    T_opt = float(wopt[-1])
-    return MinimumTimeResult(
-        time=T_opt,
-        t=np.linspace(0.0, T_opt, nodes + 1),
-        q=Xo[:, :n],
-        v=Xo[:, n:],
-        tau=Uo,
-        tau_max=tau_max,
-        status=str(stats.get("return_status", "")),
-        success=bool(stats.get("success", False)),
-        iterations=int(stats.get("iter_count", 0)),
-        substeps=substeps,
-    )
+
+def _search(robot, q0, q_target, tau_max, settings: dict) -> MinimumTimeResult:
+    """The starts on the search grid, then the best one refined on the asked grid."""
+    from .min_time_transcription import Transcription, guesses, resample
+    from .shooting_callbacks import stop_requests
+
+    nodes, substeps = settings["nodes"], settings["substeps"]
+    tol, max_iter = settings["tol"], settings["max_iter"]
+    coarse = nodes > SEARCH_NODES
+    grid = (SEARCH_NODES, 1) if coarse else (nodes, substeps)
+    starts: list[ShootingStart] = []
+    best = None
+    with stop_requests() as stopped:
+        search = Transcription(robot, *grid, tol, max_iter, stopped)
+        for label, guess in guesses(robot, q0, q_target, tau_max, grid[0],
+                                    settings["initial_time"], START_TIME_FACTORS):  # fmt: skip
+            if stopped():
+                break
+            solved = search.solve(q0, q_target, tau_max, guess, label)
+            starts.append(solved.start)
+            if best is None or _better(solved.start, best.start):
+                best = solved
+        if coarse and best is not None and best.start.success and not stopped():
+            fine = Transcription(robot, nodes, substeps, tol, max_iter, stopped)
+            best = fine.solve(q0, q_target, tau_max, resample(best, nodes),
+                              f"refined from {best.start.label}")  # fmt: skip
+            starts.append(best.start)
+    if best is None or stopped():  # pragma: no cover - stop_requests has raised the signal
+        raise KeyboardInterrupt
+    total = sum(s.iterations for s in starts)
+    return replace(best.result(tau_max), iterations=total, starts=tuple(starts))
+
+
+def _better(a: ShootingStart, b: ShootingStart) -> bool:
+    """Converged before not converged, then the shorter time."""
+    if a.success != b.success:
+        return a.success
+    return a.time < b.time
 
 
 def _vector(name: str, value: ArrayLike, n: int) -> Vector:
@@ -348,3 +262,39 @@ def _limits(value: ArrayLike, n: int) -> Vector:
     if arr.size != n or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
         raise ParameterError("tau_max", arr.tolist(), f"1 or {n} finite numbers > 0 [N m]")
     return arr
+
+
+def bundled_problems() -> list[tuple]:
+    """The problems whose solutions ship in :mod:`.min_time_solutions`: ``(robot, q0,
+    q_target, tau_max)`` with the default settings. The paper's Section 5 maneuver under
+    its 100 N m budget, which ``twolink-pin reproduce`` (and ``min-time --gravity 10
+    --tau-max 100``) ask for."""
+    from .paper import Q0, Q_REF, SECTION5_TAU_MAX, paper_robot
+
+    return [(paper_robot(), Q0, Q_REF, SECTION5_TAU_MAX)]
+
+
+def write_solutions() -> Path:
+    """Solve :func:`bundled_problems` afresh and write :mod:`.min_time_solutions`."""
+    from .min_time_cache import entry, problem_key, solutions_source
+
+    entries = {}
+    for robot, *maneuver in bundled_problems():
+        q0, q_target, tau_max, settings = _problem(
+            robot, *maneuver, DEFAULT_NODES, DEFAULT_SUBSTEPS, 1e-8, MAX_ITER, None
+        )
+        result = _search(robot, q0, q_target, tau_max, settings)
+        if not result.success:
+            raise MinimumTimeError(f"no solution to store: {result.status}", result)
+        entries[problem_key(robot, q0, q_target, tau_max, settings)] = entry(result)
+    path = Path(__file__).with_name("min_time_solutions.py")
+    path.write_text(solutions_source(entries))
+    return path
+
+
+if __name__ == "__main__":  # pragma: no cover - python -m twolink_pin.studies.min_time
+    import sys
+
+    if sys.argv[1:] != ["--write-solutions"]:
+        sys.exit("usage: python -m twolink_pin.studies.min_time --write-solutions")
+    print(f"wrote {write_solutions()}")

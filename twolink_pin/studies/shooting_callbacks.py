@@ -1,96 +1,45 @@
-"""CasADi callbacks of the minimum-time problem (:mod:`twolink_pin.studies.min_time`).
+"""Stop signals during the IPOPT solves of the minimum-time problem
+(:mod:`twolink_pin.studies.min_time`).
 
-- :func:`shooting_callback`: the shooting map ``(x, tau, h) -> x(h)`` of a
-  ``_RK4Shooting`` (RK4 steps of Pinocchio's ABA) as a CasADi function, with
-  its exact Jacobian (``pinocchio.computeABADerivatives`` through the stages);
-- :func:`stop_callback` and :func:`stop_requests`: a stop signal (Ctrl-C,
-  SIGTERM, SIGHUP) during the IPOPT solve stops IPOPT at its next iteration
-  and is raised once the solve has returned.
+- :func:`stop_callback`: a CasADi iteration callback that stops IPOPT once a
+  stop was requested;
+- :func:`stop_requests`: a stop signal (Ctrl-C, SIGTERM, SIGHUP) during the
+  solves is recorded, stops IPOPT at its next iteration (and the starts not
+  yet run), and is raised once the solve has returned.
+
+The dynamics are CasADi expressions (:mod:`.shooting_dynamics`): the iteration
+callback is the only Python code that IPOPT calls, once an iteration, and so
+the place where Python runs the signal handlers during a solve.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
-import numpy as np
+
+class StopState:
+    """What stopped the solves: a recorded signal, or an exception raised by a handler.
+
+    Attributes:
+        interrupt: a ``KeyboardInterrupt`` raised inside the iteration callback (by
+            a signal handler other than those :func:`stop_requests` holds). CasADi
+            would catch it and let IPOPT report a failure: it is kept here, IPOPT
+            is stopped, and :func:`stop_requests` raises it.
+    """
+
+    def __init__(self) -> None:
+        self.interrupt: BaseException | None = None
+        self.requested: Callable[[], bool] = lambda: False
+
+    def __call__(self) -> bool:
+        return self.interrupt is not None or self.requested()
 
 
-def shooting_callback(shooting):
-    """CasADi functions for the shooting map and its Jacobian (kept alive by the caller)."""
-    import casadi as ca
+def stop_callback(state: StopState, sizes: dict[str, int]):
+    """A CasADi iteration callback that stops IPOPT once ``state()`` is true.
 
-    n = shooting.n
-
-    class Jacobian(ca.Callback):
-        def __init__(self) -> None:
-            ca.Callback.__init__(self)
-            self.construct("shooting_jac", {"enable_fd": False})
-
-        def get_n_in(self):
-            return 4
-
-        def get_n_out(self):
-            return 3
-
-        def get_sparsity_in(self, i):
-            return ca.Sparsity.dense([2 * n, n, 1, 2 * n][i], 1)
-
-        def get_sparsity_out(self, i):
-            return ca.Sparsity.dense(2 * n, [2 * n, n, 1][i])
-
-        def eval(self, args):
-            if shooting.interrupt is not None:
-                return [np.full((2 * n, m), np.nan) for m in (2 * n, n, 1)]
-            try:
-                x, tau, h = (np.array(a).reshape(-1) for a in args[:3])
-                _, d = shooting.step(x, tau, float(h[0]), jacobian=True)
-            except KeyboardInterrupt as interrupt:  # see _RK4Shooting.interrupt
-                shooting.interrupt = interrupt
-                return [np.full((2 * n, m), np.nan) for m in (2 * n, n, 1)]
-            return [d[:, : 2 * n], d[:, 2 * n : 3 * n], d[:, 3 * n :]]
-
-    class Step(ca.Callback):
-        def __init__(self) -> None:
-            ca.Callback.__init__(self)
-            self.jacobians: list = []  # CasADi keeps no reference: keep them alive
-            self.construct("shooting", {"enable_fd": False})
-
-        def get_n_in(self):
-            return 3
-
-        def get_n_out(self):
-            return 1
-
-        def get_sparsity_in(self, i):
-            return ca.Sparsity.dense([2 * n, n, 1][i], 1)
-
-        def get_sparsity_out(self, i):
-            return ca.Sparsity.dense(2 * n, 1)
-
-        def eval(self, args):
-            if shooting.interrupt is not None:
-                return [np.full(2 * n, np.nan)]
-            try:
-                x, tau, h = (np.array(a).reshape(-1) for a in args)
-                return [shooting.step(x, tau, float(h[0]), jacobian=False)[0]]
-            except KeyboardInterrupt as interrupt:  # see _RK4Shooting.interrupt
-                shooting.interrupt = interrupt
-                return [np.full(2 * n, np.nan)]
-
-        def has_jacobian(self):
-            return True
-
-        def get_jacobian(self, name, inames, onames, opts):
-            self.jacobians.append(Jacobian())
-            return self.jacobians[-1]
-
-    return Step()
-
-
-def stop_callback(stop_requested, sizes: dict[str, int]):
-    """A CasADi iteration callback that stops IPOPT once ``stop_requested()`` is true.
-
-    ``sizes``: the lengths of the solver's outputs ``x``, ``g`` (and ``p``).
+    ``sizes``: the lengths of the solver's outputs ``x``, ``g`` and ``p``.
     """
     import casadi as ca
 
@@ -118,20 +67,24 @@ def stop_callback(stop_requested, sizes: dict[str, int]):
             return ca.Sparsity.dense(sizes[name.removeprefix("lam_")])
 
         def eval(self, args):
-            return [1 if stop_requested() else 0]
+            try:
+                return [1 if state() else 0]
+            except KeyboardInterrupt as interrupt:  # see StopState.interrupt
+                state.interrupt = interrupt
+                return [1]
 
     return Stop()
 
 
 @contextmanager
-def stop_requests(shooting):
-    """Hold stop signals during the solve; yields whether one arrived; raises it afterwards.
+def stop_requests() -> Iterator[StopState]:
+    """Hold stop signals during the solves; yields the :class:`StopState`; raises the signal.
 
     CasADi checks for Python signals between IPOPT iterations and turns the
     ``KeyboardInterrupt`` of a Ctrl-C into a warning line and a failed solve. Here
     the command line's handlers only record the signal (:func:`interrupts.deferred`),
     or, from Python with the default SIGINT handler, a recording handler replaces
-    it; an iteration callback then stops IPOPT, and the signal is raised once the
+    it; the iteration callback then stops IPOPT, and the signal is raised once the
     solve has returned (exit status 130 from the command line, ``KeyboardInterrupt``
     in Python).
     """
@@ -148,19 +101,15 @@ def stop_requests(shooting):
     previous = (
         signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum)) if own else None
     )
+    state = StopState()
+    state.requested = lambda: bool(caught) or interrupts.pending() is not None
     try:
         with interrupts.deferred():  # raises a recorded stop signal at its end
-            yield (
-                lambda: (
-                    bool(caught)
-                    or shooting.interrupt is not None
-                    or (interrupts.pending() is not None)
-                )
-            )
+            yield state
     finally:
         if own:
             signal.signal(signal.SIGINT, previous)
-    if shooting.interrupt is not None:
-        raise shooting.interrupt
+    if state.interrupt is not None:
+        raise state.interrupt
     if caught:
         raise KeyboardInterrupt
