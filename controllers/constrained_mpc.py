@@ -77,6 +77,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .analytic_mpc import AnalyticMPC
+from .constrained_mpc_prediction import ModelStageDynamics, StageDynamics, shifted_warm_start
 from .constrained_mpc_settings import (
     MAX_QP_UNKNOWNS,
     TERMINAL_COSTS,
@@ -118,6 +119,11 @@ class ConstrainedMPC(Controller):
         model: the controller's model of the robot (``mass_matrix``,
             ``nonlinear_effects``, ``difference``; ``integrate`` if present).
         settings: horizon, weights, limits and solver.
+        stages: computes ``M`` and the bias along the prediction in one call
+            (:class:`~twolink_pin.controllers.constrained_mpc_prediction.StageDynamics`),
+            with the same numbers as ``model``; default: ``model`` itself if it has that
+            capability, else one ``model`` call per stage
+            (:class:`~twolink_pin.controllers.constrained_mpc_prediction.ModelStageDynamics`).
 
     Raises:
         InvalidParameterError: a per-joint setting has neither 1 nor ``nv``
@@ -128,8 +134,16 @@ class ConstrainedMPC(Controller):
 
     stateless = False
 
-    def __init__(self, model: RobotDynamics, settings: ConstrainedMPCSettings) -> None:
+    def __init__(
+        self,
+        model: RobotDynamics,
+        settings: ConstrainedMPCSettings,
+        stages: StageDynamics | None = None,
+    ) -> None:
         self.model = model
+        if stages is None:
+            stages = model if isinstance(model, StageDynamics) else ModelStageDynamics(model)
+        self._stages = stages
         self.settings = settings
         s = settings
         n = self.nv = int(model.nv)
@@ -160,6 +174,18 @@ class ConstrainedMPC(Controller):
         if s.offset_free:
             self.observer = AccelerationDisturbanceObserver(model, s.disturbance_time_constant)
         self._build_matrices()
+        # Constants of each step: the torque room, the stage indices and times, the LQ
+        # tail of the warm start, and whether M and the bias follow the prediction.
+        self._dt = float(s.dt)
+        self._room = None
+        if self.tau_max is not None:
+            self._room = np.maximum(self.tau_max - s.torque_margin - 2.0 * s.eps_abs, 0.0)
+        self._stage_index = np.arange(self.N)
+        self._tk_column = self._tk[:, None]
+        self._tk_squared = self._tk_column**2
+        self._K_tail = self.K if s.terminal == "lq" else None
+        movable = getattr(model, "integrate", None) is not None or model.nq == n
+        self._predicts = s.torque_model != "current" and self.N > 1 and movable
         self.reset()
 
     # ------------------------------------------------------------------ setup
@@ -204,6 +230,9 @@ class ConstrainedMPC(Controller):
         self.cost_scale = 1.0 / float(np.diag(H).max())
         self.H = 0.5 * (H + H.T) * self.cost_scale
         self._F = F * self.cost_scale
+        # g = 2 F_j x0_j, stage-major (rows k, columns j): the position and velocity parts.
+        self._g_p = np.ascontiguousarray(2.0 * self._F[:, :, 0].T)
+        self._g_w = np.ascontiguousarray(2.0 * self._F[:, :, 1].T)
         eye = np.eye(n)
         rows = [np.zeros((N * n, N * n))]  # torque block, filled each step
         if self.v_max is not None:
@@ -272,7 +301,7 @@ class ConstrainedMPC(Controller):
         return out
 
     def _compute(self, t: float, q: Vector, v: Vector, ref: ReferenceSample) -> ControlOutput:
-        s, n, N = self.settings, self.nv, self.N
+        n, N = self.nv, self.N
         model = self.model
         e = model.difference(q, ref.q)
         p0, w0 = -e, v - ref.v
@@ -281,34 +310,36 @@ class ConstrainedMPC(Controller):
         d_hat = np.zeros(n) if self.observer is None else self.observer.update(t, q, v)
         M0 = model.mass_matrix(q)
         b0 = model.nonlinear_effects(q, v)
-        u_ws, z_ws = self._warm_start(t, p0, w0)
-        # Predicted states of stages 0..N-1 along the warm start (for the torque model).
+        shift = 1 if self._t_prev is None else max(1, int(round((t - self._t_prev) / self._dt)))
+        u_ws, z_ws = shifted_warm_start(
+            self._u_prev, self._z_prev, shift, p0, w0,
+            Gp=self._Gp, Gw=self._Gw, tk=self._tk, K=self._K_tail, dt=self._dt,
+        )  # fmt: skip
+        # M and the bias of stages 0..N-1 along the warm start (for the torque model).
         Ms, bs = self._stage_dynamics(q, v, p0, w0, ref, u_ws, M0, b0)
         C = self._C_template.copy()
-        lo_parts, hi_parts = [], []
+        diagonal = self._stage_index
+        C[: N * n].reshape(N, n, N, n)[diagonal, :, diagonal, :] = Ms
         Ma = Ms @ (a_d - d_hat)
-        for k in range(N):
-            C[k * n : (k + 1) * n, k * n : (k + 1) * n] = Ms[k]
-        if self.tau_max is not None:
-            room = np.maximum(self.tau_max - s.torque_margin - 2.0 * s.eps_abs, 0.0)
-            lo_parts.append((-room - bs - Ma).ravel())
-            hi_parts.append((room - bs - Ma).ravel())
+        if self._room is not None:
+            lo_parts, hi_parts = [(-self._room - bs - Ma).ravel()], [(self._room - bs - Ma).ravel()]
         else:
-            lo_parts.append(np.full(N * n, -np.inf))
-            hi_parts.append(np.full(N * n, np.inf))
-        tk = self._tk[:, None]
+            lo_parts, hi_parts = [np.full(N * n, -np.inf)], [np.full(N * n, np.inf)]
+        tk = self._tk_column
         if self.v_max is not None:
             base = ref.v + a_d * tk + w0
             lo_parts.append((-self.v_max - base).ravel())
             hi_parts.append((self.v_max - base).ravel())
         if self.q_min is not None:
-            base = ref.q + ref.v * tk + 0.5 * a_d * tk**2 + p0 + w0 * tk
+            base = ref.q + ref.v * tk + 0.5 * a_d * self._tk_squared + p0 + w0 * tk
             lo_parts.append((self.q_min - base).ravel())
             hi_parts.append((self.q_max - base).ravel())
-        lo = np.concatenate(lo_parts) * self._row_scale
-        hi = np.concatenate(hi_parts) * self._row_scale
-        x0 = np.stack([p0, w0], axis=1)  # (n, 2)
-        g = 2.0 * np.einsum("jki,ji->kj", self._F, x0).ravel()
+        if len(lo_parts) == 1:  # torque rows only: their scale is 1
+            lo, hi = lo_parts[0], hi_parts[0]
+        else:
+            lo = np.concatenate(lo_parts) * self._row_scale
+            hi = np.concatenate(hi_parts) * self._row_scale
+        g = (self._g_p * p0 + self._g_w * w0).ravel()  # 2 F_j x0_j, stage-major
         result = self._solver.solve(g, C, lo, hi, u_ws.ravel(), z_ws)
         self._steps += 1
         self._times.append(result.solve_time)
@@ -319,7 +350,7 @@ class ConstrainedMPC(Controller):
             u = result.x.reshape(N, n)
             v_cmd = a_d + u[0] - d_hat
             tau = M0 @ v_cmd + b0
-            if self.tau_max is not None and np.any(np.abs(tau) > self.tau_max):
+            if self.tau_max is not None and (np.abs(tau) > self.tau_max).any():
                 self._clipped += 1
                 tau = np.clip(tau, -self.tau_max, self.tau_max)
                 v_cmd = np.linalg.solve(M0, tau - b0)
@@ -338,60 +369,21 @@ class ConstrainedMPC(Controller):
         self.last_step = MPCStep(t, problem, result, True, np.full((N, n), np.nan), np.nan * bs)
         return ControlOutput(tau=tau, v_cmd=v_cmd)
 
-    def _warm_start(self, t: float, p0: Vector, w0: Vector) -> tuple[Matrix, Vector | None]:
-        """The previous solution shifted by the steps elapsed (LQ law or 0 appended)."""
-        N, n = self.N, self.nv
-        if self._u_prev is None:
-            return np.zeros((N, n)), None
-        dt = float(self.settings.dt)
-        shift = 1 if self._t_prev is None else max(1, int(round((t - self._t_prev) / dt)))
-        shift = min(shift, N)
-        u = np.empty((N, n))
-        u[: N - shift] = self._u_prev[shift:]
-        m = N - shift
-        if self.settings.terminal == "lq":
-            # Continue with the LQ law from the end of the shifted prediction.
-            if m > 0:
-                p = p0 + w0 * self._tk[m - 1] + self._Gp[m - 1, :m] @ u[:m]
-                w = w0 + self._Gw[m - 1, :m] @ u[:m]
-            else:
-                p, w = p0, w0
-            for k in range(m, N):
-                u[k] = -(self.K[:, 0] * p + self.K[:, 1] * w)
-                p, w = p + dt * w + 0.5 * dt * dt * u[k], w + dt * u[k]
-        else:
-            u[m:] = 0.0
-        z = None
-        if self._z_prev is not None:
-            blocks = self._z_prev.reshape(-1, N, n)  # (constraint groups, N, n)
-            zs = np.zeros_like(blocks)
-            zs[:, : N - shift] = blocks[:, shift:]
-            z = zs.ravel()
-        return u, z
-
     def _stage_dynamics(self, q, v, p0, w0, ref, u_ws, M0, b0) -> tuple[Matrix, Matrix]:
         """``M_k`` (shape ``(N, n, n)``) and bias ``b_k`` (``(N, n)``) of stages 0..N-1."""
         N, n = self.N, self.nv
         Ms = np.empty((N, n, n))
         bs = np.empty((N, n))
         Ms[0], bs[0] = M0, b0
-        if self.settings.torque_model == "current" or N == 1:
+        if not self._predicts:
             Ms[1:], bs[1:] = M0, b0
             return Ms, bs
-        integrate = getattr(self.model, "integrate", None)
-        if integrate is None and self.model.nq != n:
-            Ms[1:], bs[1:] = M0, b0
-            return Ms, bs
-        tk = self._tk[: N - 1, None]
+        tk = self._tk_column[: N - 1]
         a_d = ref.a
         # Displacement from q of the predicted configuration at stages 1..N-1.
-        dp = w0 * tk + self._Gp[: N - 1] @ u_ws + ref.v * tk + 0.5 * a_d * tk**2
+        dp = w0 * tk + self._Gp[: N - 1] @ u_ws + ref.v * tk + 0.5 * a_d * self._tk_squared[: N - 1]
         qd = ref.v + a_d * tk + w0 + self._Gw[: N - 1] @ u_ws
-        model = self.model
-        for k in range(1, N):
-            qk = integrate(q, dp[k - 1]) if integrate is not None else q + dp[k - 1]
-            Ms[k] = model.mass_matrix(qk)
-            bs[k] = model.nonlinear_effects(qk, qd[k - 1])
+        Ms[1:], bs[1:] = self._stages.stage_dynamics(q, dp, qd)
         return Ms, bs
 
     def describe(self) -> dict:

@@ -236,7 +236,7 @@ class ProxsuiteSolver(QPSolver):
         status = info.status
         x, z = np.array(qp.results.x), np.array(qp.results.z)
         solved = status == self._proxqp.QPSolverOutput.PROXQP_SOLVED
-        solved = bool(solved) and bool(np.all(np.isfinite(x)))
+        solved = bool(solved) and bool(np.isfinite(x).all())
         polished = None
         if solved and self.polish:
             polished = polish_on_active_set(self._H_inv, g, C, lower, upper, x, z, self.eps_abs)
@@ -245,7 +245,7 @@ class ProxsuiteSolver(QPSolver):
         return QPResult(
             x=x,
             z=z,
-            status=_status_words(status.name, "PROXQP_"),
+            status=_proxsuite_words(status),
             solved=solved,
             iterations=int(info.iter),
             solve_time=elapsed,
@@ -356,7 +356,19 @@ def make_qp_solver(
 
 
 def _finite(bound: Vector) -> Vector:
-    return np.clip(bound, -QP_INFINITY, QP_INFINITY)
+    """``bound`` clipped to +-:data:`QP_INFINITY` (two ufuncs: ``np.clip``'s wrapper costs more)."""
+    return np.minimum(np.maximum(bound, -QP_INFINITY), QP_INFINITY)
+
+
+_PROXSUITE_WORDS: dict[object, str] = {}
+
+
+def _proxsuite_words(status) -> str:
+    """ProxQP's status in words (``PROXQP_SOLVED`` -> ``"solved"``), made once per status."""
+    words = _PROXSUITE_WORDS.get(status)
+    if words is None:
+        words = _PROXSUITE_WORDS[status] = _status_words(status.name, "PROXQP_")
+    return words
 
 
 def _positive(name: str, value: float) -> float:

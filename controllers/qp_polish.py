@@ -76,33 +76,39 @@ def polish_on_active_set(
         ``(x, z)`` polished, ``z`` zero off the active set; ``None`` when the polished
         point is not a KKT point to ``eps_abs`` (then keep the solver's).
     """
-    Cx = C @ x
-    upper_active = (z > ACTIVE_MULTIPLIER) & (upper - Cx <= ACTIVE_SLACK * (1.0 + np.abs(upper)))
-    lower_active = (z < -ACTIVE_MULTIPLIER) & (Cx - lower <= ACTIVE_SLACK * (1.0 + np.abs(lower)))
     x_free = -(H_inv @ g)
-    active = np.flatnonzero(upper_active | lower_active)
-    z_out = np.zeros_like(z)
-    if active.size == 0:
+    z_out = np.zeros(z.shape)
+    candidates = np.flatnonzero(np.abs(z) > ACTIVE_MULTIPLIER)
+    if candidates.size == 0:
         x_out = x_free
     else:
-        A = C[active]
-        b = np.where(upper_active[active], upper[active], lower[active])
-        Y = A @ H_inv
-        try:
-            z_active = np.linalg.solve(Y @ A.T, A @ x_free - b)
-        except np.linalg.LinAlgError:
-            return None
-        x_out = x_free - Y.T @ z_active
-        z_out[active] = z_active
-        sign = np.where(upper_active[active], 1.0, -1.0)
-        if not np.all(sign * z_active >= -eps_abs):
-            return None
-    if not np.all(np.isfinite(x_out)):
+        zc, Cc = z[candidates], C[candidates]
+        Cx = Cc @ x
+        up, lo = upper[candidates], lower[candidates]
+        at_upper = (zc > 0.0) & (up - Cx <= ACTIVE_SLACK * (1.0 + np.abs(up)))
+        at_lower = (zc < 0.0) & (Cx - lo <= ACTIVE_SLACK * (1.0 + np.abs(lo)))
+        keep = at_upper | at_lower
+        active = candidates[keep]
+        if active.size == 0:
+            x_out = x_free
+        else:
+            A = Cc[keep]
+            b = np.where(at_upper[keep], up[keep], lo[keep])
+            Y = A @ H_inv
+            try:
+                z_active = np.linalg.solve(Y @ A.T, A @ x_free - b)
+            except np.linalg.LinAlgError:
+                return None
+            x_out = x_free - Y.T @ z_active
+            z_out[active] = z_active
+            sign = np.where(at_upper[keep], 1.0, -1.0)
+            if (sign * z_active).min() < -eps_abs:
+                return None
+    if not np.isfinite(x_out).all():
         return None
     Cx = C @ x_out
-    if np.any(Cx - upper > eps_abs) or np.any(lower - Cx > eps_abs):
+    if (Cx - upper).max() > eps_abs or (lower - Cx).max() > eps_abs:
         return None
     return x_out, z_out
-
 
 __all__ = ["ACTIVE_MULTIPLIER", "ACTIVE_SLACK", "polish_on_active_set"]

@@ -93,10 +93,14 @@ class CMPCSpec(ControllerSpec):
         return self.settings()
 
     def build(self, model):
+        """The controller on ``model``; a ``RobotModel``'s stage dynamics call Pinocchio
+        directly (:mod:`twolink_pin.models.stage_dynamics`, the same numbers)."""
         from twolink_pin.controllers.constrained_mpc import ConstrainedMPC
 
+        from ..models.stage_dynamics import stage_dynamics_for
+
         try:
-            return ConstrainedMPC(model, self.settings(model))
+            return ConstrainedMPC(model, self.settings(model), stage_dynamics_for(model))
         except ControllerError as error:
             raise ScenarioError("<scenario>", f"controllers.{self.label}", str(error)) from error
 
