@@ -140,3 +140,26 @@ def test_adaptive_report_writes_the_estimate_and_its_figure(example_report):
     assert float(rows[-1][1]) == final
     assert (out_dir / "controller_signals.png").read_bytes().startswith(b"\x89PNG")
     assert not (out_dir / "mpc_w0_3_5_zeta_0_9_signals.csv").exists()
+
+
+def test_every_controller_diverging_is_one_error_line_status_2_and_no_report(capsys, tmp_path):
+    path = tmp_path / "diverge.toml"
+    path.write_text(
+        '[robot]\nname = "two_link"\ngravity = 10.0\n'
+        "[simulation]\nduration = 2.0\ncontrol_rate = 10.0\n"
+        '[[controllers]]\nkind = "pd"\nw0 = 60.0\n'
+        '[[controllers]]\nkind = "pd"\nw0 = 70.0\n'
+    )
+    out = tmp_path / "report"
+    status, stdout, err = run(capsys, "compare", str(path), "--out", str(out))
+    assert_user_error(status, err, "every controller diverged", "diverged at t =")
+    assert stdout == "" and not out.exists()
+
+
+def test_an_ignored_sweep_table_is_said_in_one_line(capsys):
+    status, out, err = run(capsys, "compare", str(EXAMPLES / "robustness.toml"))
+    assert status == 0, err
+    notes = [line for line in err.splitlines() if "[sweep]" in line]
+    assert len(notes) == 1 and "plant.payload" in notes[0] and "twolink-pin sweep" in notes[0]
+    # effort is explained under the table that shows it
+    assert out.splitlines()[-1].startswith("effort = integral of tau^2 dt over the whole run")

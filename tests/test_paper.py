@@ -163,3 +163,30 @@ def test_section5_pid_has_the_mpc_torque_budget_and_settles_between_mpc_and_cmpc
     np.testing.assert_allclose(pid.overshoot, [0.0267, 0.0270], atol=1e-4)
     assert max(pid.settling_time) < min(mpc.settling_time)
     np.testing.assert_allclose(runs[1].trajectory.error[-1], 0.0, atol=1e-8)
+
+
+def test_reproduce_out_over_a_report_is_refused_without_force(tmp_path, capsys):
+    """As ``compare --out``: a folder holding metrics.json is kept unless --force
+    (refused before anything runs, so this costs no simulation)."""
+    from twolink_pin.cli import main
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "metrics.json").write_text("{}\n")
+    (out / "fig5_torques.png").write_bytes(b"an earlier figure")
+    status = main(["reproduce", "--out", str(out)])
+    _, err = capsys.readouterr()
+    assert status == 2
+    assert len(err.strip().splitlines()) == 1 and "--force" in err and "metrics.json" in err
+    assert (out / "metrics.json").read_text() == "{}\n"
+    assert sorted(p.name for p in out.iterdir()) == ["fig5_torques.png", "metrics.json"]
+
+
+def test_reproduce_progress_bar_only_on_a_terminal(capsys):
+    from twolink_pin.cli.reproduce import STEPS, progress_bar
+
+    assert progress_bar(len(STEPS)) is None  # stderr is not a terminal here
+    bar = progress_bar(len(STEPS), enabled=True)
+    bar.update(len(STEPS))
+    bar.close()
+    assert "reproduce" in capsys.readouterr().err

@@ -18,8 +18,9 @@ def add_compare(sub) -> None:
             "README's 'Scenario files'), run every controller on the same plant and reference, "
             "and print the metrics with one column per controller. With --out DIR: "
             "metrics.csv, metrics.json (with the resolved scenario), one trajectory CSV per "
-            "controller, joint_angles.png, torques.png, errors.png, end_effector.png and "
-            "replay.html, all written or none."
+            "controller, joint_angles.png, torques.png, errors.png, end_effector.png, "
+            "replay.html and index.html (one page with all of them), all written or none. "
+            "Exit status 2 when every controller diverged."
         ),
     )
     parser.add_argument("scenario", type=Path, metavar="SCENARIO.toml")
@@ -69,7 +70,15 @@ def run_compare(args) -> int:
 
 
 def _compare(args, scenario, run_scenario, report_files) -> int:
+    """Run, write the report (all or nothing), print; every run diverged: one error line."""
     comparison = run_scenario(scenario)
+    if comparison.runs and not any(run.ok for run in comparison.runs):
+        from ..exceptions import TwoLinkPinError
+
+        reasons = "; ".join(f"{run.label}: {run.reason}" for run in comparison.runs)
+        raise TwoLinkPinError(
+            f"{args.scenario}: every controller diverged, no report written ({reasons})"
+        )
     text = (
         json.dumps(comparison.to_dict(), indent=2, allow_nan=False)
         if args.format == "json"
@@ -87,4 +96,8 @@ def _compare(args, scenario, run_scenario, report_files) -> int:
     for run in comparison.runs:
         if not run.ok:
             print(f"twolink-pin: {run.label}: {run.reason}", file=sys.stderr)
+    if scenario.sweep:
+        axes = ", ".join(path for path, _ in scenario.sweep)
+        note = f"the [sweep] table of {args.scenario} ({axes}) is for 'twolink-pin sweep'"
+        print(f"twolink-pin: note: {note}; compare ran the scenario as written", file=sys.stderr)
     return 0

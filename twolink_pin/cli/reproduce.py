@@ -51,30 +51,80 @@ def add_reproduce(sub) -> None:
         default=1.0,
         help="replay speed of replay.html, in [0.001, 1000] (default 1)",
     )
+    parser.add_argument("--force", action="store_true", help="write over a report already in --out")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(run=run)
+
+
+#: What ``reproduce`` does, in order, as its progress bar counts it.
+STEPS: tuple[str, ...] = ("Table 1", "Table 2", "Section 5", "minimum time", "files")
+
+
+def progress_bar(total: int, enabled: bool | None = None):
+    """tqdm on stderr when it is a terminal (cleared when done), else ``None``."""
+    if enabled is None:
+        enabled = sys.stderr.isatty()
+    if not enabled:
+        return None
+    import shutil
+
+    import tqdm
+
+    tqdm.tqdm.monitor_interval = 0
+    size = shutil.get_terminal_size((80, 24))
+    return tqdm.tqdm(total=total, file=sys.stderr, desc="reproduce", unit="step", leave=False,
+                     ncols=min(size.columns, 100), bar_format="{desc}: {n}/{total} {bar} "
+                     "{elapsed} {postfix}")  # fmt: skip
 
 
 def run(args) -> int:
     """Simulate both tables and Section 5; with ``--out``, write every file first, then print.
 
     Nothing is printed before the outputs are in place: an output error leaves
-    no file behind and no tables on the screen.
+    no file behind and no tables on the screen. A folder that already holds a
+    report (``metrics.json``) is refused unless ``--force``, as by ``compare``.
+    On a terminal a progress bar on stderr names the step running (cleared at
+    the end); in a pipe, or with ``--quiet``, nothing.
     """
     if args.out is not None:
+        from ..exceptions import OutputPathError
         from ..outputs import prepare_output_dir
+        from ..studies.report import holds_report
 
+        if args.out.is_dir() and holds_report(args.out) and not args.force:
+            raise OutputPathError(
+                args.out, "--out already holds a report (metrics.json): pass --force to replace it"
+            )
         prepare_output_dir(args.out, what="--out")
-    from ..studies.paper import reproduce_tables, section5_comparison
+    from ..studies.paper import reproduce_table1, reproduce_table2, section5_comparison
     from ..studies.paper_outputs import section5_dict, section5_minimum_time
 
-    table1, table2 = reproduce_tables()
-    section5 = section5_comparison()
-    bound = section5_minimum_time()
-    written = []
-    if args.out is not None:
-        from .paper_outputs import write_paper_outputs
+    steps = STEPS if args.out is not None else STEPS[:-1]
+    bar = None if getattr(args, "quiet", False) else progress_bar(len(steps))
+    try:
+        results = []
+        work = (reproduce_table1, reproduce_table2, section5_comparison, section5_minimum_time)
+        for name, step in zip(steps, work):
+            if bar is not None:
+                bar.set_postfix_str(name)
+            results.append(step())
+            if bar is not None:
+                bar.update(1)
+        table1, table2, section5, bound = results
+        written = []
+        if args.out is not None:
+            from .paper_outputs import write_paper_outputs
 
-        written = write_paper_outputs(args.out, table1, table2, section5, bound, speed=args.speed)
+            if bar is not None:
+                bar.set_postfix_str("figures, replay")
+            written = write_paper_outputs(
+                args.out, table1, table2, section5, bound, speed=args.speed
+            )
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
     if args.format == "json":
         doc = {
             "table1": [r.as_dict() for r in table1],

@@ -38,6 +38,11 @@ if TYPE_CHECKING:
     from .scenario import Scenario
 
 #: Metric rows of the table: (key, label, unit, format).
+#: What ``effort`` is, said under the table that shows it.
+EFFORT_LINE: str = (
+    "effort = integral of tau^2 dt over the whole run (holding torque included: it grows "
+    "with the duration)"
+)
 TABLE_ROWS: tuple[tuple[str, str, str, str], ...] = (
     ("tau_min", "min tau", "N m", ".2f"),
     ("tau_max", "max tau", "N m", ".2f"),
@@ -206,6 +211,7 @@ class Comparison:
                     value = run.metric(key)[j] if run.ok else None
                     row += f"{_fmt(value, fmt):>{width}}"
                 lines.append(row)
+        lines.append(EFFORT_LINE)
         return "\n".join(lines)
 
     def plant_notes(self) -> list[str]:
