@@ -170,7 +170,7 @@ def format_result(name, joints, gravity, q0, q_ref, result: MinimumTimeResult) -
     search = result.search
     converged = sum(s.success for s in search)
     grid = f"{search[0].nodes} x {search[0].substeps}" if search else "-"
-    spread = "" if result.spread is None else f", local optima within {result.spread:.2g} s"
+    spread = "" if converged < 2 else f", their local optima within {result.spread:.2g} s"
     lines = [
         f"robot: {name}, {len(joints)} joints, gravity {gravity:g} m/s^2",
         f"maneuver: q0 = {fmt(q0)} -> q_ref = {fmt(q_ref)} [rad], from rest to rest",
