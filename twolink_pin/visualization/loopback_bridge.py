@@ -5,7 +5,9 @@
 ZeroMQ command socket, the websocket fan-out, the bundled three.js viewer)
 with every socket on ``127.0.0.1``: the web app on the requested port or the
 next free one, ZeroMQ on a port chosen by the OS. Its websocket handler
-prints nothing and accepts only the viewer's image replies.
+prints nothing and accepts only the viewer's image replies. Given a
+``page_script``, it serves the viewer's page with that script run after the
+viewer's code (a replay's runtime, :data:`.static_scene.RUNTIME_JS`).
 :class:`~twolink_pin.visualization.meshcat_server.MeshcatServer` runs it in a
 thread of its own.
 """
@@ -19,6 +21,7 @@ import json
 import logging
 import socket
 import warnings
+from pathlib import Path
 
 import tornado.httpserver
 import tornado.ioloop
@@ -97,6 +100,27 @@ def _image_reply(message: str | bytes) -> tuple[bytes, None] | tuple[None, str]:
         return None, "the image is not valid base64"
 
 
+class _ViewerPageHandler(tornado.web.RequestHandler):
+    """Meshcat's viewer page with a script of the caller's run after the viewer's code."""
+
+    def initialize(self, page: str) -> None:
+        self.page = page
+
+    def get(self) -> None:
+        self.set_header("Content-Type", "text/html; charset=utf-8")
+        self.set_header("Cache-Control", "no-store, no-cache, must-revalidate, max-age=0")
+        self.write(self.page)
+
+
+def viewer_page(script: str) -> str:
+    """Meshcat's ``index.html`` with ``script`` run right after the viewer's JavaScript."""
+    page = (Path(VIEWER_ROOT) / VIEWER_HTML).read_text(encoding="utf-8")
+    tag = '<script type="text/javascript" src="main.min.js"></script>'
+    if tag not in page:  # pragma: no cover - another meshcat release
+        raise MeshcatServerError(f"meshcat's {VIEWER_HTML} has no {tag}")
+    return page.replace(tag, f"{tag}\n<script>\n{script}\n</script>", 1)
+
+
 def _no_access_log(handler: tornado.web.RequestHandler) -> None:
     """Replaces tornado's per-request log (its 404 for /favicon.ico reaches stderr)."""
 
@@ -112,8 +136,11 @@ class LoopbackBridge(ZMQWebSocketBridge):
     handling, the scene tree, the static-HTML export) is Meshcat's.
     """
 
-    def __init__(self, context: zmq.Context, port: int, attempts: int) -> None:
+    def __init__(
+        self, context: zmq.Context, port: int, attempts: int, page_script: str = ""
+    ) -> None:
         self.host = LOOPBACK
+        self.page_script = page_script
         self.attempts = attempts
         self.context = context
         self.websocket_pool: set[_QuietWebSocketHandler] = set()
@@ -133,8 +160,13 @@ class LoopbackBridge(ZMQWebSocketBridge):
         self.web_url = f"http://{LOOPBACK}:{self.fileserver_port}/static/"
 
     def make_app(self) -> tornado.web.Application:
+        pages = []
+        if self.page_script:
+            page = {"page": viewer_page(self.page_script)}
+            pages = [(rf"/static/(?:{VIEWER_HTML.replace('.', '[.]')})?", _ViewerPageHandler, page)]
         return tornado.web.Application(
             [
+                *pages,
                 (
                     r"/static/(.*)",
                     StaticFileHandlerNoCache,

@@ -116,6 +116,8 @@ class MeshcatServer:
         port: web port tried first; when it is busy the next free port is taken
             and :attr:`port_note` says so (also logged at WARNING level).
             ``0`` lets the operating system choose a free port.
+        page_script: JavaScript run in the viewer's page right after the
+            viewer's code (``""``: Meshcat's page as it is).
 
     Attributes:
         port: the web port actually listened on.
@@ -127,7 +129,7 @@ class MeshcatServer:
     a context manager so that it stops whatever happens.
     """
 
-    def __init__(self, port: int = DEFAULT_WEB_PORT) -> None:
+    def __init__(self, port: int = DEFAULT_WEB_PORT, page_script: str = "") -> None:
         if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
             raise ParameterError("port", port, "an integer in 0..65535 (0: any free port)")
         self._context = zmq.Context()
@@ -138,7 +140,7 @@ class MeshcatServer:
         self._startup_error: BaseException | None = None
         self._closed = False
         self._thread = threading.Thread(
-            target=self._serve, args=(port,), name="meshcat-server", daemon=True
+            target=self._serve, args=(port, page_script), name="meshcat-server", daemon=True
         )
         try:
             self._thread.start()
@@ -166,13 +168,13 @@ class MeshcatServer:
             log.info("Meshcat server: %s", self.port_note)  # callers print it once
 
     # ------------------------------------------------------------- the thread
-    def _serve(self, port: int) -> None:
+    def _serve(self, port: int, page_script: str) -> None:
         loop = asyncio.new_event_loop()
         asyncio.set_event_loop(loop)
         ioloop = tornado.ioloop.IOLoop.current()
         try:
             try:
-                bridge = LoopbackBridge(self._context, port, PORT_ATTEMPTS)
+                bridge = LoopbackBridge(self._context, port, PORT_ATTEMPTS, page_script)
             except BaseException as error:  # reported by the constructor
                 self._startup_error = error
                 return

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, TextIO
 from ..outputs import check_output_path, write_outputs
 from ..simulation.trajectory import Trajectory
 from .meshcat_server import DEFAULT_WEB_PORT, MeshcatServer
+from .replay_animation import AnimationCommand
 from .replay_scene import (
     CAMERA_FOV_DEG,
     PALETTE,
@@ -28,6 +29,7 @@ from .replay_scene import (
     build_replay_scene,
     check_replay_inputs,
 )
+from .static_scene import RUNTIME_JS, SceneRecorder
 
 if TYPE_CHECKING:
     from ..models.robot_model import RobotModel
@@ -53,17 +55,20 @@ def _legend(scene: ReplayScene) -> str:
     for i, (label, color) in enumerate(zip(scene.labels, scene.colors, strict=True)):
         style = "solid" if i == 0 else "dashed"
         rows.append(
-            f'<div><span style="display:inline-block;width:28px;border-top:3px {style} '
+            f'<div><span style="display:inline-block;width:28px;border-top:4px {style} '
             f'#{color:06x};margin-right:6px;vertical-align:middle"></span>'
             f"{html.escape(label or f'trajectory {i + 1}')}</div>"
         )
+    moving = any(scene.moving)
     rows.append(
         f'<div><span style="display:inline-block;width:10px;height:10px;border-radius:5px;'
-        f'background:#{TARGET_COLOR:06x};margin:0 9px;vertical-align:middle"></span>target</div>'
+        f'background:#{TARGET_COLOR:06x};margin:0 9px;vertical-align:middle"></span>'
+        f"{'reference (moving, with its ghost arm)' if moving else 'target'}</div>"
     )
     rows.append(
-        f"<div style='opacity:0.7'>{scene.duration:.3g} s at speed {scene.speed:g}; "
-        "Open Controls &rarr; Animations: play, pause, time</div>"
+        f"<div style='opacity:0.7'>{scene.duration:.3g} s at speed {scene.speed:g}, "
+        f"held {scene.hold:g} s, looping; "
+        "Controls &rarr; Animations: play, pause, time</div>"
     )
     return (
         '<div id="twolink-legend" style="position:absolute;left:10px;top:10px;padding:6px 10px;'
@@ -82,7 +87,8 @@ def replay_html(
     """Write the replay as one self-contained HTML file (no server, no network needed).
 
     The file holds Meshcat's viewer, the scene of :func:`build_replay_scene`, its
-    animation (which starts when the page opens) and a small legend. It is
+    animation (which starts from t = 0 once the scene is drawn, and loops) and
+    a small legend. It is
     written atomically: on any error no file, not even a partial one, is left.
 
     Args:
@@ -112,17 +118,23 @@ def replay_page(
     speed: float = 1.0,
     fps: float = 30.0,
 ) -> str:
-    """The self-contained HTML page of :func:`replay_html`, as a string (nothing is written)."""
+    """The self-contained HTML page of :func:`replay_html`, as a string (nothing is written).
+
+    The scene is recorded, not served (:class:`.static_scene.SceneRecorder`:
+    no socket is opened); each robot geometry is embedded once and shared by
+    every copy. The animation loops, and starts from t = 0 once the scene has
+    been drawn.
+    """
+    from meshcat import Visualizer
+
     items, robot, speed, fps = check_replay_inputs(trajectories, robot, speed, fps)
-    with MeshcatServer(port=0) as server:
-        vis = server.visualizer()
-        scene = build_replay_scene(vis, items, robot, speed=speed, fps=fps)
-        page = vis.static_html()
+    recorder = SceneRecorder()
+    vis = Visualizer(window=recorder)
+    scene = build_replay_scene(vis, items, robot, speed=speed, fps=fps, play=False, loop=True)
     extra = (
         _legend(scene) + "<script>viewer.gui.open(); viewer.gui.__folders.Scene.close();</script>"
     )
-    cut = page.rfind("</body>")
-    return page[:cut] + extra + page[cut:] if cut >= 0 else page + extra
+    return recorder.page(extra_html=extra, title="twolink-pin replay")
 
 
 # ------------------------------------------------------------------ live view
@@ -157,7 +169,7 @@ class LiveReplay:
         port: int = DEFAULT_WEB_PORT,
     ) -> None:
         items, robot, speed, fps = check_replay_inputs(trajectories, robot, speed, fps)
-        self.server = MeshcatServer(port=port)
+        self.server = MeshcatServer(port=port, page_script=RUNTIME_JS)
         try:
             self._vis = self.server.visualizer()
             self.scene = build_replay_scene(self._vis, items, robot, speed=speed, fps=fps)
@@ -177,7 +189,7 @@ class LiveReplay:
 
     def play(self) -> None:
         """(Re)start the animation from its beginning in every connected browser."""
-        self._vis.set_animation(self.scene.animation, play=True)
+        self._vis.window.send(AnimationCommand(self.scene.animation, play=True, loop=False))
 
     def close(self) -> None:
         """Stop the server (idempotent)."""
@@ -228,7 +240,7 @@ def serve_live(
             print(f"Meshcat replay at {live.url} (Ctrl-C to stop)", file=out, flush=True)
             while not stop.is_set():
                 live.play()
-                deadline = time.monotonic() + live.scene.duration + LOOP_PAUSE_S
+                deadline = time.monotonic() + live.scene.duration + live.scene.hold + LOOP_PAUSE_S
                 while not stop.is_set() and time.monotonic() < deadline:
                     stop.wait(min(0.2, max(0.0, deadline - time.monotonic())))
     except KeyboardInterrupt:

@@ -1,8 +1,5 @@
-"""The pieces of a replay scene besides the robots: end-effector traces and the camera.
+"""Where a replay's camera stands (the traces are :mod:`.trace_tube`).
 
-- :func:`trace_object`: an end-effector trace as a Meshcat polyline, solid
-  (``LineBasicMaterial``) or dashed (``LineDashedMaterial`` with per-vertex
-  line distances, which three.js needs for dashes);
 - :func:`camera_placement`: where the camera stands and what it looks at so
   that every point of the motion is in view. It looks horizontally along the
   world axis (y or x) in which the motion is thinnest, from far enough for the
@@ -14,15 +11,11 @@
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-if TYPE_CHECKING:  # pragma: no cover
-    import meshcat
-
-__all__ = ["CAMERA_FOV_DEG", "ELEVATION_3D_DEG", "VIEW_MARGIN", "camera_placement", "trace_object"]
+__all__ = ["CAMERA_FOV_DEG", "ELEVATION_3D_DEG", "VIEW_MARGIN", "camera_placement"]
 
 Array = NDArray[np.float64]
 
@@ -32,38 +25,6 @@ CAMERA_FOV_DEG: float = 75.0
 VIEW_MARGIN: float = 0.15
 #: Camera elevation [deg] when the motion is not planar (0 when it is).
 ELEVATION_3D_DEG: float = 20.0
-
-
-def trace_object(points: Array, color: int, dashed: bool, dash: float) -> meshcat.geometry.Line:
-    """The polyline through ``points`` ``(N, 3)`` [m] in ``color`` (0xRRGGBB); dashed
-    with dashes of ``dash`` [m] (gaps of 0.7 dash) when ``dashed``."""
-    import meshcat.geometry as mg
-
-    class _TraceGeometry(mg.PointsGeometry):
-        """A polyline's vertices plus the ``lineDistance`` attribute dashes need."""
-
-        def __init__(self, position: NDArray[np.float32], distance: NDArray[np.float32]):
-            super().__init__(position)
-            self.distance = distance
-
-        def lower(self, object_data: dict) -> dict:
-            data = super().lower(object_data)
-            data["data"]["attributes"]["lineDistance"] = mg.pack_numpy_array(self.distance)
-            return data
-
-    class _LineDashedMaterial(mg.GenericMaterial):
-        _type = "LineDashedMaterial"
-
-    position = np.ascontiguousarray(points.T, dtype=np.float32)
-    steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    distance = np.concatenate([[0.0], np.cumsum(steps)]).astype(np.float32)
-    if dashed:
-        material = _LineDashedMaterial(
-            color=color, linewidth=2.0, dashSize=dash, gapSize=0.7 * dash, scale=1.0
-        )
-    else:
-        material = mg.LineBasicMaterial(color=color, linewidth=2.0)
-    return mg.Line(_TraceGeometry(position, distance), material)
 
 
 def camera_placement(points: Array) -> tuple[Array, Array]:
