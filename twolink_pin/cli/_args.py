@@ -1,8 +1,10 @@
 """Argument parsing shared by the subcommands: the one place where typed numbers are read.
 
 - :func:`number` reads decimals, e-notation and fractions through
-  :func:`twolink_pin.numbers.parse_number` (the parser scenario files use), so
-  huge fractions are refused, not overflowed;
+  :func:`twolink_pin.numbers.parse_number` (the parser scenario files and sweep
+  axes use), so huge fractions are refused, not overflowed, and ``1/2/3``,
+  ``1_50`` or digits of other scripts are no number; :func:`whole` reads whole
+  numbers (a seed) through :func:`twolink_pin.numbers.parse_integer`;
 - :func:`positive`, :func:`number_in` and :func:`replay_speed` add a range,
   stated in the message (``--gravity 1e300``: "expected a number in [0, 1000]
   [m/s^2]");
@@ -20,7 +22,7 @@ import math
 import re
 from collections.abc import Callable
 
-from ..numbers import MAX_TEXT_LENGTH, NumberSyntaxError, parse_number
+from ..numbers import MAX_TEXT_LENGTH, NumberSyntaxError, parse_integer, parse_number
 
 
 class UsageError(Exception):
@@ -67,6 +69,21 @@ def number(text: str) -> float:
         return parse_number(text)
     except NumberSyntaxError as error:
         raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def whole(text: str) -> int:
+    """A whole number: an optional sign and ASCII digits (``7``, ``-3``; not ``1_000``, ``1.0``)."""
+    try:
+        return parse_integer(text)
+    except NumberSyntaxError as error:
+        message = str(error)
+        if len(text.strip()) > MAX_TEXT_LENGTH:
+            message = f"expected a whole number of at most {MAX_TEXT_LENGTH} characters"
+        expected = message.split(", got")[0]
+        raise argparse.ArgumentTypeError(f"{expected}, got {_short(text)}") from None
+
+
+whole.__name__ = "whole number"  # argparse: "invalid whole number value: ..."
 
 
 def positive(text: str) -> float:

@@ -14,7 +14,7 @@ from collections.abc import Callable
 from ..studies.controller_spec import ControllerSpec, Setting
 from ..studies.controller_specs import CONTROLLER_KINDS
 from ..studies.fields import Where
-from ._args import UsageError, number, positive
+from ._args import UsageError, number, positive, whole
 
 #: The controller's place in the scenario that ``simulate`` makes.
 CONTROLLER_KEY: str = "controllers[0]"
@@ -50,7 +50,7 @@ def add_controller_arguments(parser, default: str = "mpc") -> None:
         elif setting.value == "text":
             kwargs["choices"] = setting.choices
         elif setting.value == "integer":
-            kwargs["type"] = int
+            kwargs["type"] = whole
         else:
             kwargs["type"] = positive if setting.flag_positive else number
             if setting.value == "tuning":

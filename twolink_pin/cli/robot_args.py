@@ -32,18 +32,24 @@ def check_robot_flags(args) -> None:
 
 def robot_section(args, gravity: float | None = None) -> RobotSection:
     """The ``[robot]`` section of the flags (``gravity``: instead of ``--gravity``)."""
+    from ..exceptions import ScenarioError
     from ..input_paths import resolved
     from ..studies.scenario import RobotSection
+    from .scenario_args import flag_of
 
     check_robot_flags(args)
-    return RobotSection(
-        name=getattr(args, "robot", None),
-        urdf=None if args.urdf is None else resolved(args.urdf),
-        package_dirs=tuple(getattr(args, "package_dir", None) or ()),
-        lock=tuple(getattr(args, "lock", None) or ()),
-        ee_frame=getattr(args, "ee_frame", None),
-        gravity=float(args.gravity if gravity is None else gravity),
-    )
+    try:
+        return RobotSection(
+            name=getattr(args, "robot", None),
+            urdf=None if args.urdf is None else resolved(args.urdf),
+            package_dirs=tuple(getattr(args, "package_dir", None) or ()),
+            lock=tuple(getattr(args, "lock", None) or ()),
+            ee_frame=getattr(args, "ee_frame", None),
+            gravity=float(args.gravity if gravity is None else gravity),
+        )
+    except ScenarioError as error:  # named by the flag the user typed
+        flag = flag_of(error.key, "") if error.key else None
+        raise UsageError(f"{flag}: {error.reason}" if flag else error.reason) from None
 
 
 def load_robot(args, gravity: float | None = None) -> RobotModel:

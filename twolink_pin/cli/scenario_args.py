@@ -29,7 +29,7 @@ from ..studies.scenario import (
     Scenario,
     SimulationSection,
 )
-from ._args import UsageError, number, positive
+from ._args import UsageError, number, positive, whole
 from .controller_args import CONTROLLER_KEY, controller_flags
 
 #: Scenario keys as ``simulate``'s flags (the controller's keys: its kind's declared flags).
@@ -87,7 +87,7 @@ def add_plant_arguments(parser) -> None:
     )  # fmt: skip
     plant.add_argument("--noise-q-std", type=number, metavar="S", help="position noise [rad]")
     plant.add_argument("--noise-v-std", type=number, metavar="S", help="velocity noise [rad/s]")
-    plant.add_argument("--seed", type=int, metavar="N", help="seed of the noise (default 0)")
+    plant.add_argument("--seed", type=whole, metavar="N", help="seed of the noise (default 0)")
 
 
 def add_reference_arguments(parser) -> None:

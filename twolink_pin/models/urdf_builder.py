@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..exceptions import ParameterError, UrdfError
+from ..messages import printable_utf8
 from ..outputs import write_outputs
 from .urdf_check import _yourdfpy, check_urdf_text, validate_urdf
 
@@ -75,6 +76,8 @@ class TwoLinkParameters:
             object.__setattr__(self, field_name, float(value))
         if not (isinstance(self.name, str) and self.name.strip()):
             raise ParameterError("name", self.name, "a non-empty robot name")
+        if not printable_utf8(self.name):  # an XML attribute holds no control character
+            raise ParameterError("name", self.name, "a robot name of printable UTF-8 text")
 
 
 # ---------------------------------------------------------------- building

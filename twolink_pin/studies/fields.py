@@ -19,12 +19,15 @@ from typing import Any, NamedTuple
 
 from .. import input_paths
 from ..exceptions import ScenarioError
-from ..numbers import NumberSyntaxError, parse_number
+from ..messages import printable, printable_utf8, shown
+from ..numbers import MAX_MAGNITUDE, NumberSyntaxError, parse_number
 
 #: A tuning: one value for every joint, or one per joint.
 Tuning = float | tuple[float, ...]
 
 _MISSING = object()
+#: Items of a list quoted in a message.
+_SHOWN_ITEMS: int = 6
 
 
 class Where(NamedTuple):
@@ -47,14 +50,25 @@ class Where(NamedTuple):
 
 
 def show(value: Any) -> str:
-    """A value as a message shows it (TOML spelling: `true`, a quoted string, "a table")."""
+    """A value as a message shows it (TOML spelling: `true`, a quoted string, "a table").
+
+    Strings are quoted by :func:`twolink_pin.messages.shown` (control characters
+    escaped, long ones cut); a whole number of more than 20 digits is named by its
+    length; lists are cut after a few items.
+    """
     if isinstance(value, str):
-        return repr(value)
+        return shown(value)
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, dict):
         return "a table"
-    return str(value)
+    if isinstance(value, int) and abs(value) >= 10**20:
+        return f"a {len(str(abs(value)))}-digit whole number"
+    if isinstance(value, (list, tuple)):
+        items = ", ".join(show(x) for x in value[:_SHOWN_ITEMS])
+        more = ", ..." if len(value) > _SHOWN_ITEMS else ""
+        return f"[{items}{more}]"
+    return printable(value)
 
 
 def check_keys(table: dict, allowed: Iterable[str], where: Where) -> None:
@@ -85,6 +99,8 @@ def to_number(value: Any, where: Where) -> float:
     """A finite number from an int, a float or a string such as ``"1/150"``."""
     if isinstance(value, bool):
         raise where.error(f"expected a number, got {show(value)}")
+    if isinstance(value, int) and abs(value) > MAX_MAGNITUDE:  # float() may overflow
+        raise where.error(f"expected a number of magnitude <= 1e15, got {show(value)}")
     if isinstance(value, (int, float)):
         number = float(value)
         if not math.isfinite(number):
@@ -166,9 +182,9 @@ def as_integer(value: Any, w: Where, *, minimum: int = 0, maximum: int | None = 
     if isinstance(value, bool) or not isinstance(value, int):
         raise w.error(f"expected a whole number, got {show(value)}")
     if value < minimum:
-        raise w.error(f"expected a whole number >= {minimum}, got {value}")
+        raise w.error(f"expected a whole number >= {minimum}, got {show(value)}")
     if maximum is not None and value > maximum:
-        raise w.error(f"expected a whole number <= {maximum}, got {value:.3g}")
+        raise w.error(f"expected a whole number <= {maximum}, got {show(value)}")
     return value
 
 
@@ -246,14 +262,37 @@ def text(
 
 
 def as_text(value: Any, w: Where, *, choices: tuple[str, ...] | None = None) -> str:
-    """``value`` as a non-empty string (one of ``choices`` if given)."""
+    """``value`` as a non-empty string of UTF-8 text (one of ``choices`` if given).
+
+    A command-line argument with bytes that are not UTF-8 arrives as surrogates
+    (``'\\udcff'``), which no file, URDF or library can hold: refused here.
+    """
     if not isinstance(value, str) or not value.strip():
         raise w.error(f"expected a non-empty string, got {show(value)}")
+    if not _encodes(value):
+        raise w.error(f"expected UTF-8 text, got {show(value)} (bytes that are not UTF-8)")
     if choices is not None and value not in choices:
         close = difflib.get_close_matches(value, choices, n=1, cutoff=0.5)
         hint = f" (did you mean '{close[0]}'?)" if close else ""
         raise w.error(f"expected one of {', '.join(choices)}, got {show(value)}{hint}")
     return value
+
+
+def as_name(value: Any, w: Where) -> str:
+    """``value`` as a name (a robot, a joint, a frame): printable UTF-8 text, no control
+    character (a URDF cannot hold one, so no joint or frame has one)."""
+    text = as_text(value, w)
+    if not printable_utf8(text):
+        raise w.error(f"expected a name of printable text, got {show(text)}")
+    return text
+
+
+def _encodes(text: str) -> bool:
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
 
 
 def flag(parent: dict, key: str, where: Where, default: bool) -> bool:
@@ -272,7 +311,7 @@ def as_flag(value: Any, w: Where) -> bool:
 
 
 def names(parent: dict, key: str, where: Where) -> tuple[str, ...]:
-    """A string or a list of strings (joint names)."""
+    """A list of names (joint names)."""
     value = parent.get(key, _MISSING)
     if value is _MISSING:
         return ()
@@ -280,11 +319,16 @@ def names(parent: dict, key: str, where: Where) -> tuple[str, ...]:
 
 
 def as_names(value: Any, w: Where) -> tuple[str, ...]:
-    """``value`` (a name or a list of names) as a tuple of names."""
-    items = [value] if isinstance(value, str) else value
-    if not isinstance(items, (list, tuple)) or not all(isinstance(x, str) and x for x in items):
-        raise w.error(f"expected a name or a list of names, got {show(value)}")
-    return tuple(items)
+    """``value`` (a list of names) as a tuple of names (:func:`as_name`).
+
+    One string is refused, not taken for a list of one: ``lock = "joint1"`` is
+    most likely ``lock = ["joint1"]``, and the message says so.
+    """
+    if isinstance(value, str):
+        raise w.error(f'expected a list of names (["{printable(value)}"]), got {show(value)}')
+    if not isinstance(value, (list, tuple)) or not all(isinstance(x, str) and x for x in value):
+        raise w.error(f"expected a list of names, got {show(value)}")
+    return tuple(as_name(x, w.child(i)) for i, x in enumerate(value))
 
 
 def path(

@@ -37,23 +37,14 @@ import itertools
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from fractions import Fraction
 from typing import Any, Protocol
 
 from ..exceptions import ParameterError
-from ..numbers import NumberSyntaxError, parse_number
 from . import paths
+from .axis_values import MAX_AXIS_VALUES, RANGE_TOLERANCE, Value, ValueRange, parse_values
 
 #: Rows above which a sweep needs ``yes=True`` (``--yes``).
 MAX_ROWS: int = 1_000_000
-#: Values above which one axis is refused outright (its values are computed exactly
-#: and held in memory before the grid's size is known: ~2.5 s for 1e6).
-MAX_AXIS_VALUES: int = 1_000_000
-#: How close (in steps) ``b`` must be to ``a + k step`` to be included in ``a:b:step``.
-RANGE_TOLERANCE: float = 1e-9
-
-#: A grid value: ``int`` when typed as a whole number, else ``float``.
-Value = int | float
 
 
 class ScenarioLike(Protocol):
@@ -70,17 +61,23 @@ class Axis:
 
     Attributes:
         path: dotted path (``twolink_pin.controllers.mpc.w0``).
-        values: the values it takes, in order (at least one, no repeats).
+        values: the values it takes, in order (at least one, no repeats): a tuple,
+            or a :class:`ValueRange` (distinct and finite by construction).
         text: how the values were written (``1:8:0.25``), for messages.
     """
 
     path: str
-    values: tuple[Value, ...]
+    values: Sequence[Value]
     text: str = ""
 
     def __post_init__(self) -> None:
         if not isinstance(self.path, str) or not self.path.strip():
             raise ParameterError("--param", self.path, "a dotted path such as controllers.mpc.w0")
+        if isinstance(self.values, ValueRange):
+            if not len(self.values):
+                raise ParameterError(f"--param {self.path}", self.text, "at least one value")
+            return
+        object.__setattr__(self, "values", tuple(self.values))
         if not self.values:
             raise ParameterError(f"--param {self.path}", self.text, "at least one value")
         if len(set(self.values)) != len(self.values):
@@ -108,57 +105,6 @@ class Axis:
 
     def __len__(self) -> int:
         return len(self.values)
-
-
-def parse_values(spec: str, name: str = "--param") -> tuple[Value, ...]:
-    """The values of ``a:b:step``, ``a:b``, ``a,b,c`` or ``a`` (see the module docstring)."""
-    spec = spec.strip()
-    if not spec:
-        raise ParameterError(name, spec, "values: a:b:step, a:b, a,b,c or one number")
-    if ":" in spec:
-        parts = [p.strip() for p in spec.split(":")]
-        if len(parts) not in (2, 3):
-            raise ParameterError(name, spec, "a range a:b:step (or a:b, step 1)")
-        start, stop = _exact(parts[0], name, spec), _exact(parts[1], name, spec)
-        step = _exact(parts[2], name, spec) if len(parts) == 3 else Fraction(1)
-        if step == 0:
-            raise ParameterError(name, spec, "a non-zero step")
-        if (stop - start) * step < 0:
-            raise ParameterError(
-                name,
-                spec,
-                f"a step whose sign goes from {parts[0]} to {parts[1]} (here {parts[-1]})",
-            )
-        ratio = float((stop - start) / step)
-        count = int(math.floor(ratio + RANGE_TOLERANCE)) + 1
-        if count > MAX_AXIS_VALUES:
-            raise ParameterError(name, spec, f"at most {MAX_AXIS_VALUES:.0e} values on one axis")
-        whole = all(_is_whole_literal(p) for p in parts)
-        return tuple(_value(start + k * step, whole) for k in range(count))
-    items = [p.strip() for p in spec.split(",")]
-    whole = all(_is_whole_literal(p) for p in items)
-    return tuple(_value(_exact(p, name, spec), whole) for p in items)
-
-
-def _exact(text: str, name: str, spec: str) -> Fraction:
-    """``text`` as an exact fraction (after the project's number checks)."""
-    try:
-        parse_number(text)
-    except NumberSyntaxError as error:
-        raise ParameterError(name, spec, str(error).removeprefix("expected ")) from None
-    if "/" in text:
-        num, _, den = text.partition("/")
-        return Fraction(num.strip()) / Fraction(den.strip())
-    return Fraction(text)
-
-
-def _is_whole_literal(text: str) -> bool:
-    body = text.strip().lstrip("+-")
-    return body.isdigit()
-
-
-def _value(x: Fraction, whole: bool) -> Value:
-    return int(x) if whole and x.denominator == 1 else float(x)
 
 
 @dataclass(frozen=True)
@@ -195,10 +141,11 @@ class Grid:
             raise ParameterError(
                 "--param", "(none)", "at least one axis: --param PATH=VALUES or a [sweep] table"
             )
-        paths = [a.path for a in self.axes]
-        for p in paths:
-            if paths.count(p) > 1:
-                raise ParameterError("--param", p, "each path once")
+        seen: set[str] = set()
+        for axis in self.axes:
+            if axis.path in seen:
+                raise ParameterError(f"--param {axis.path}", axis.text, "each path once")
+            seen.add(axis.path)
 
     @classmethod
     def parse(cls, texts: Sequence[str]) -> Grid:
@@ -253,13 +200,15 @@ class Grid:
     def _per_controller(self, scenario: ScenarioLike) -> dict[str, list[Axis]]:
         """The axes of each controller's rows, the paths checked against ``scenario``."""
         labels = [spec.label for spec in scenario.controllers]
-        check_paths(self.paths, scenario)
-        owner = {a.path: _owner(a.path, scenario) for a in self.axes}
+        check_axes_paths(self.axes, scenario)
+        owner = {a.path: _owner(a, scenario) for a in self.axes}
         seen: dict[str, str] = {}
-        for path in self.paths:
-            same = seen.setdefault(paths.canonical(scenario, path), path)
-            if same != path:
-                raise ParameterError("--param", path, f"each value once (also given as {same})")
+        for axis in self.axes:
+            same = seen.setdefault(paths.canonical(scenario, axis.path), axis.path)
+            if same != axis.path:
+                raise ParameterError(
+                    f"--param {axis.path}", axis.text, f"each value once (also given as {same})"
+                )
         return {label: [a for a in self.axes if owner[a.path] in (label, None)] for label in labels}
 
     def count(self, scenario: ScenarioLike) -> int:
@@ -283,11 +232,7 @@ class Grid:
         per_controller = self._per_controller(scenario)
         total = sum(math.prod(len(a) for a in axes) for axes in per_controller.values())
         if total > MAX_ROWS and not yes:
-            raise ParameterError(
-                "--param",
-                f"{total} rows",
-                f"at most {MAX_ROWS:.0e} rows, or --yes to run them all",
-            )
+            raise GridSizeError(total, self.axes)
         rows = []
         for label in labels:
             axes = per_controller[label]
@@ -298,8 +243,8 @@ class Grid:
         return tuple(rows)
 
 
-def _owner(path: str, scenario: ScenarioLike) -> str | None:
-    """The label of the controller ``path`` addresses (:mod:`~twolink_pin.studies.paths`),
+def _owner(axis: Axis, scenario: ScenarioLike) -> str | None:
+    """The label of the controller ``axis`` addresses (:mod:`~twolink_pin.studies.paths`),
     or ``None`` if it addresses none.
 
     Raises:
@@ -308,17 +253,26 @@ def _owner(path: str, scenario: ScenarioLike) -> str | None:
     """
     specs = scenario.controllers
     try:
-        index = paths.controller_index(path, specs)
+        index = paths.controller_index(axis.path, specs)
     except paths.PathError:
         known = ", ".join([repr(s.label) for s in specs] + sorted({repr(s.kind) for s in specs}))
-        raise ParameterError(
-            "--param", path, f"controllers.<label or unique kind>.<field> with one of {known}"
+        raise PathNotFoundError(
+            axis.path, f"controllers.<label or unique kind>.<field> with one of {known}"
         ) from None
     return None if index is None else specs[index].label
 
 
+def check_axes_paths(axes: Iterable[Axis], scenario: ScenarioLike) -> None:
+    """Every axis's path must be one of ``scenario.numeric_paths()`` (close ones suggested)."""
+    check_paths((a.path for a in axes), scenario)
+
+
 def check_paths(paths: Iterable[str], scenario: ScenarioLike) -> None:
-    """Every path must be one of ``scenario.numeric_paths()`` (close ones suggested)."""
+    """Every path must be one of ``scenario.numeric_paths()`` (close ones suggested).
+
+    Raises:
+        PathNotFoundError: ``--param PATH: not a numeric value of the scenario; expected ...``.
+    """
     known = list(scenario.numeric_paths())
     for path in paths:
         if path in known:
@@ -329,7 +283,37 @@ def check_paths(paths: Iterable[str], scenario: ScenarioLike) -> None:
             if close
             else f"a numeric value of the scenario ({len(known)} paths)"
         )
-        raise ParameterError("--param", path, hint)
+        raise PathNotFoundError(path, hint)
+
+
+class PathNotFoundError(ParameterError):
+    """A sweep axis whose path names no numeric value of the scenario.
+
+    The message names the path where the user typed it:
+    ``--param controllers.MPC.label: not a numeric value of the scenario; expected one
+    of ...``. Attributes as :class:`~twolink_pin.exceptions.ParameterError`'s
+    (``name`` ``"--param"``, ``value`` the path).
+    """
+
+    def __init__(self, path: str, expected: str) -> None:
+        super().__init__("--param", path, expected)
+        self.args = (f"--param {path}: not a numeric value of the scenario; expected {expected}",)
+
+
+class GridSizeError(ParameterError):
+    """A grid of more than :data:`MAX_ROWS` rows, refused from its axes' sizes.
+
+    ``--param: the grid has 2002000 rows (values per axis: plant.payload 1001,
+    plant.mass_scale 1000): expected at most 1e+06 rows, or --yes to run them all``.
+    """
+
+    def __init__(self, rows: int, axes: Sequence[Axis]) -> None:
+        expected = f"at most {MAX_ROWS:.0e} rows, or --yes to run them all"
+        super().__init__("--param", f"{rows} rows", expected)
+        sizes = ", ".join(f"{a.path} {len(a)}" for a in axes)
+        self.args = (
+            f"--param: the grid has {rows} rows (values per axis: {sizes}): expected {expected}",
+        )
 
 
 def _flatten(table: Mapping[str, Any], prefix: str) -> list[tuple[str, Any]]:
@@ -341,3 +325,19 @@ def _flatten(table: Mapping[str, Any], prefix: str) -> list[tuple[str, Any]]:
         else:
             out.append((path, value))
     return out
+
+
+__all__ = [
+    "MAX_AXIS_VALUES",
+    "MAX_ROWS",
+    "RANGE_TOLERANCE",
+    "Axis",
+    "Grid",
+    "GridRow",
+    "GridSizeError",
+    "PathNotFoundError",
+    "Value",
+    "ValueRange",
+    "check_paths",
+    "parse_values",
+]

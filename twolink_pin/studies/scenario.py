@@ -1,12 +1,12 @@
 """Scenarios: one study (robot, plant, reference, run, controllers) as typed data.
 
-A scenario file is TOML (read with :mod:`tomllib`); every key is documented in
-the README's "Scenario files" section. It loads into frozen dataclasses (the
-sections, :mod:`twolink_pin.studies.sections`, each checking its own values on
-construction, and :class:`Scenario` its controllers), and everything that runs
+A scenario file is TOML (read by :func:`twolink_pin.studies.toml_file.read_toml`); every
+key is documented in the README's "Scenario files" section. It loads into frozen
+dataclasses (the sections, :mod:`twolink_pin.studies.sections`, each checking its own
+values on construction, and :class:`Scenario` its controllers), and everything that runs
 a study builds one: ``simulate``'s flags, a scenario file given to ``compare``,
-``reproduce`` (``paper.toml``) and every row of a sweep, so that they all go
-through :func:`twolink_pin.studies.runner.run_scenario`.
+``reproduce`` (``paper.toml``) and every row of a sweep, so that they all go through
+:func:`twolink_pin.studies.runner.run_scenario`.
 
 Sections:
 
@@ -35,8 +35,6 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import tomllib
-
 from .. import input_paths
 from ..exceptions import ScenarioError
 from . import fields as f
@@ -56,11 +54,11 @@ from .sections import (
     ReferenceSection,
     RobotSection,
     SimulationSection,
+    check_noise_rate,
     in_file,
 )
+from .toml_file import MAX_SCENARIO_BYTES, read_toml
 
-#: Largest scenario file read [bytes].
-MAX_SCENARIO_BYTES: int = 1_000_000
 #: Most controllers in one scenario (each is a run, a column, a trajectory file).
 MAX_CONTROLLERS: int = 100
 #: Longest controller label (a column title, a legend entry, a file name).
@@ -105,6 +103,7 @@ class Scenario:
                 raise where.child(name).error(
                     f"expected a {cls.__name__}, got {type(getattr(self, name)).__name__}"
                 )
+        check_noise_rate(self.plant, self.simulation, where)
         cw = where.child("controllers")
         specs = tuple(self.controllers)
         if not specs:
@@ -276,24 +275,11 @@ def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a TOML scenario file.
 
     Raises:
-        ScenarioError: the file is missing, not TOML, or a value is invalid
-            (the message names the file and the dotted key).
+        ScenarioError: the file is missing or not a file, not TOML, nested too
+            deep, or a value is invalid (the message names the file and the dotted key).
     """
     path = Path(path)
-    problem = input_paths.file_problem(path)
-    if problem is not None:
-        raise ScenarioError(path, "", problem)
-    size = path.stat().st_size
-    if size > MAX_SCENARIO_BYTES:
-        raise ScenarioError(
-            path.name, "", f"{size} bytes: a scenario file is at most {MAX_SCENARIO_BYTES} bytes"
-        )
-    try:
-        data = tomllib.loads(path.read_bytes().decode("utf-8-sig"))
-    except UnicodeDecodeError:
-        raise ScenarioError(path.name, "", "not a text file (expected UTF-8 TOML)") from None
-    except tomllib.TOMLDecodeError as error:
-        raise ScenarioError(path.name, "", f"not valid TOML: {error}") from None
+    data = read_toml(path)
     source = input_paths.resolved(path)
     return scenario_from_dict(data, source=source, base=source.parent)
 
@@ -384,6 +370,7 @@ def _section(data: dict, key: str, cls: type, where: Where) -> Any:
 
 __all__ = [
     "CONTROLLER_KINDS",
+    "MAX_SCENARIO_BYTES",
     "MAX_ANGLE",
     "MAX_GRAVITY",
     "MAX_SEED",

@@ -22,6 +22,7 @@ from typing import Any
 
 from ..exceptions import ScenarioError
 from ..limits import MAX_PAYLOAD
+from ..numbers import NumberSyntaxError, parse_number
 from . import fields as f
 from .fields import Tuning, Where
 
@@ -82,7 +83,7 @@ class RobotSection:
 
     def __post_init__(self) -> None:
         w = Where(SOURCE, "robot")
-        name = _optional(self.name, f.as_text, w.child("name"))
+        name = _optional(self.name, f.as_name, w.child("name"))
         urdf = _optional(self.urdf, f.as_path, w.child("urdf"))
         if name is not None and urdf is not None:
             raise w.child("urdf").error("give either name (a registry robot) or urdf, not both")
@@ -95,7 +96,7 @@ class RobotSection:
         _set(self, "urdf", urdf)
         _set(self, "package_dirs", package_dirs)
         _set(self, "lock", f.as_names(self.lock, w.child("lock")))
-        _set(self, "ee_frame", _optional(self.ee_frame, f.as_text, w.child("ee_frame")))
+        _set(self, "ee_frame", _optional(self.ee_frame, f.as_name, w.child("ee_frame")))
         gravity = f.as_number(self.gravity, w.child("gravity"), minimum=0.0, maximum=MAX_GRAVITY)
         _set(self, "gravity", gravity)
 
@@ -176,12 +177,12 @@ def _torque_limit(value: Any, w: Where) -> str | Tuning | None:
     """``"urdf"``, a number > 0 or a list of numbers > 0 [N m], or ``None`` (no clipping)."""
     if value is None or value == "urdf":
         return value
-    if isinstance(value, str) and "/" not in value:
+    if isinstance(value, str):
         try:
-            float(value)
-        except ValueError:
+            parse_number(value)
+        except NumberSyntaxError:
             raise w.error(
-                f"expected \"urdf\", a number > 0 or a list of numbers > 0 [N m], got '{value}'"
+                f'expected "urdf", a number > 0 or a list of numbers > 0 [N m], got {f.show(value)}'
             ) from None
     return f.as_tuning(value, w, above=0.0)
 
@@ -269,6 +270,26 @@ class SimulationSection:
         _set(self, "atol", f.as_number(self.atol, w.child("atol"), minimum=1e-14, maximum=1.0))
 
 
+def check_noise_rate(plant: PlantSection, simulation: SimulationSection, where: Where) -> None:
+    """Active noise draws at least once per run: ``rate >= 1 / duration`` [Hz].
+
+    A rate below it makes the one noise interval longer than the run (with
+    ``rate = 1e-12`` the simulator's interval count rounds to zero), so it is
+    refused at ``plant.noise.rate`` with the least rate the run accepts.
+    """
+    noise = plant.noise
+    if noise.active and noise.rate * simulation.duration < 1.0:
+        raise (
+            where.child("plant")
+            .child("noise")
+            .child("rate")
+            .error(
+                f"expected at least one noise draw in the run: a rate >= 1/duration = "
+                f"{1.0 / simulation.duration:g} Hz, got {noise.rate:g}"
+            )
+        )
+
+
 def _any_positive(value: Tuning) -> bool:
     return any(x > 0 for x in value) if isinstance(value, tuple) else value > 0
 
@@ -284,5 +305,6 @@ __all__ = [
     "ReferenceSection",
     "RobotSection",
     "SimulationSection",
+    "check_noise_rate",
     "in_file",
 ]
