@@ -169,7 +169,7 @@ def interrupted(interrupt: KeyboardInterrupt, results: Path) -> int:
 
 def describe(result) -> str:
     """A few lines: the counts, the speed, and the fastest row of each family under 100 N m."""
-    from ..studies.sweep_report import fastest_under, format_number, worst_case_lines
+    from ..studies.sweep_report import fastest_under, format_value, worst_case_lines
 
     counts = {k: v for k, v in result.status_counts().items() if v}
     per = {}
@@ -188,7 +188,7 @@ def describe(result) -> str:
         if best is None:
             lines.append(f"  {label}: no run settles with peak |tau| <= 100 N m")
             continue
-        values = ", ".join(f"{p.rpartition('.')[2]} = {format_number(v)}" for p, v in best.values)
+        values = ", ".join(f"{p.rpartition('.')[2]} = {format_value(p, v)}" for p, v in best.values)
         lines.append(
             f"  {label}: fastest with peak |tau| <= 100 N m: settles in "
             f"{best['settling_time']:.3f} s at peak {best['peak_torque']:.2f} N m"

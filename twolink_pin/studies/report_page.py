@@ -19,7 +19,7 @@ import json
 import math
 from collections.abc import Mapping, Sequence
 
-from ..visualization.figure_layout import display_label, format_number
+from ..visualization.figure_layout import display_label, format_value
 
 __all__ = ["EFFORT_NOTE", "INDEX", "comparison_page", "sweep_page"]
 
@@ -143,7 +143,7 @@ def sweep_page(title: str, scenario: Mapping, summary: Mapping, figures: Sequenc
             if best is None:
                 rows.append([label, str(entry["rows"]), budget, "none settles", "", ""])
                 continue
-            values = ", ".join(f"{k.rpartition('.')[2]} = {format_number(v)}" for k, v in
+            values = ", ".join(f"{k.rpartition('.')[2]} = {format_value(k, v)}" for k, v in
                                best.items() if "." in k)  # fmt: skip
             rows.append([label, str(entry["rows"]), budget, repr(best["settling_time"]),
                          repr(best["peak_torque"]), values])  # fmt: skip
@@ -155,7 +155,7 @@ def sweep_page(title: str, scenario: Mapping, summary: Mapping, figures: Sequenc
                   "worst overshoot [rad]", "worst final error [rad]"]  # fmt: skip
         rows = []
         for label, w in worst:
-            over = ", ".join(f"{k.rpartition('.')[2]} {format_number(a)}-{format_number(b)}"
+            over = ", ".join(f"{k.rpartition('.')[2]} {format_value(k, a)}-{format_value(k, b)}"
                              for k, (a, b) in w["over"].items())  # fmt: skip
             cells = [
                 "" if w[key] is None or w[key]["value"] is None else repr(w[key]["value"])

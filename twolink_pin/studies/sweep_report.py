@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from ..visualization.figure_layout import format_number
+from ..visualization.figure_layout import format_value
 from . import paths
 from .paper import Q0, Q_REF, TABLE1, TABLE2, ZETA
 from .scenario import Scenario
@@ -138,14 +138,15 @@ def worst_case_lines(result: SweepResult) -> list[str]:
         rows = [r for r in result.rows if r.controller == label]
         worst = worst_case(rows, axes)
         over = ", ".join(
-            f"{axis.rpartition('.')[2]} {format_number(a)}-{format_number(b)}{_unit(axis)}"
+            f"{axis.rpartition('.')[2]} {format_value(axis, a)}-{format_value(axis, b)}"
+            + _unit(axis)
             for axis, (a, b) in worst["over"].items()
         )
         settle = worst["settling_time"]
         if settle is None:
             lines.append(f"  {label}: over {over}: no run finished")
             continue
-        at = ", ".join(f"{p.rpartition('.')[2]} = {format_number(v)}" for p, v in
+        at = ", ".join(f"{p.rpartition('.')[2]} = {format_value(p, v)}" for p, v in
                        settle["at"].items())  # fmt: skip
         if settle["value"] is None:
             text = f"never settles for {worst['never_settles']} of {len(rows)} plants (first: {at})"
@@ -153,7 +154,7 @@ def worst_case_lines(result: SweepResult) -> list[str]:
             text = f"settles in {settle['value']:.3f} s at worst ({at})"
         error = worst["steady_state_error"]
         if error is not None:
-            where = ", ".join(f"{p.rpartition('.')[2]} = {format_number(v)}"
+            where = ", ".join(f"{p.rpartition('.')[2]} = {format_value(p, v)}"
                               for p, v in error["at"].items())  # fmt: skip
             text += f"; worst final error {error['value']:.3g} rad ({where})"
         lines.append(f"  {label}: over {over}: {text}")
@@ -341,7 +342,9 @@ def robustness_figure(result: SweepResult, scenario: Scenario, parameter: str | 
     series = []
     for (label, others), rows in list(groups.items())[:MAX_LINES]:
         rows = sorted(rows, key=lambda r: r[parameter])
-        text = label + "".join(f", {p.rpartition('.')[2]} = {format_number(v)}" for p, v in others)
+        text = label + "".join(
+            f", {p.rpartition('.')[2]} = {format_value(p, v)}" for p, v in others
+        )
         series.append(
             RobustnessSeries(
                 text, result.column(parameter, rows), result.column("settling_time", rows),

@@ -39,6 +39,7 @@ from .figure_layout import (
     display_label,
     legend_columns,
     legend_rows,
+    panel_title,
 )
 from .plots import DPI, LINEWIDTHS
 from .time_series import MAX_LEGEND_ENTRIES, time_series_figure
@@ -216,8 +217,7 @@ def plot_signals(signals: Sequence[tuple[str, ControllerSignals]], title: str = 
         header = sig.header()[1:]
         for k, name in enumerate(header):
             ax.plot(sig.t, sig.values[:, k], label=legend_label(name), **_style(k))
-        ax.set_title(legend_label(display_label(f"{label}: {sig.title}")), fontsize="small",
-                     loc="left")  # fmt: skip
+        panel_title(ax, legend_label(display_label(f"{label}: {sig.title}")))
         ax.grid(True, alpha=0.3)
         if header:
             handles, names = ax.get_legend_handles_labels()

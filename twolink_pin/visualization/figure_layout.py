@@ -40,6 +40,8 @@ __all__ = [
     "action_window",
     "display_label",
     "format_number",
+    "format_value",
+    "panel_title",
     "wrap_title",
 ]
 
@@ -82,6 +84,17 @@ def format_number(value: float) -> str:
         n = round(inverse)
         if n >= 2 and abs(inverse - n) <= 1e-9 * inverse:
             return f"{'-' if value < 0 else ''}1/{n}"
+    return f"{value:g}"
+
+
+#: Values written as fractions where the README writes them so (``R = 1/160``).
+FRACTION_KEYS: frozenset[str] = frozenset({"R"})
+
+
+def format_value(path: str, value: float) -> str:
+    """``("controllers.LQ.R", 0.00625) -> "1/160"``; any other value as ``%g``."""
+    if path.rpartition(".")[2].split("[")[0] in FRACTION_KEYS:
+        return format_number(value)
     return f"{value:g}"
 
 
@@ -206,6 +219,16 @@ class Layout:
         y = 1 - (0.12 + self.line * self.title_lines) / self.height
         fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, y), ncols=ncols,
                    fontsize="small", frameon=False, handlelength=3.0)  # fmt: skip
+
+
+def panel_title(ax, text: str) -> None:
+    """``text`` above the panel's top-left corner.
+
+    Placed as an annotation: an axes title would make every draw measure the
+    axis' tick labels to place it, a fifth of a figure's drawing time.
+    """
+    ax.annotate(text, (0.0, 1.0), xycoords="axes fraction", xytext=(0, 4),
+                textcoords="offset points", ha="left", va="bottom", fontsize="small")  # fmt: skip
 
 
 def legend_columns(labels: Sequence[str], width: float) -> int:

@@ -47,6 +47,7 @@ from .figure_layout import (
     display_label,
     legend_columns,
     legend_rows,
+    panel_title,
     wrap_title,
 )
 from .time_series import time_series_figure
@@ -294,13 +295,13 @@ def plot_end_effector(
             alpha=0.8, label=name, zorder=1,
         )  # fmt: skip
     ax_full.set_aspect("equal", adjustable="datalim")
-    ax_full.set_title("(a) path and arm poses", fontsize="small", loc="left")
+    panel_title(ax_full, "(a) path and arm poses")
 
     half = _zoom_half_width(paths, target, paths[0][0])
     ax_zoom.set_xlim(target[0] - half, target[0] + half)
     ax_zoom.set_ylim(target[1] - half, target[1] + half)
     ax_zoom.set_aspect("equal", adjustable="box")
-    ax_zoom.set_title(f"(b) around the goal (\u00b1{half:.3g} m)", fontsize="small", loc="left")
+    panel_title(ax_zoom, f"(b) around the goal (\u00b1{half:.3g} m)")
     handles, names = axes_handles([ax_full])
     layout.legend(fig, handles, names, legend_columns(names, 10.5))
     return fig

@@ -34,6 +34,7 @@ from .figure_layout import (
     axes_handles,
     legend_columns,
     legend_rows,
+    panel_title,
 )
 
 if TYPE_CHECKING:
@@ -132,8 +133,8 @@ def time_series_figure(
             f"(b) |{magnitude}| on a log scale, 0-{end:g} s" if log_panel
             else f"(b) the whole run, 0-{end:g} s (shaded: (a))"
         )  # fmt: skip
-        grid[0][0].set_title(left, fontsize="small", loc="left")
-        grid[0][1].set_title(right, fontsize="small", loc="left")
+        panel_title(grid[0][0], left)
+        panel_title(grid[0][1], right)
     handles, names = axes_handles([grid[0][0], grid[0][-1]])
     if len(labels) > MAX_LEGEND_ENTRIES:
         from matplotlib.lines import Line2D
@@ -162,7 +163,13 @@ def _log_panel(ax, t, magnitudes: list[Array], labels, styles, ylabel: str) -> N
         ax.plot(t[k], mag, label=labels[k], **styles[k])
     limits = _positive_limits(magnitudes)
     if limits is not None:
+        from matplotlib.ticker import LogLocator, NullLocator
+
         ax.set_yscale("log")
         ax.set_ylim(*limits)
+        decades = np.log10(limits[1] / limits[0])
+        step = max(1, int(np.ceil(decades / 7)))  # at most ~7 labelled decades
+        ax.yaxis.set_major_locator(LogLocator(base=10.0**step))
+        ax.yaxis.set_minor_locator(NullLocator())  # ~100 unlabelled ticks cost a third of a panel
     ax.set_ylabel(ylabel)
     ax.grid(True, which="major", alpha=0.3)
