@@ -60,13 +60,14 @@ def test_table_names_the_time(run):
     assert "starts: 4 of 4 converged on 20 x 2" in out
 
 
-def test_the_paper_bound_is_the_stored_solution_unless_asked(run):
+def test_the_paper_bound_is_the_stored_solution_unless_asked(run, monkeypatch):
     argv = ("min-time", "--gravity", "10", "--tau-max", "100")
     status, out, err = run(*argv)
     assert status == 0, err
     assert "minimum time: 0.4358 s" in out and "a stored solution of this problem" in out
     assert "starts: 4 of 4 converged on 40 x 1" in out
-    status, out, err = run(*argv, "--no-cache", "--format", "json")
+    monkeypatch.setenv("TWOLINK_PIN_FAST_PATHS", "0")  # the stored solutions are a fast path
+    status, out, err = run(*argv, "--format", "json")
     assert status == 0, err
     doc = json.loads(out)
     assert doc["cached"] is False and doc["time"] == pytest.approx(0.435845, abs=2e-6)

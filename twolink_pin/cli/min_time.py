@@ -82,11 +82,6 @@ def add_min_time(sub) -> None:
         default=DEFAULT_SUBSTEPS,
         help=f"RK4 steps per interval (default {DEFAULT_SUBSTEPS})",
     )
-    run.add_argument(
-        "--no-cache",
-        action="store_true",
-        help="solve even when a stored solution of this very problem exists",
-    )
     run.add_argument("--format", choices=("table", "json"), default="table")
     parser.set_defaults(run=run_min_time)
 
@@ -110,10 +105,8 @@ def run_min_time(args) -> int:
     if args.qref is not None:
         q_ref = robot.configuration(args.qref, "q_ref")
     tau_max = torque_limits(args, robot)
-    result = minimum_time(
-        robot, q0, q_ref, tau_max, nodes=args.nodes, substeps=args.substeps,
-        cache=not args.no_cache,
-    )  # fmt: skip
+    # A stored solution of this very problem is used (TWOLINK_PIN_FAST_PATHS=0: never).
+    result = minimum_time(robot, q0, q_ref, tau_max, nodes=args.nodes, substeps=args.substeps)
     if not result.success:
         raise MinimumTimeError(not_converged(result), result)
     if args.format == "json":
