@@ -5,8 +5,9 @@ A solution is stored under the SHA-256 of everything that changes the answer
 placement, inertia, armature, joint and the gravity, to 17 digits), the
 maneuver and the limits (exact, as hexadecimal floats), the transcription
 (intervals, RK4 steps), IPOPT's tolerance and iteration cap, the first guess
-of the time, the source of the modules that solve it (the problem, its starts
-and refinement, the symbolic dynamics, the traced RNEA) and the versions of
+of the time, the source of the modules that solve it (:data:`SOURCES`: the
+search, the transcription and its first guesses, the symbolic dynamics, the
+traced RNEA) and the versions of
 CasADi (with its IPOPT), Pinocchio and numpy. A change of any of them changes
 the key, and the problem is solved again.
 
@@ -40,6 +41,7 @@ FORMAT = 1
 #: The modules whose source fixes the answer (relative to the package root).
 SOURCES: tuple[str, ...] = (
     "studies/min_time.py",
+    "studies/min_time_transcription.py",
     "studies/shooting_dynamics.py",
     "models/batch_dynamics.py",
     "models/tracing.py",

@@ -4,7 +4,7 @@ Written by ``python -m twolink_pin.studies.min_time --write-solutions``; do not 
 """
 
 SOLUTIONS_JSON = """{
- "5f25b6644ee83305bcc2aa40e8b6a5cb3e0e8a1c463dc202b6fe7da8095b7c02": {
+ "6a4f786e6763ec5557998bf21a003ba5e155335ba11a975cfc8cbbfd9651b79f": {
   "iterations": 201,
   "starts": [
    {
