@@ -22,6 +22,7 @@ import sys
 import numpy as np
 import pytest
 from twolink_pin.controllers import (
+    PID,
     AnalyticMPC,
     ComputedTorque,
     ConstantReference,
@@ -30,10 +31,12 @@ from twolink_pin.controllers import (
 
 from twolink_pin import PAPER_GRAVITY, SimulationOptions, fast_paths, load_robot, load_two_link
 from twolink_pin import simulate as simulate_run
+from twolink_pin.simulation import intervals
 from twolink_pin.simulation.batch import batch_key, simulate_batch
 from twolink_pin.simulation.closed_loop import _fused_computed_torque
+from twolink_pin.simulation.integrator import IntegrationCounters
 from twolink_pin.simulation.metrics import step_metrics
-from twolink_pin.simulation.plant import Plant
+from twolink_pin.simulation.plant import Friction, MeasurementNoise, Plant
 
 #: Per-step tolerance of the default integrator (rtol = atol) [rad, rad/s].
 INTEGRATOR_TOLERANCE = SimulationOptions().integrator.rtol
@@ -157,6 +160,82 @@ def test_ur5_run_without_fast_paths():
     fast, plain = both_ways(lambda: simulate_run(ur5, controller, q0 + 0.5, q0, options=options))
     assert_runs_agree(fast, plain)
     np.testing.assert_allclose(plain.ee, fast.ee, rtol=0, atol=STATE_ATOL)
+
+
+def sampled_cases():
+    """Zero-order-hold runs: (robot name, plant options, controller, rate [Hz], options)."""
+    mpc = AnalyticMPC.from_damping(0.9, 3.5)
+    return {
+        "mpc-1kHz": ("paper", {}, lambda arm: ComputedTorque(arm, mpc), 1000.0, {}),
+        "mpc-100Hz-limits": (
+            "paper", {}, lambda arm: ComputedTorque(arm, mpc), 100.0, {"torque_limits": 30.0},
+        ),
+        "moving-reference-250Hz": (
+            "paper", {}, lambda arm: ComputedTorque(arm, mpc), 250.0, {"moving": True},
+        ),
+        "friction-noise": (
+            "paper",
+            {
+                "friction": Friction(viscous=0.5, coulomb=0.2),
+                "noise": MeasurementNoise(q_std=1e-3, v_std=1e-3, seed=3, rate=500.0),
+            },
+            lambda arm: ComputedTorque(arm, mpc), 500.0, {},
+        ),
+        "pid-stateful": (
+            "paper", {}, lambda arm: ComputedTorque(arm, PID(12.25, 4.0, 7.0)), 1000.0, {},
+        ),
+        "continuous-joints": (
+            "double_pendulum_continuous", {}, lambda arm: ComputedTorque(arm, mpc), 200.0, {},
+        ),
+    }  # fmt: skip
+
+
+def run_sampled(case: str, counters: IntegrationCounters | None = None):
+    name, plant_options, make, rate, extra = sampled_cases()[case]
+    arm = load_two_link(gravity=PAPER_GRAVITY) if name == "paper" else load_robot(name)
+    extra = dict(extra)
+    if name == "paper":
+        q0, target = Q0, Q_REF
+    else:
+        q0, target = arm.configuration([0.3, -0.2]), arm.configuration([2.0, -1.0])
+    reference = QuinticReference(q0, target, duration=0.8) if extra.pop("moving", False) else target
+    options = SimulationOptions(duration=1.5, control_rate=rate, **extra)
+    plant = Plant(arm, **plant_options)
+    return simulate_run(plant, make(arm), reference, q0, options=options, counters=counters)
+
+
+@pytest.mark.parametrize("case", list(sampled_cases()))
+def test_sampled_run_without_fast_paths(case):
+    """The periods integrated in one loop under the held law equal one interval a period."""
+    fast, plain = both_ways(lambda: run_sampled(case))
+    assert_runs_agree(fast, plain)
+
+
+@pytest.mark.parametrize("case", list(sampled_cases()))
+def test_sampled_run_is_bit_identical_to_the_plain_run(case):
+    """Same steps, same arithmetic: states and held torques equal to the bit, and the
+    integrator does the same work (the synthetic control may differ in the sign of a zero)."""
+    counters_fast, counters_plain = IntegrationCounters(), IntegrationCounters()
+    fast = run_sampled(case, counters_fast)
+    with fast_paths.disabled():
+        plain = run_sampled(case, counters_plain)
+    # With continuous joints the samples' configurations (and so the errors) come from the
+    # robot's row-wise integrate, which has a vectorized fast path of its own.
+    fields = FIELDS if case != "continuous-joints" else ("v", "tau", "v_cmd")
+    for name in fields:
+        np.testing.assert_array_equal(getattr(fast, name), getattr(plain, name), err_msg=name)
+    assert counters_fast == counters_plain
+
+
+def test_sampled_fast_path_is_not_taken_when_switched_off(monkeypatch):
+    def refuse(*args, **kwargs):
+        raise AssertionError("integrate_held called with fast paths off")
+
+    monkeypatch.setattr(intervals, "integrate_held", refuse)
+    with fast_paths.disabled():
+        run_sampled("mpc-1kHz")
+    with pytest.raises(AssertionError, match="fast paths off"):
+        run_sampled("mpc-1kHz")
 
 
 SCRIPT = """

@@ -39,6 +39,7 @@ samples at once.
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 import pinocchio as pin
@@ -56,6 +57,7 @@ Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
 Accel = Callable[[float, Vector, Vector], Vector]
 Forward = Callable[[Vector, Vector, Vector], Vector]
+HeldLaw = Callable[[float, Vector, Vector], tuple[Vector, Vector]]
 
 
 def closed_loop_acceleration(
@@ -157,6 +159,68 @@ def law_at_samples(
                 return both[0], v_cmd, both[1], error
     tau, v_cmd = controller.compute_batch(t, q, v, q_ref, v_ref, a_ref)
     return tau, v_cmd, None, None
+
+
+def held_forward(plant: Plant) -> Forward:
+    """``FD(q, qd, tau)`` [rad/s^2] of the plant for a held torque: ``pin.aba`` on the
+    plant's model and data without the argument checks of
+    :meth:`RobotModel.forward_dynamics` (the integrator's states have the right
+    sizes), or the plant's own forward dynamics (friction, a subclass)."""
+    if plant.has_pinocchio_dynamics:
+        return partial(pin.aba, plant.model.model, plant.model.data)
+    return plant.forward_dynamics_function()
+
+
+def held_law(controller: Controller, reference: Reference) -> HeldLaw:
+    """``(t, q, qd) -> (tau [N m], v_cmd [rad/s^2])``: the law evaluated once a
+    control period, on the reference sampled at ``t``.
+
+    The controller's :meth:`~twolink_pin.controllers.Controller.compute` in general
+    (it may keep state). For a stateless law declared linear computed torque on a
+    :class:`RobotModel`, the same arithmetic as ``ComputedTorque.compute`` without
+    its layers: ``e = q_d (-) q``, ``v = linear_law(k1, k2, e, qd_d - qd, a_d)``,
+    ``tau = RNEA(q, qd, v)`` (for a constant reference ``v = k1 e - k2 qd``, the same
+    number up to the sign of a zero). ``tau`` is a vector.
+    """
+    sample_ref = reference.sample
+    model = getattr(controller, "model", None)
+    gains = None
+    if isinstance(controller, LinearComputedTorque) and type(model) is RobotModel:
+        gains = controller.linear_gains(model.nv)
+    if gains is None:
+        compute = controller.compute
+
+        def law(t: float, q: Vector, v: Vector) -> tuple[Vector, Vector]:
+            out = compute(t, q, v, sample_ref(t))
+            return np.asarray(out.tau, dtype=float).reshape(-1), out.v_cmd
+
+        return law
+    k1, k2 = gains
+    rnea, cm, cd, linear = pin.rnea, model.model, model.data, linear_law
+    if type(reference) is ConstantReference and model.is_euclidean:
+        q_ref = reference.q  # v = k1 e - k2 qd: see linear_law (up to the sign of a zero)
+
+        def law(t: float, q: Vector, v: Vector) -> tuple[Vector, Vector]:
+            v_cmd = linear(k1, k2, q_ref - q, None, None, v)
+            return rnea(cm, cd, q, v, v_cmd), v_cmd
+
+        return law
+    if model.is_euclidean:
+
+        def law(t: float, q: Vector, v: Vector) -> tuple[Vector, Vector]:
+            ref = sample_ref(t)
+            v_cmd = linear(k1, k2, ref.q - q, ref.v - v, ref.a)
+            return rnea(cm, cd, q, v, v_cmd), v_cmd
+
+        return law
+    difference = pin.difference
+
+    def law(t: float, q: Vector, v: Vector) -> tuple[Vector, Vector]:
+        ref = sample_ref(t)
+        v_cmd = linear(k1, k2, difference(cm, q, ref.q), ref.v - v, ref.a)
+        return rnea(cm, cd, q, v, v_cmd), v_cmd
+
+    return law
 
 
 def _fused_computed_torque(

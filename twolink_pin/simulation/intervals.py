@@ -29,8 +29,17 @@ from numpy.typing import NDArray
 
 from twolink_pin.controllers import Controller, Reference
 
+from .. import fast_paths
 from ..exceptions import SimulationDiverged
-from .closed_loop import Accel, closed_loop_acceleration, law_at_samples, measured_acceleration
+from .closed_loop import (
+    Accel,
+    closed_loop_acceleration,
+    held_forward,
+    held_law,
+    law_at_samples,
+    measured_acceleration,
+)
+from .held_integrator import integrate_held
 from .integrator import IntegrationCounters, IntegratorSettings, integrate_interval
 from .plant import Plant
 
@@ -162,10 +171,16 @@ def sampled(run: RunInputs, control_rate: float) -> RunSamples:
     """Zero-order hold: one control evaluation per period, torque held in between.
 
     With noise, the controller sees the noise held at the period's start ``t0``.
+    While :func:`twolink_pin.fast_paths.enabled`, the periods are integrated in one
+    loop (:func:`~.held_integrator.integrate_held`, the same steps and numbers) under
+    the law of :func:`~.closed_loop.held_law`; otherwise one
+    :func:`~.integrator.integrate_interval` call a period, under a closure made there.
     """
     plant, controller, reference = run.plant, run.controller, run.reference
     model, noise, limits = plant.model, plant.noise, run.limits
-    forward = plant.forward_dynamics_function()
+    fast = fast_paths.enabled()
+    forward = held_forward(plant) if fast else plant.forward_dynamics_function()
+    law = held_law(controller, reference) if fast else None
     period = 1.0 / float(control_rate)
     n_periods = int(math.ceil(run.duration / period - 1e-9))
     held_tau = np.empty((n_periods, model.nv))
@@ -176,6 +191,21 @@ def sampled(run: RunInputs, control_rate: float) -> RunSamples:
     settings = run.settings
     if settings.max_step > period:
         settings = replace(settings, max_step=period, first_step=min(settings.first_step, period))
+    if limits is not None:
+        low, high = -limits, limits
+    isfinite = math.isfinite
+
+    def hold(k: int, t0: float, q: Vector, v: Vector) -> Vector:
+        if noise is not None:
+            i = min(int(noise.index(t0)), len(noise_q) - 1)
+            q, v = model.integrate(q, noise_q[i]), v + noise_v[i]
+        tau, v_cmd = law(t0, q, v)
+        if not all(map(isfinite, tau.tolist())):
+            raise SimulationDiverged(t0, "the controller returned a non-finite torque")
+        if limits is not None:
+            tau = np.minimum(np.maximum(tau, low), high)  # np.clip for finite floats
+        held_tau[k], held_v[k] = tau, v_cmd
+        return tau
 
     def loop(k: int, t0: float, q: Vector, v: Vector) -> Accel:
         if noise is not None:
@@ -194,7 +224,13 @@ def sampled(run: RunInputs, control_rate: float) -> RunSamples:
 
         return accel
 
-    Q, V = integrate_intervals(run, period, settings, loop)
+    if fast:
+        Q, V = integrate_held(
+            hold, forward, model.integrate, run.q0, run.v0, run.duration, period, run.t_out,
+            settings, run.counters, model.is_euclidean, model.integrate_batch,
+        )  # fmt: skip
+    else:
+        Q, V = integrate_intervals(run, period, settings, loop)
     index = np.minimum((run.t_out / period + 1e-9).astype(int), n_periods - 1)
     q_ref = reference.sample_batch(run.t_out)[0]
     return RunSamples(Q, V, held_tau[index], held_v[index], q_ref)

@@ -1,0 +1,142 @@
+"""Benchmark: sampled control (zero-order hold at 1 kHz) against a plain Python loop.
+
+Scenario: the paper's MPC run (w0 = 3.5 rad/s, zeta = 0.9, g = 10 m/s^2,
+q0 = (-pi/2, pi/2), q_ref = (pi/2, -pi/2)), 5 s, the law evaluated at
+``--control-rate`` Hz (1000 by default) and its torque held over the period,
+outputs every 1 ms: what ``twolink-pin simulate --control-rate 1000`` runs.
+
+- **ours**: :func:`twolink_pin.simulate` with ``control_rate`` (adaptive
+  Dormand-Prince 5(4) at its default tolerances, no step longer than a period),
+  torques held, end effector recorded;
+- **ours_plain**: the same call with every fast path off
+  (``fast_paths.disabled()``: one ``integrate_interval`` call a period);
+- **baseline**: the zero-order-hold loop a user writes: per period, the law
+  ``v = k1 (q_d - q) - k2 qd``, ``tau = rnea(q, qd, v)`` (the same Pinocchio
+  calls), then one classical RK4 step over the period with ``qdd = aba(q, qd, tau)``
+  (four ``aba`` calls), the state stored at every period's start.
+
+All are timed alternately in one process; each figure is the median of
+``--repeats`` runs and the spread is the smallest and largest ratio of the
+interleaved rounds. Prints ``name: value`` lines, the headline ``speedup``
+(baseline / ours) last.
+
+Run: ``python benchmarks/bench_sampled.py [--repeats 9] [--quick]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+import pinocchio as pin
+from twolink_pin.controllers import AnalyticMPC, ComputedTorque
+
+from twolink_pin import PAPER_GRAVITY, SimulationOptions, fast_paths, load_two_link, simulate
+
+Q0 = np.array([-np.pi / 2, np.pi / 2])
+Q_REF = np.array([np.pi / 2, -np.pi / 2])
+
+
+def run_ours(robot, controller, duration: float, rate: float):
+    options = SimulationOptions(duration=duration, control_rate=rate)
+    return simulate(robot, controller, Q_REF, Q0, options=options)
+
+
+def run_plain(robot, controller, duration: float, rate: float):
+    with fast_paths.disabled():
+        return run_ours(robot, controller, duration, rate)
+
+
+def run_baseline(robot, k1: float, k2: float, duration: float, rate: float):
+    """Zero-order hold with one RK4 step a period; ``(q, v, tau)`` at each period's start."""
+    model, data = robot.model, robot.data
+    rnea, aba = pin.rnea, pin.aba
+    h = 1.0 / rate
+    n = int(round(duration * rate))
+    Q, V, T = np.empty((n + 1, 2)), np.empty((n + 1, 2)), np.empty((n + 1, 2))
+    q, v = Q0.copy(), np.zeros(2)
+    tau = np.zeros(2)
+    for k in range(n):
+        Q[k], V[k] = q, v
+        tau = rnea(model, data, q, v, k1 * (Q_REF - q) - k2 * v)
+        T[k] = tau
+        a1 = aba(model, data, q, v, tau)
+        q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+        a2 = aba(model, data, q2, v2, tau)
+        q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+        a3 = aba(model, data, q3, v3, tau)
+        q4, v4 = q + h * v3, v + h * a3
+        a4 = aba(model, data, q4, v4, tau)
+        q = q + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
+        v = v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    Q[n], V[n], T[n] = q, v, tau
+    return Q, V, T
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=9, help="interleaved rounds (median)")
+    parser.add_argument("--control-rate", type=float, default=1000.0, help="[Hz]")
+    parser.add_argument(
+        "--quick", action="store_true", help="a 0.5-s run, 3 rounds (a smoke test, not a figure)"
+    )
+    args = parser.parse_args()
+    duration, repeats = (0.5, 3) if args.quick else (5.0, args.repeats)
+    if not args.quick and repeats < 5:
+        parser.error(f"--repeats {repeats}: expected at least 5 (a median of fewer is noise)")
+    rate = args.control_rate
+    if abs(rate * 1e-3 - round(rate * 1e-3)) > 1e-9 and abs(1e3 / rate - round(1e3 / rate)) > 1e-9:
+        parser.error(f"--control-rate {rate:g}: expected a multiple or divisor of 1000 Hz")
+
+    robot = load_two_link(gravity=PAPER_GRAVITY)
+    outer = AnalyticMPC.from_damping(zeta=0.9, w0=3.5)
+    controller = ComputedTorque(robot, outer)
+    k1, k2 = float(outer.k1), float(outer.k2)
+    runs = {
+        "ours": lambda: run_ours(robot, controller, duration, rate),
+        "ours_plain": lambda: run_plain(robot, controller, duration, rate),
+        "baseline": lambda: run_baseline(robot, k1, k2, duration, rate),
+    }
+    results = {name: run() for name, run in runs.items()}  # warm-up
+    times: dict[str, list[float]] = {name: [] for name in runs}
+    for _ in range(repeats):
+        for name, run in runs.items():
+            start = time.perf_counter()
+            results[name] = run()
+            times[name].append(time.perf_counter() - start)
+
+    ours, plain = results["ours"], results["ours_plain"]
+    Qb, Vb, _ = results["baseline"]
+    step = max(1, int(round(1e-3 * rate)))  # baseline rows at the 1-ms samples
+    n = min(len(ours.t), len(Qb[::step]))
+    state_diff = max(
+        np.abs(ours.q[:n] - Qb[::step][:n]).max(), np.abs(ours.v[:n] - Vb[::step][:n]).max()
+    )
+    plain_diff = max(np.abs(ours.q - plain.q).max(), np.abs(ours.tau - plain.tau).max())
+    med = {name: statistics.median(t) for name, t in times.items()}
+    ratios = [b / o for b, o in zip(times["baseline"], times["ours"])]
+    ratios_plain = [p / o for p, o in zip(times["ours_plain"], times["ours"])]
+    periods = int(round(duration * rate))
+    print(
+        f"scenario: paper MPC w0=3.5 zeta=0.9, {duration:g} s, control at {rate:g} Hz "
+        f"(zero-order hold), outputs every 1 ms, median of {repeats} interleaved rounds"
+    )
+    print(f"periods: {periods}")
+    print(f"ours_ms: {med['ours'] * 1e3:.2f}")
+    print(f"ours_plain_ms: {med['ours_plain'] * 1e3:.2f}")
+    print(f"baseline_ms: {med['baseline'] * 1e3:.2f}")
+    print(f"ours_us_per_period: {med['ours'] / periods * 1e6:.2f}")
+    print(f"baseline_us_per_period: {med['baseline'] / periods * 1e6:.2f}")
+    print(f"max_state_difference_vs_baseline: {state_diff:.3e}")
+    print(f"max_difference_vs_plain: {plain_diff:.3e}")
+    print(
+        f"speedup_vs_plain: {statistics.median(ratios_plain):.2f} "
+        f"[{min(ratios_plain):.2f} .. {max(ratios_plain):.2f}]"
+    )
+    print(f"speedup: {statistics.median(ratios):.2f} [{min(ratios):.2f} .. {max(ratios):.2f}]")
+
+
+if __name__ == "__main__":
+    main()
