@@ -28,6 +28,7 @@ from twolink_pin import TwoLinkPinError
 from twolink_pin.studies.scenario import load_scenario
 from twolink_pin.studies.sweep import sweep
 from twolink_pin.studies.sweep_report import fastest_under, pareto_figure
+from twolink_pin.visualization.figure_layout import format_value
 
 SCENARIO = Path(__file__).resolve().parent / "scenarios" / "pareto.toml"
 #: A grid of 15 MPC and 5 LQ tunings (seconds instead of the full grid's 193 runs).
@@ -39,7 +40,9 @@ COARSE = [
 
 
 def describe(row) -> str:
-    values = ", ".join(f"{path.rpartition('.')[2]} = {value:g}" for path, value in row.values)
+    values = ", ".join(
+        f"{path.rpartition('.')[2]} = {format_value(path, value)}" for path, value in row.values
+    )
     return (
         f"{values:<24} peak |tau| {row['peak_torque']:7.2f} N m   "
         f"settles in {row['settling_time']:.3f} s   overshoot {row['overshoot']:.4f} rad"
@@ -70,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
         best = fastest_under(list(result.where(controller=label)), args.budget)
         print(f"  {label:<4}" + (describe(best) if best else "none settles"))
     if args.out is not None or not args.headless:
-        figure = pareto_figure(result, paper=True)
+        figure = pareto_figure(result, paper=True, scenario=scenario)  # the rows it ran
         if args.out is not None:
             figure.savefig(args.out, dpi=120)
             print(f"\nwrote {args.out}")

@@ -139,6 +139,6 @@ def test_pareto_example_prints_fronts_and_the_fastest_tuning_under_the_budget(
     assert "20 runs of the paper's maneuver, 20 ok" in text
     assert "MPC front" in text and "LQ front" in text
     # Under 100 N m the LQ law with Q = diag(1, 0) cannot beat R = 1/150 (96.95 N m, 1.77 s).
-    assert re.search(r"LQ\s+R = 0.00666667\s+peak \|tau\|\s+96.95 N m\s+settles in 1.77\d s", text)
+    assert re.search(r"LQ\s+R = 1/150\s+peak \|tau\|\s+96.95 N m\s+settles in 1.77\d s", text)
     assert re.search(r"MPC w0 = 3, zeta = 0.8\s+peak \|tau\|\s+76.55 N m", text)
     assert out.read_bytes().startswith(b"\x89PNG")
