@@ -1,4 +1,7 @@
-"""Benchmark: a sweep of the paper's scenario, batched in lock step, against solve_ivp.
+"""Benchmark of the engine under a sweep: the lock-step batch against solve_ivp.
+
+``benchmarks/bench_sweep.py`` runs it beside the user's path (the command end to
+end), which is the figure to quote; these are the engine's figures.
 
 Scenario: the paper's 5-s maneuver (g = 10 m/s^2, q0 = (-pi/2, pi/2) ->
 q_ref = (pi/2, -pi/2), outputs every 1 ms: 5001 samples), computed-torque
@@ -30,10 +33,10 @@ All are timed alternately in the same run (median of ``--repeats``).
 ``max_metric_difference`` is the largest difference of any metric of
 :class:`~twolink_pin.StepMetrics` (any joint) between a batched row and a
 single :func:`~twolink_pin.simulate` run of the same variant, over
-``--check-variants`` variants spread over the grid. ``speedup`` (last line)
+``--check-variants`` variants spread over the grid. ``engine_speedup`` (last line)
 is baseline ms per simulation / ours.
 
-Run: ``python benchmarks/bench_sweep.py [--variants 1000] [--jobs 2] [--quick]``
+Run: ``python benchmarks/bench_sweep_engine.py [--variants 1000] [--jobs 2] [--quick]``
 """
 
 from __future__ import annotations
@@ -161,7 +164,7 @@ def spread(n: int, k: int) -> np.ndarray:
     return np.unique(np.linspace(0, n - 1, min(k, n)).round().astype(int))
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--variants", type=int, default=1000, help="grid size (default 1000)")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker processes")
@@ -169,7 +172,7 @@ def main() -> None:
     parser.add_argument("--baseline-variants", type=int, default=20, help="solve_ivp subset")
     parser.add_argument("--check-variants", type=int, default=50, help="simulate() checks")
     parser.add_argument("--quick", action="store_true", help="a few variants, one repeat")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     if args.quick:
         args.variants, args.repeats = 16, 1
         args.baseline_variants, args.check_variants = 2, 4
@@ -254,7 +257,7 @@ def main() -> None:
         print(f"{label}: {med[name]:.3f} [{rng[name][0]:.3f}-{rng[name][1]:.3f}]")
     print(f"max_tau_difference_vs_baseline: {tau_vs_baseline:.3e}")
     print(f"max_metric_difference: {max(diffs):.3e}")
-    print(f"speedup: {med['baseline'] / med['ours']:.2f}")
+    print(f"engine_speedup: {med['baseline'] / med['ours']:.2f}")
 
 
 if __name__ == "__main__":

@@ -8,7 +8,6 @@ report afterwards); Ctrl-C while waiting for the handshake ends the wait at once
 
 from __future__ import annotations
 
-import _thread
 import os
 import signal
 import socket
@@ -141,12 +140,15 @@ def test_sweep_cli_to_another_scheme_is_one_line(capsys, tmp_path, scheme):
 
 
 def test_ctrl_c_during_the_handshake_ends_the_wait_at_once(silent):
-    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
-        pytest.skip("SIGINT is ignored in this process (interrupt_main would do nothing)")
+    if not callable(signal.getsignal(signal.SIGINT)):
+        pytest.skip("SIGINT is ignored or fatal in this process: no Ctrl-C to handle")
+    main = threading.main_thread().ident
 
     def interrupt_once_connected() -> None:
         if silent.accepted.wait(30):
-            _thread.interrupt_main()
+            # A real signal to the main thread: it interrupts the wait in select(),
+            # as Ctrl-C does (_thread.interrupt_main only sets a flag).
+            signal.pthread_kill(main, signal.SIGINT)
 
     threading.Thread(target=interrupt_once_connected, daemon=True).start()
     start = time.monotonic()

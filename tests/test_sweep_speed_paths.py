@@ -147,3 +147,42 @@ def test_the_order_changes_no_result(tmp_path):
         tmp_path / "two" / "results.csv"
     ).read_bytes()
     assert [r.id for r in one.rows] == [r.id for r in two.rows] == list(range(len(one.rows)))
+
+
+def test_values_are_checked_where_rows_use_them_with_the_same_outcome():
+    """The parent checks an axis only until one value holds; a row's values are checked
+    where it is made, to the typed value or the reason the eager check gives."""
+    from twolink_pin.studies.sweep_variants import (
+        Invalid,
+        Unchecked,
+        check_axes,
+        checked_value,
+        resolve,
+    )
+
+    scenario = mixed_scenario()
+    grid = Grid.parse(["controllers.MPC.w0=-1,2,3", "controllers.MPC.zeta=0.9,0.5"])
+    values = validate_values(scenario, grid)
+    check_axes(scenario, grid, values)
+    w0 = [values[("controllers.MPC.w0", v)][1] for v in (-1, 2, 3)]
+    assert isinstance(w0[0], Invalid) and w0[1] == 2.0 and isinstance(w0[2], Unchecked)
+    assert isinstance(values[("controllers.MPC.zeta", 0.5)][1], Unchecked)
+    for key in values:
+        path, typed = resolve(scenario, values, key)
+        assert typed == checked_value(scenario, key[0], path, key[1])  # Invalid compares by reason
+    assert isinstance(values[("controllers.MPC.zeta", 0.5)][1], Invalid)  # kept once checked
+    rows = sweep(scenario, grid, jobs=1, progress=False).rows
+    reasons = {r.values: r.reason for r in rows if r.controller == "MPC"}
+    assert reasons[(("controllers.MPC.w0", 3), ("controllers.MPC.zeta", 0.5))] == (
+        values[("controllers.MPC.zeta", 0.5)][1].reason
+    )
+
+
+def test_an_axis_of_refused_values_is_still_refused_up_front():
+    from twolink_pin.exceptions import ParameterError
+    from twolink_pin.studies.sweep_variants import check_axes
+
+    scenario = mixed_scenario()
+    grid = Grid.parse(["controllers.MPC.w0=-1,-2"])
+    with pytest.raises(ParameterError, match="controllers.MPC.w0"):
+        check_axes(scenario, grid, validate_values(scenario, grid))

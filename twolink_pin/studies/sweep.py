@@ -70,6 +70,7 @@ from .sweep_executors import (
     check_jobs,
     chunk_rows,
     connect,
+    prestart_pool,
     run_dask,
     run_here,
     run_pool,
@@ -136,6 +137,7 @@ def sweep(
     total = grid.count(scenario)
     if total > MAX_ROWS and not yes:
         grid.plan(scenario, yes=False)  # raises: more than MAX_ROWS rows without yes
+    prestart_pool(jobs, client)  # the pool's fork server imports while the scenario is prepared
     nv = prepare(scenario).model.nv  # the base scenario must run at all: fail fast
     names = metric_columns(nv)
     check_sweep_rows(total, len(names))  # before the rows are made, even with yes

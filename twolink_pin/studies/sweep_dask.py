@@ -56,7 +56,7 @@ def probe_scheduler(address: str, timeout: float) -> dict[str, Any]:
         KeyboardInterrupt: on Ctrl-C, at once (the connection is dropped).
     """
     try:
-        reply = asyncio.run(_identity(address, timeout))
+        reply = _run(_identity(address, timeout))
     except (asyncio.TimeoutError, TimeoutError):
         raise SchedulerError(
             f"--scheduler {address}: cannot reach the scheduler: no Dask handshake "
@@ -74,6 +74,47 @@ def probe_scheduler(address: str, timeout: float) -> dict[str, Any]:
             "not as a Dask scheduler"
         )
     return reply
+
+
+def _run(coroutine) -> Any:
+    """``coroutine`` run to its end on an event loop of its own.
+
+    A signal whose handler raises (Ctrl-C: ``KeyboardInterrupt``) while the loop
+    runs stops it at once; every task left is then cancelled or read, so that
+    none reports "exception was never retrieved" when it is collected.
+    """
+    loop = asyncio.new_event_loop()
+    made: list[asyncio.Task] = []
+
+    def factory(loop, coro, **kwargs):
+        task = asyncio.Task(coro, loop=loop, **kwargs)
+        made.append(task)
+        return task
+
+    loop.set_task_factory(factory)
+    try:
+        try:
+            return loop.run_until_complete(loop.create_task(coroutine))
+        except BaseException:
+            _settle(loop, made)
+            raise
+    finally:
+        loop.close()
+
+
+def _settle(loop: asyncio.AbstractEventLoop, tasks: list[asyncio.Task]) -> None:
+    """Cancel the tasks still pending, wait for them, and read every task's exception."""
+    pending = [task for task in tasks if not task.done()]
+    for task in pending:
+        task.cancel()
+    if pending:
+        try:
+            loop.run_until_complete(asyncio.gather(*pending, return_exceptions=True))
+        except BaseException:  # noqa: BLE001 - a second interrupt: leave them
+            pass
+    for task in tasks:
+        if task.done() and not task.cancelled():
+            task.exception()
 
 
 async def _identity(address: str, timeout: float) -> Any:

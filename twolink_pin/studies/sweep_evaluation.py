@@ -52,8 +52,8 @@ class ChunkTask:
 
     Attributes:
         scenario: the base scenario; rows: the chunk's rows.
-        values: ``((axis path, grid value), (path by label, typed value or Invalid))``
-            for every value the rows use (see
+        values: ``((axis path, grid value), (path by label, typed value, Invalid or
+            Unchecked))`` for every value the rows use (see
             :func:`~twolink_pin.studies.sweep_variants.validate_values`).
         metric_names: the metric columns.
         row_log: file to append computed row ids to, or ``None``.

@@ -10,7 +10,9 @@ Rows go in *chunks* of :data:`CHUNK_ROWS` consecutive rows of one controller
   (:mod:`~twolink_pin.studies.sweep_schedule`; the same for Dask),
   started through a fork server; its processes ignore SIGINT, which the parent
   handles: on Ctrl-C it stops handing out chunks, waits for the chunks already
-  running, hands them to ``finished`` and re-raises ``KeyboardInterrupt``;
+  running, hands them to ``finished`` and re-raises ``KeyboardInterrupt``; they
+  keep freed memory for the next chunk (:data:`MALLOPT`), and the parent, which
+  only waits, imports the figures' plotting library meanwhile (:func:`warm_imports`);
 - a :class:`dask.distributed.Client` (:func:`connect`, :func:`run_dask`): each
   chunk is one task (``submit(..., pure=False)``); Dask retries a task whose
   worker died, and a task that failed for good comes back as failed rows.
@@ -27,6 +29,7 @@ import os
 import shutil
 import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -79,8 +82,53 @@ def run_here(tasks: Sequence[ChunkTask], finished: Finished) -> None:
         finished(evaluate_chunk(task))
 
 
-def _ignore_sigint() -> None:
+#: glibc's ``mallopt`` parameters (``malloc.h``) and the values a pool process sets:
+#: freed memory is kept for the next chunk instead of being returned to the system
+#: and faulted in again (a 32-row chunk of 5-s runs: 5000 minor page faults -> 50,
+#: 15 % less CPU; measured 2026-12-17 on the project's 2-core machine). The
+#: mmap threshold is glibc's largest (32 MB on 64 bits).
+MALLOPT: tuple[tuple[int, int], ...] = ((-1, 256 << 20), (-3, 32 << 20))  # trim, mmap
+#: Modules the parent imports while the pool runs (it only waits then): the
+#: plotting library of the sweep's figures, about a second of start-up otherwise
+#: paid after the last row.
+WARM_IMPORTS: tuple[str, ...] = ("twolink_pin.visualization.sweep_plots", "matplotlib.figure",
+                                 "matplotlib.backends.backend_agg")  # fmt: skip
+
+
+def _worker_start() -> None:
+    """A pool process: SIGINT ignored (the parent handles it), malloc tuned (:data:`MALLOPT`)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _tune_malloc()
+
+
+def _tune_malloc() -> None:
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6")
+        for param, value in MALLOPT:
+            libc.mallopt(param, value)
+    except (OSError, AttributeError):  # not glibc: its defaults stay
+        pass
+
+
+def warm_imports(modules: Sequence[str] = WARM_IMPORTS) -> threading.Thread:
+    """Import ``modules`` in a daemon thread (what is missing or fails is left for later)."""
+
+    def run() -> None:
+        import importlib
+
+        for name in modules:
+            try:
+                importlib.import_module(name)
+            except Exception:  # noqa: BLE001 - the figures' own import reports it later
+                return
+
+    thread = threading.Thread(target=run, name="twolink-sweep-warm-imports", daemon=True)
+    thread.start()
+    return thread
 
 
 def _pool_context():
@@ -93,14 +141,27 @@ def _pool_context():
     return multiprocessing.get_context("spawn")
 
 
+def prestart_pool(jobs: int, client: Any = None) -> None:
+    """Start the pool's fork server now (``jobs > 1``, no Dask client), so that it
+    imports the modules its processes need (about a second) while this process
+    checks the grid and prepares the scenario; :func:`run_pool` then forks from it."""
+    if client is not None or jobs <= 1:
+        return
+    if _pool_context().get_start_method() == "forkserver":
+        from multiprocessing import forkserver
+
+        forkserver.ensure_running()
+
+
 def run_pool(jobs: int, tasks: Sequence[ChunkTask], finished: Finished) -> None:
     """Every chunk on ``jobs`` local processes (see the module docstring for Ctrl-C).
 
     Raises:
         TwoLinkPinError: a worker process died (the rows finished so far are kept).
     """
-    pool = cf.ProcessPoolExecutor(jobs, mp_context=_pool_context(), initializer=_ignore_sigint)
+    pool = cf.ProcessPoolExecutor(jobs, mp_context=_pool_context(), initializer=_worker_start)
     futures = [pool.submit(evaluate_chunk, tasks[k]) for k in longest_first(tasks)]
+    warm_imports()
     handled: set[int] = set()
     try:
         for future in cf.as_completed(futures):
@@ -168,6 +229,7 @@ def run_dask(client: Any, tasks: Sequence[ChunkTask], finished: Finished, identi
         )
         for rank, k in enumerate(order)
     ]  # fmt: skip
+    warm_imports()
     by_key = {f.key: tasks[k] for f, k in zip(futures, order)}
     try:
         for future in as_completed(futures, loop=client.loop):

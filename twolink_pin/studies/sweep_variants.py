@@ -2,10 +2,11 @@
 
 A row runs the scenario restricted to its one controller, with the row's
 values set at their dotted paths (:mod:`twolink_pin.studies.paths`). Each value
-of each axis is first checked once on the base scenario (:func:`validate_values`):
-a value that the scenario refuses makes every row that uses it an ``invalid``
-row with the reason (:class:`Invalid`), and an axis whose every value is
-refused is refused up front (:func:`check_axes`). A row's values are then set
+of each axis is checked once on the base scenario (:func:`checked_value`, where a
+row first uses it: :class:`Unchecked` until then): a value that the scenario
+refuses makes every row that uses it an ``invalid`` row with the reason
+(:class:`Invalid`), and an axis whose every value is refused is refused up
+front (:func:`check_axes`). A row's values are then set
 by :func:`variant`: each rebuilt section checks itself again (microseconds) and
 the controller's spec, checked once per distinct value, is looked up.
 """
@@ -55,37 +56,75 @@ def _set(scenario: Scenario, path: str, value: Any) -> Scenario:
         raise in_file(error, scenario.name) from None
 
 
+@dataclass(frozen=True)
+class Unchecked:
+    """A grid value of the axis ``axis`` not checked yet: it is checked where a row
+    first uses it (:func:`resolve`, in the process that runs the row's chunk), by the
+    same check as :func:`validate_values` would make, on the same base scenario."""
+
+    axis: str
+    value: Any
+
+
+def checked_value(scenario: Scenario, axis: str, path: str, value: Any) -> Any:
+    """``value`` of the axis ``axis`` (at ``path``, by label) checked on ``scenario``
+    restricted to the axis's controller (the first one for a plant, reference or
+    simulation axis): the typed value the scenario holds once it is set (``1``
+    becomes ``1.0`` for a gain), or :class:`Invalid` with the reason."""
+    index = paths.controller_index(axis, scenario.controllers)
+    spec = scenario.controllers[0 if index is None else index]
+    base = scenario.with_controllers((spec,))
+    try:
+        return paths.get(_set(base, path, value), path)
+    except (ScenarioError, ControllerError) as error:
+        return Invalid(str(error))
+
+
 def validate_values(scenario: Scenario, grid: Grid) -> dict[tuple[str, Any], tuple[str, Any]]:
-    """Each value of each axis checked once, on the scenario restricted to its controller.
+    """Each value of each axis, to be checked once, on the scenario restricted to its controller.
 
     Returns ``{(axis path, value): (path by label, typed value)}``, the typed value
-    being what the scenario holds once it is set (``1`` becomes ``1.0`` for a
-    gain), or :class:`Invalid` with the reason.
+    being what :func:`checked_value` gives (the value set and read back, or
+    :class:`Invalid` with the reason), or :class:`Unchecked` until it is needed:
+    the values are checked where the rows are made (:func:`resolve`, in the
+    chunks' processes, in parallel) instead of one after the other before the
+    first row runs (about 1 ms each: a second for a 1000-value axis). Only
+    :func:`check_axes` checks values up front, until it finds one that holds.
     """
-    out = {}
+    out: dict[tuple[str, Any], tuple[str, Any]] = {}
     for axis in grid.axes:
         path = paths.canonical(scenario, axis.path)
-        index = paths.controller_index(axis.path, scenario.controllers)
-        spec = scenario.controllers[0 if index is None else index]
-        base = scenario.with_controllers((spec,))
         for value in axis.values:
-            try:
-                typed: Any = paths.get(_set(base, path, value), path)
-            except (ScenarioError, ControllerError) as error:
-                typed = Invalid(str(error))
-            out[(axis.path, value)] = (path, typed)
+            out[(axis.path, value)] = (path, Unchecked(axis.path, value))
     return out
+
+
+def resolve(scenario: Scenario, values: Mapping, key: tuple[str, Any]) -> tuple[str, Any]:
+    """``values[key]`` with an :class:`Unchecked` value checked (:func:`checked_value`);
+    kept in ``values`` when it is a dict, so that each value is checked once there."""
+    path, typed = values[key]
+    if isinstance(typed, Unchecked):
+        typed = checked_value(scenario, typed.axis, path, typed.value)
+        if isinstance(values, dict):
+            values[key] = (path, typed)
+    return path, typed
 
 
 def check_axes(scenario: Scenario, grid: Grid, checked: Mapping) -> None:
     """Refuse an axis whose every value the scenario refuses (a grid of invalid rows).
+
+    The values are checked in order until one holds (usually the first).
 
     Raises:
         ParameterError: naming the axis and the first reason, with the element
             paths when the value is a list (``reference.q0`` -> ``reference.q0[0]``).
     """
     for axis in grid.axes:
-        typed = [checked[(axis.path, v)][1] for v in axis.values]
+        typed = []
+        for v in axis.values:
+            typed.append(resolve(scenario, checked, (axis.path, v))[1])
+            if not isinstance(typed[-1], Invalid):
+                break
         if not all(isinstance(t, Invalid) for t in typed):
             continue
         reason = typed[0].reason
@@ -105,7 +144,7 @@ def variant(base: Scenario, row: GridRow, values: Mapping) -> Scenario | Invalid
     spec = next(s for s in base.controllers if s.label == row.controller)
     scenario = base.with_controllers((spec,))
     for key in row.values:
-        path, typed = values[key]
+        path, typed = resolve(base, values, key)
         if isinstance(typed, Invalid):
             return typed
         scenario = _set(scenario, path, typed)
