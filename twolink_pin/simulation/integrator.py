@@ -240,32 +240,42 @@ def _dense_output(
     """Evaluate the continuous extension of the accepted steps at ``t_out``.
 
     ``t_out`` is increasing, so the samples of each step are one slice: the
-    weights of the extension are computed for all samples at once and each
-    step's slice is one product with its stages.
+    powers of ``s`` are computed for all samples at once, every step's
+    polynomial coefficients ``[x_j; h_j P^T K_j]`` in one product, and each
+    step's slice is one product with its coefficients.
     """
     nv = x_end.shape[0] // 2
     n = len(t_out)
     if not starts or n == 0:
         return np.tile(q_end, (n, 1)), np.tile(x_end[nv:], (n, 1))
     T = np.asarray(starts)
+    H = np.asarray(sizes)
     # Sample k belongs to the last step that starts at or before it (the first
     # step for earlier samples): the steps' samples are the slices between cuts.
     cuts = np.zeros(len(T) + 1, dtype=np.intp)
     cuts[1:-1] = np.searchsorted(t_out, T[1:], side="left")
     cuts[-1] = n
     idx = np.repeat(np.arange(len(T)), np.diff(cuts))
-    s = (t_out - T[idx]) / np.asarray(sizes)[idx]
+    s = (t_out - T[idx]) / H[idx]
     np.clip(s, 0.0, 1.0, out=s)
-    powers = np.stack([s, s**2, s**3, s**4], axis=1)  # (N, 4)
-    weights = powers @ dp.P.T  # (N, 7)
+    # Rows [1, s, s^2, s^3, s^4] (products, not pow: a pow call per sample costs more
+    # than the rest of the extension).
+    powers = np.empty((5, n))
+    powers[0] = 1.0
+    powers[1] = s
+    np.multiply(s, s, out=powers[2])
+    np.multiply(powers[2], s, out=powers[3])
+    np.multiply(powers[2], powers[2], out=powers[4])
+    # Step j's extension as a polynomial in s: x = [1, s, .., s^4] @ [x_j; h_j P^T K_j].
+    coefficients = np.empty((len(T), 5, x_end.shape[0]))
+    coefficients[:, 0] = states
+    np.multiply(np.matmul(dp.P.T, np.asarray(stages)), H[:, None, None], out=coefficients[:, 1:])
+    rows = powers.T
     xs = np.empty((n, x_end.shape[0]))
     bounds = cuts.tolist()
     for j, (a, b) in enumerate(zip(bounds[:-1], bounds[1:])):
-        if b > a:  # x = x_j + h_j (w @ K_j), in place
-            block = xs[a:b]
-            np.dot(weights[a:b], stages[j], out=block)
-            block *= sizes[j]
-            block += states[j]
+        if b > a:
+            np.dot(rows[a:b], coefficients[j], out=xs[a:b])
     if euclidean:
         Q = xs[:, :nv].copy()
     else:
