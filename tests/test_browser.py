@@ -32,6 +32,8 @@ pytestmark = pytest.mark.browser
 FPS = 30.0
 LOAD_TIMEOUT_MS = 60_000
 VIEWPORT = {"width": 800, "height": 600}
+#: Smaller for a mesh robot: SwiftShader draws its triangles on the CPU.
+MESH_VIEWPORT = {"width": 480, "height": 360}
 #: A visible change between two screenshots: channel difference and pixel count.
 PIXEL_DELTA = 24
 MIN_CHANGED_PIXELS = 2_000
@@ -238,27 +240,27 @@ def _check_colours(page, scene, shot) -> None:
 
 
 def _check_traces(page, scene, shot, duration: float) -> None:
-    """Each trace is several pixels wide; the first one grows between two times."""
+    """The first (widest) and last (thinnest) traces are several pixels wide; the first
+    one grows with time (its drawn index count and its pixels)."""
     from twolink_pin.visualization.trace_tube import TUBE_SIDES
 
     hide = list(scene.robot_paths) + list(scene.trace_paths) + list(scene.target_paths)
-    page.evaluate(JS_SEEK, duration)
+    first, last = scene.trace_paths[0], scene.trace_paths[-1]
+    page.evaluate(JS_SEEK, 0.05 * duration)
     page.evaluate(JS_SHOW_ONLY, [hide, []])
     empty = shot()
-    for path in scene.trace_paths:
+    page.evaluate(JS_SHOW_ONLY, [hide, [first]])
+    early = (page.evaluate(JS_DRAW_COUNT, first), _changed(shot(), empty).sum())
+    page.evaluate(JS_SEEK, duration)
+    for path in (first, last):
         page.evaluate(JS_SHOW_ONLY, [hide, [path]])
         area = _changed(shot(), empty).sum()
         length = page.evaluate(JS_TRACE_SCREEN_LENGTH, [path, TUBE_SIDES])
         assert length > 50, f"{path} is {length:.0f} px long"
         assert area / length >= MIN_TRACE_WIDTH_PX, f"{path}: {area / length:.1f} px wide"
-    first = scene.trace_paths[0]
-    page.evaluate(JS_SHOW_ONLY, [hide, [first]])
-    areas, counts = [], []
-    for t in (0.05 * duration, 0.5 * duration):
-        page.evaluate(JS_SEEK, t)
-        counts.append(page.evaluate(JS_DRAW_COUNT, first))
-        areas.append(_changed(shot(), empty).sum())
-    assert counts[0] < counts[1] and areas[0] < areas[1], (counts, areas)
+        if path == first:
+            late = (page.evaluate(JS_DRAW_COUNT, first), area)
+    assert early[0] < late[0] and early[1] < late[1], (early, late)
     page.evaluate(JS_SHOW_ONLY, [hide, hide])
 
 
@@ -284,7 +286,7 @@ def test_two_link_page_from_disk(tmp_path, page, runs, robot):
     assert errors == []
 
 
-def test_mesh_robot_page_from_disk(tmp_path, page):
+def test_mesh_robot_page_from_disk(tmp_path, browser):
     """UR5 (meshes): every arm in its own colour, tubes, playing after load."""
     from meshcat import Visualizer
 
@@ -296,9 +298,18 @@ def test_mesh_robot_page_from_disk(tmp_path, page):
     runs = [_arm_run(ur5, rate, label) for rate, label in ((6.0, "A"), (2.5, "B"), (1.0, "C"))]
     path = replay_html(runs, tmp_path / "ur5.html", ur5, fps=10.0)
     scene = build_replay_scene(Visualizer(window=SceneRecorder()), runs, ur5, fps=10.0)
+    context = browser.new_context(viewport=MESH_VIEWPORT)
+    try:
+        page = context.new_page()
+        _check_mesh_page(page, path, scene, runs[0].duration)
+    finally:
+        context.close()
+
+
+def _check_mesh_page(page, path, scene, duration: float) -> None:
     errors = _open(page, path, scene)
     _check_playing_one_second_after_load(page)
-    _check_scene(page, scene, runs[0].duration)
+    _check_scene(page, scene, duration)
     page.evaluate(JS_SEEK, 0.3)  # the arms apart
     shot = lambda: _pixels(page.screenshot())  # noqa: E731
     _check_colours(page, scene, shot)

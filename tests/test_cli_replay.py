@@ -37,6 +37,7 @@ from twolink_pin.cli import main
 from twolink_pin.cli.paper_outputs import write_paper_outputs
 from twolink_pin.exceptions import ParameterError
 from twolink_pin.simulation.trajectory import Trajectory
+from twolink_pin.visualization.replay_scene import HOLD_S
 
 CLI = (sys.executable, "-m", "twolink_pin.cli")
 LOOPBACK = "127.0.0.1"
@@ -93,15 +94,16 @@ def _commands(page: str) -> list[dict]:
 
 
 def _animation_duration(commands: list[dict]) -> float:
-    """Length [s] of the (only) animation: its last key over the clip's frame rate."""
+    """Length [s] of the (only) animation's motion: its last key over the clip's frame
+    rate, less the hold of the final pose (key times travel as float64 arrays)."""
     (anim,) = [c for c in commands if c["type"] == "set_animation"]
     ends = [
-        track["keys"][-1]["time"] / a["clip"]["fps"]
+        np.frombuffer(track["times"].data, dtype=np.float64)[-1] / a["clip"]["fps"]
         for a in anim["animations"]
         for track in a["clip"]["tracks"]
     ]
     assert ends
-    return max(ends)
+    return max(ends) - HOLD_S
 
 
 def _assert_self_contained(page: str) -> None:
@@ -235,7 +237,10 @@ def test_replay_two_trajectories_to_html_and_speed(reproduced, tmp_path, capsys)
     page = real.read_text(encoding="utf-8")
     _assert_self_contained(page)
     commands = _commands(page)
+    # Objects sent, and those drawn as copies of a geometry sent once (the other arms).
+    (copies,) = re.findall(r"const copies = (\[.*?\]);\n", page)
     paths = {c["path"] for c in commands if c["type"] == "set_object"}
+    paths |= {c["path"] for c in json.loads(copies)}
     for slug in ("mpc", "lq"):
         assert f"/meshcat/replay/{slug}/trace" in paths
         assert any(p.startswith(f"/meshcat/replay/{slug}/robot/visuals/") for p in paths)
@@ -509,7 +514,8 @@ def test_live_url_shows_the_robot_in_chromium(chromium, reproduced, start_live):
         page.close()
     assert len(shown["links"]) == 4  # two link cylinders and two tip masses
     assert set(shown["links"]) == {"Mesh"}
-    assert shown["trace"] == "Line"
-    assert shown["duration"] == pytest.approx(PAPER_DURATION, abs=1 / 30)
+    assert shown["trace"] == "Mesh"  # a tube, not a 1-px line
+    # The motion, then its final pose held (HOLD_S) before a replay starts again.
+    assert shown["duration"] == pytest.approx(PAPER_DURATION + HOLD_S, abs=1 / 30)
     status = live.interrupt()
     _assert_stopped_cleanly(live, status, {live.port})

@@ -21,9 +21,10 @@ def add_replay(sub) -> None:
         help="replay saved trajectories in Meshcat (self-contained HTML or a live server)",
         description=(
             "Replay one or more trajectory files (.csv or .npz, as written by simulate --save or "
-            "reproduce --out) with the robot drawn from its URDF and the end-effector traces. "
-            "--html writes one self-contained page; --live serves the scene on 127.0.0.1 (a free "
-            "port) until Ctrl-C."
+            "reproduce --out): the robot drawn from its URDF, one arm per file in its own colour, "
+            "overlaid, with end-effector traces that grow with time. "
+            "--html writes one self-contained page that loops the motion; --live serves the "
+            "scene on 127.0.0.1 (a free port) until Ctrl-C."
         ),
     )
     parser.add_argument("trajectories", nargs="+", type=Path, metavar="TRAJ")

@@ -4,13 +4,13 @@ Meshcat draws a URDF mesh file (Collada, STL, OBJ) by embedding the file and
 letting three.js parse it in the browser, with the file's own materials: a
 UR5's seven Collada files are 6.5 MB of XML (8.7 MB once base64-encoded) in
 every copy of the arm, and every copy keeps the file's grey and blue whatever
-colour is asked for. :func:`shape_geometry` instead sends the triangles
+colour is asked for. :func:`shape_geometries` instead sends the triangles
 Pinocchio already loaded (the ``coal`` BVH of the geometry object, its mesh
 scale applied) as one indexed ``BufferGeometry``: float32 vertex positions and
 uint16 (uint32 above 65535 vertices) triangle indices, drawn in the one
 material the caller gives (the viewer computes the vertex normals). Meshes of
 more than :data:`SIMPLIFY_ABOVE` triangles are first simplified
-(:func:`simplified`): the UR5's 95672 triangles become about 25000, 0.3 MB.
+(:func:`simplified`): the UR5's 95672 triangles become 20561, 0.2 MB.
 Primitive shapes (cylinders, spheres, boxes, capsules) are Meshcat's own
 primitives, as Pinocchio's Meshcat visualizer makes them.
 
@@ -21,6 +21,7 @@ other copies from it.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -28,12 +29,12 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-__all__ = ["BufferGeometry", "ShapeGeometry", "packed_array", "shape_geometry", "simplified"]
+__all__ = ["BufferGeometry", "ShapeGeometry", "packed_array", "shape_geometries", "simplified"]
 
 #: Meshes of more triangles than this are simplified (:func:`simplified`) ...
 SIMPLIFY_ABOVE: int = 2000
-#: ... with cells of this fraction of the mesh's largest side.
-CELL_FRACTION: float = 1.0 / 150.0
+#: ... with cells of this fraction of the largest side of the robot's largest mesh.
+CELL_FRACTION: float = 1.0 / 100.0
 
 #: msgpack extension codes of meshcat's viewer for typed arrays.
 _EXT_CODES: dict[str, tuple[str, int]] = {
@@ -122,7 +123,7 @@ def simplified(
     Vertices in one cube of the grid become their mean; triangles that lose a
     corner, and repeated triangles, are dropped. A CAD mesh keeps its look at a
     cell of :data:`CELL_FRACTION` of its size with a fraction of the triangles
-    (a UR5: 95672 triangles become about 25000), which the browser draws several
+    (a UR5: 95672 triangles become 20561), which the browser draws several
     times faster.
     """
     key = np.floor(vertices / cell).astype(np.int64)
@@ -208,23 +209,28 @@ def _primitive(shape: Any) -> Any:
     return None
 
 
-def shape_geometry(obj: pin.GeometryObject) -> ShapeGeometry | None:
-    """The Meshcat geometry of ``obj``, or ``None`` when Meshcat cannot draw it.
+def shape_geometries(objects: Sequence[pin.GeometryObject]) -> list[ShapeGeometry | None]:
+    """The Meshcat geometry of each of a robot's ``objects`` (``None``: not drawable).
 
     Meshes (a coal BVH or convex hull) become a :class:`BufferGeometry` of
-    the triangles Pinocchio loaded (mesh scale already applied); primitives
-    become Meshcat's primitives (scaled by the node, as in Pinocchio's own
-    Meshcat visualizer, which is not imported: it pulls in trimesh and viser).
+    the triangles Pinocchio loaded (mesh scale already applied); those of more
+    than :data:`SIMPLIFY_ABOVE` triangles are simplified with cells of
+    :data:`CELL_FRACTION` of the robot's largest mesh. Primitives become
+    Meshcat's primitives (scaled by the node, as in Pinocchio's own Meshcat
+    visualizer, which is not imported: it pulls in trimesh and viser).
     """
-    mesh = _triangles(obj.geometry)
-    if mesh is not None:
-        vertices, faces = mesh
-        if len(faces) > SIMPLIFY_ABOVE:
-            cell = CELL_FRACTION * float(np.ptp(vertices, axis=0).max())
-            if cell > 0:
+    meshes = [_triangles(obj.geometry) for obj in objects]
+    sizes = [float(np.ptp(m[0], axis=0).max()) for m in meshes if m is not None and len(m[0])]
+    cell = CELL_FRACTION * max(sizes, default=0.0)
+    out: list[ShapeGeometry | None] = []
+    for obj, mesh in zip(objects, meshes, strict=True):
+        if mesh is not None:
+            vertices, faces = mesh
+            if len(faces) > SIMPLIFY_ABOVE and cell > 0:
                 vertices, faces = simplified(vertices, faces, cell)
-        return ShapeGeometry(BufferGeometry(vertices, faces), np.ones(3))
-    geometry = _primitive(obj.geometry)
-    if geometry is None:
-        return None
-    return ShapeGeometry(geometry, np.asarray(obj.meshScale, dtype=float))
+            out.append(ShapeGeometry(BufferGeometry(vertices, faces), np.ones(3)))
+            continue
+        geometry = _primitive(obj.geometry)
+        scale = np.asarray(obj.meshScale, dtype=float)
+        out.append(None if geometry is None else ShapeGeometry(geometry, scale))
+    return out

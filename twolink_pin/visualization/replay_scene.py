@@ -14,9 +14,10 @@ node named after it (``replay/<slug>``) with two children:
 - ``trace``: its end-effector path as a tube (:mod:`.trace_tube`) that grows
   with time up to the arm's current position: the first trajectory's solid
   and :data:`TRACE_WIDTH` of the view's height across, the others dashed and
-  thinner, each set :data:`TRACE_WIDTH` of the view's height nearer the camera
-  than the one before, so that where the paths coincide each shows as a
-  coloured core on the one behind it.
+  thinner, each set the first's radius nearer the camera than the one before,
+  so that where the paths coincide each shows as a coloured core on the one
+  behind it; the dashes take turns (with n trajectories, one dash in n is each
+  dashed trace's), so coinciding paths read blue, red, purple, ... along the way.
 
 plus, under ``replay/targets``, a green sphere at each distinct target: the
 end-effector position of the final reference configuration, or, where the
@@ -62,7 +63,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..simulation.trajectory import Trajectory
-from .mesh_geometry import shape_geometry
+from .mesh_geometry import shape_geometries
 from .replay_animation import AnimationCommand, ReplayAnimation
 from .replay_inputs import check_replay_inputs, configuration_at, ee_points, frame_numbers, slugs
 from .replay_limits import animation_fps
@@ -240,7 +241,8 @@ def build_replay_scene(
     fixed_geom, moving_geom = split_geometry(visual_model(robot))
     moving_data = moving_geom.createData()
     names = [obj.name for obj in moving_geom.geometryObjects]
-    shapes = [shape_geometry(obj) for obj in moving_geom.geometryObjects]
+    all_shapes = shape_geometries([*fixed_geom.geometryObjects, *moving_geom.geometryObjects])
+    fixed_shapes, shapes = all_shapes[: fixed_geom.ngeoms], all_shapes[fixed_geom.ngeoms :]
     drawn = [g for g, shape in enumerate(shapes) if shape is not None]
     slug_list = slugs(items)
     colors = tuple(PALETTE[i % len(PALETTE)] for i in range(len(items)))
@@ -280,8 +282,7 @@ def build_replay_scene(
     radius0 = 0.5 * TRACE_WIDTH * view_height
 
     # World-fixed geometry, once, in its URDF colours.
-    for obj in fixed_geom.geometryObjects:
-        shape = shape_geometry(obj)
+    for obj, shape in zip(fixed_geom.geometryObjects, fixed_shapes, strict=True):
         if shape is None:
             continue
         node = scene_root[f"base/visuals/{obj.name}"]
@@ -309,7 +310,13 @@ def build_replay_scene(
 
         radius = radius0 * max(TRACE_MIN_RATIO, TRACE_RATIO**i)
         times, points = paths[i]
-        tube = trace_tube(points, times - traj.t[0], radius, DASH_FRACTION * extent if i else None)
+        # The dashed traces take turns: where paths coincide, dash k of the pattern is
+        # trace k's, and the solid first trace shows in the last slot.
+        dash = DASH_FRACTION * extent
+        period, phase = len(items) * dash, (i - 1) * dash
+        tube = trace_tube(
+            points, times - traj.t[0], radius, dash if i else None, period=period, phase=phase
+        )
         node = scene_root[f"{slug}/trace"]
         node.set_object(tube.geometry, _material(color, 1.0, emissive=_dim(color, 0.35)))
         shift = np.eye(4)

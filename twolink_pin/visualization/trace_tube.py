@@ -3,8 +3,9 @@
 Browsers draw WebGL lines one pixel wide whatever their ``linewidth``, so a
 trace that must be seen is geometry: :func:`trace_tube` sweeps a circle of
 ``radius`` [m] (``sides`` vertices, rotation-minimising frames so that the
-tube does not twist) along the end-effector path, and drops the triangles of
-every other stretch of ``dash`` [m] when the trace is dashed.
+tube does not twist) along the end-effector path and, for a dashed trace,
+keeps the triangles of one stretch of ``dash`` [m] every ``period`` [m] from
+``phase`` on.
 
 The triangles are ordered along the path, so drawing the first ``n`` indices
 draws the trace up to a point: :attr:`TraceTube.index_counts` gives that
@@ -33,7 +34,7 @@ __all__ = ["MAX_TUBE_POINTS", "MIN_STEP_FRACTION", "TUBE_SIDES", "TraceTube", "t
 Array = NDArray[np.float64]
 
 #: Most path points of one tube.
-MAX_TUBE_POINTS: int = 1200
+MAX_TUBE_POINTS: int = 800
 #: Vertices around the tube.
 TUBE_SIDES: int = 6
 #: Smallest step kept between two path points, as a fraction of the path's extent.
@@ -111,6 +112,9 @@ def trace_tube(
     radius: float,
     dash: float | None = None,
     sides: int = TUBE_SIDES,
+    *,
+    period: float | None = None,
+    phase: float = 0.0,
 ) -> TraceTube:
     """The tube of ``radius`` [m] along ``points`` ``(N, 3)`` [m] reached at ``times`` [s].
 
@@ -118,9 +122,11 @@ def trace_tube(
         points: the end-effector path.
         times: when each point is reached (non-decreasing).
         radius: the tube's radius [m].
-        dash: ``None`` for a solid tube; else the length [m] of each dash and
-            of each gap.
+        dash: ``None`` for a solid tube; else the length [m] of each dash.
         sides: vertices around the tube.
+        period: the length [m] from one dash to the next (default ``2 dash``:
+            gaps as long as the dashes).
+        phase: where along the path [m] the first dash begins.
     """
     points, times = _kept_points(np.asarray(points, float), np.asarray(times, float))
     if len(points) == 1:  # a trace that never moves: one short stub
@@ -141,7 +147,8 @@ def trace_tube(
     if dash is not None and dash > 0:
         steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
         middle = np.cumsum(steps) - 0.5 * steps
-        on = (np.floor(middle / dash).astype(int) % 2) == 0
+        period = 2.0 * dash if period is None else period
+        on = np.mod(middle - phase, period) < dash
     else:
         on = np.ones(n_segments, dtype=bool)
     faces = quads[on].reshape(-1, 3)
