@@ -17,13 +17,24 @@ q0 = (-pi/2, pi/2), q_ref = (pi/2, -pi/2)), 5 s, outputs every 1 ms.
   vectorized RNEA that ours uses (``baseline_batched``), which isolates the
   integration.
 
-All three are timed alternately in the same process (median of ``--repeats``
+The user's path is the default call followed by ``step_metrics()`` (``user``,
+against ``baseline_user``: the baseline and the same ``step_metrics``), and its
+floor is :mod:`floor_simulator`: the same computation (method, step control,
+closed loop at every stage with RNEA and ABA written out, dense output, torques,
+tip and metrics) compiled with numba, on the closed-form arm.
+
+All are timed alternately in the same process (median of ``--repeats``
 runs, at least 5) and every metric of :class:`~twolink_pin.StepMetrics` is
 compared. Prints ``name: value`` lines; ``speedup`` is baseline time / our time for
-the default call, ``speedup_no_ee`` the same without the end effector, and
-``speedup_batched`` the default call against ``baseline_batched``.
+the default call, ``speedup_no_ee`` the same without the end effector,
+``speedup_batched`` the default call against ``baseline_batched``,
+``speedup_user`` the user's path against the baseline's, and ``floor_ratio`` the
+user's path / the floor; the ratios are medians of the rounds' ratios with the
+smallest and largest in brackets. ``--quick`` (a smoke test) times 3 rounds and
+leaves the floor out (numba compiles it on first use, about a minute on a loaded
+2-core machine; later runs load it from ``__pycache__``).
 
-Run: ``python benchmarks/bench_simulator.py [--repeats 15]``
+Run: ``python benchmarks/bench_simulator.py [--repeats 15] [--quick]``
 """
 
 from __future__ import annotations
@@ -39,6 +50,11 @@ from twolink_pin.controllers import AnalyticMPC, ComputedTorque
 
 from twolink_pin import PAPER_GRAVITY, SimulationOptions, Trajectory, load_two_link, simulate
 from twolink_pin.simulation.metrics import step_metrics
+
+try:  # numba is a test extra: without it the floor is not measured
+    import floor_simulator
+except ImportError:  # pragma: no cover - depends on the environment
+    floor_simulator = None
 
 DURATION = 5.0
 OUTPUT_DT = 1e-3
@@ -90,24 +106,41 @@ def metric_difference(a: Trajectory, b: Trajectory) -> dict[str, float]:
     return out
 
 
+def spread(numerator: list[float], denominator: list[float]) -> str:
+    """Median of the rounds' ratios, with the smallest and largest in brackets."""
+    ratios = [a / b for a, b in zip(numerator, denominator)]
+    return f"{statistics.median(ratios):.2f} [{min(ratios):.2f} .. {max(ratios):.2f}]"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=15, help="timed runs of each (median)")
+    parser.add_argument(
+        "--quick", action="store_true", help="3 rounds, no floor (a smoke test, not a figure)"
+    )
     args = parser.parse_args()
-    if args.repeats < 5:
+    if args.quick:
+        args.repeats = 3
+    elif args.repeats < 5:
         parser.error(f"--repeats {args.repeats}: expected at least 5 (a median of fewer is noise)")
 
     robot = load_two_link(gravity=PAPER_GRAVITY)
     outer = AnalyticMPC.from_damping(zeta=0.9, w0=3.5)
     controller = ComputedTorque(robot, outer)
     k1, k2 = float(outer.k1), float(outer.k2)
+    t_out = np.arange(int(round(DURATION / OUTPUT_DT)) + 1) * OUTPUT_DT
     runs = {
         "ours": lambda: run_ours(robot, controller),
         "ours_no_ee": lambda: run_ours(robot, controller, record_ee=False),
+        "user": lambda: step_metrics(run_ours(robot, controller)),
         "baseline": lambda: run_baseline(robot, k1, k2),
         "baseline_batched": lambda: run_baseline(robot, k1, k2, batched=True),
+        "baseline_user": lambda: step_metrics(run_baseline(robot, k1, k2)),
     }
-    results = {name: run() for name, run in runs.items()}  # warm-up
+    use_floor = floor_simulator is not None and not args.quick
+    if use_floor:
+        runs["floor"] = lambda: floor_simulator.paper_floor(Q0, Q_REF, k1, k2, DURATION, t_out)
+    results = {name: run() for name, run in runs.items()}  # warm-up (and the floor's compile)
     times: dict[str, list[float]] = {name: [] for name in runs}
     for _ in range(args.repeats):
         for name, run in runs.items():
@@ -122,19 +155,34 @@ def main() -> None:
     print(
         f"scenario: paper MPC w0=3.5 zeta=0.9, {DURATION:g} s, "
         f"output every {OUTPUT_DT * 1e3:g} ms, median of {args.repeats}; "
-        "ours = the default call (end effector recorded), ours_no_ee = record_ee=False"
+        "ours = the default call (end effector recorded), ours_no_ee = record_ee=False, "
+        "user = the default call + step_metrics()"
     )
     print(f"ours_ms: {med['ours'] * 1e3:.2f}")
     print(f"ours_no_ee_ms: {med['ours_no_ee'] * 1e3:.2f}")
+    print(f"user_ms: {med['user'] * 1e3:.2f}")
     print(f"baseline_ms: {med['baseline'] * 1e3:.2f}")
     print(f"baseline_batched_ms: {med['baseline_batched'] * 1e3:.2f}")
+    print(f"baseline_user_ms: {med['baseline_user'] * 1e3:.2f}")
+    if use_floor:
+        X, _, _, floor_metrics, evaluations = results["floor"]
+        floor_state = max(np.abs(X[:, :2] - ours.q).max(), np.abs(X[:, 2:] - ours.v).max())
+        print(f"floor_ms: {med['floor'] * 1e3:.3f}")
+        print(f"floor_evaluations: {evaluations}")
+        print(f"max_floor_state_difference: {floor_state:.3e}")
+    else:
+        why = "--quick" if args.quick else "numba is not installed"
+        print(f"floor_ms: not measured ({why})")
     print(f"max_state_difference: {state_err:.3e}")
     for key, value in diffs.items():
         print(f"max_{key}_difference: {value:.3e}")
     print(f"max_metric_difference: {max(diffs.values()):.3e}")
-    print(f"speedup: {med['baseline'] / med['ours']:.2f}")
-    print(f"speedup_no_ee: {med['baseline'] / med['ours_no_ee']:.2f}")
-    print(f"speedup_batched: {med['baseline_batched'] / med['ours']:.2f}")
+    if use_floor:
+        print(f"floor_ratio: {spread(times['user'], times['floor'])}")
+    print(f"speedup_user: {spread(times['baseline_user'], times['user'])}")
+    print(f"speedup_batched: {spread(times['baseline_batched'], times['ours'])}")
+    print(f"speedup_no_ee: {spread(times['baseline'], times['ours_no_ee'])}")
+    print(f"speedup: {spread(times['baseline'], times['ours'])}")
 
 
 if __name__ == "__main__":

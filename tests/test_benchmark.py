@@ -30,12 +30,26 @@ def number(text: str) -> float:
 
 
 def test_simulator_benchmark_prints_its_figures_and_agrees_with_the_baseline():
-    values = run_script("bench_simulator.py", "--repeats", "5")
+    values = run_script("bench_simulator.py", "--quick")
     for key in ("ours_ms", "ours_no_ee_ms", "baseline_ms", "max_metric_difference", "speedup"):
         assert key in values
+    assert list(values)[-1] == "speedup"  # the headline figure is the last line
     assert number(values["ours_ms"]) > 0 and number(values["ours_no_ee_ms"]) > 0
+    assert number(values["user_ms"]) > 0 and number(values["baseline_user_ms"]) > 0
+    assert number(values["speedup_user"]) > 0
     assert float(values["max_metric_difference"]) < METRIC_TARGET
     assert float(values["max_state_difference"]) < 1e-4
+
+
+def test_sampled_benchmark_quick_mode_prints_its_figures():
+    values = run_script("bench_sampled.py", "--quick")
+    assert list(values)[-1] == "speedup"
+    for key in ("ours_ms", "ours_plain_ms", "baseline_ms", "speedup_vs_plain", "speedup"):
+        assert number(values[key]) > 0
+    # The fast path takes the plain path's steps: the same numbers.
+    assert float(values["max_difference_vs_plain"]) == 0.0
+    # DP5 at 1e-6 against RK4 at the control period: the same held-torque closed loop.
+    assert float(values["max_state_difference_vs_baseline"]) < 1e-6
 
 
 def test_sweep_benchmark_quick_mode_prints_its_figures():
