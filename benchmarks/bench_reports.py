@@ -19,7 +19,12 @@ machine is shared). ``--command`` also times ``twolink-pin reproduce --out``
 end to end in a fresh process (once per repeat; the minimum-time solve and the
 imports included).
 
-Run: ``python benchmarks/bench_reports.py [--repeats 5] [--command]``
+``--against REV`` also times the figures of the git revision ``REV`` (its
+``visualization/plots.py`` and ``comparison_plots.py``, read with ``git show``
+into a temporary package, on the same runs), interleaved with today's:
+``paper_figures_new_over_old`` is the ratio measured in one process.
+
+Run: ``python benchmarks/bench_reports.py [--repeats 5] [--command] [--against REV]``
 """
 
 from __future__ import annotations
@@ -50,10 +55,32 @@ def _fmt(values: list[float], scale: float = 1.0, digits: int = 3) -> str:
     return f"{med}  [{low} .. {high}]"
 
 
+def old_figures(rev: str, folder: Path):
+    """The ``plots`` and ``comparison_plots`` modules of git revision ``rev``, imported."""
+    import importlib
+    import re
+
+    package = folder / "_old_figures"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    for name in ("plots", "comparison_plots"):
+        text = subprocess.run(
+            ["git", "show", f"{rev}:twolink_pin/visualization/{name}.py"], cwd=ROOT,
+            check=True, capture_output=True, text=True,
+        ).stdout  # fmt: skip
+        text = re.sub(r"from \.\.(\w)", r"from twolink_pin.\1", text)
+        (package / f"{name}.py").write_text(text)
+    sys.path.insert(0, str(folder))
+    return (importlib.import_module("_old_figures.plots"),
+            importlib.import_module("_old_figures.comparison_plots"))  # fmt: skip
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--command", action="store_true", help="also time reproduce --out")
+    parser.add_argument("--against", metavar="REV", help="also time the figures of git REV")
+    parser.add_argument("--no-sweeps", action="store_true", help="leave the sweep figures out")
     args = parser.parse_args(argv)
 
     from matplotlib.figure import Figure
@@ -76,8 +103,9 @@ def main(argv: list[str] | None = None) -> int:
     robot = section5.prepared.model
     pareto_scenario = load_scenario(ROOT / "examples" / "scenarios" / "pareto.toml")
     robust_scenario = load_scenario(ROOT / "examples" / "scenarios" / "robustness.toml")
-    pareto_result = sweep(pareto_scenario, jobs=1, progress=False)
-    robust_result = sweep(robust_scenario, jobs=1, progress=False)
+    if not args.no_sweeps:
+        pareto_result = sweep(pareto_scenario, jobs=1, progress=False)
+        robust_result = sweep(robust_scenario, jobs=1, progress=False)
     empty_savefig()  # fonts and caches warm before the first timing
 
     cases: dict[str, Callable[[], object]] = {
@@ -89,10 +117,24 @@ def main(argv: list[str] | None = None) -> int:
         "comparison_figures": lambda: render_comparison_figures(
             trajectories, robot, limits=section5.prepared.torque_limits, title="paper"
         ),
-        "pareto_sweep": lambda: sweep(pareto_scenario, jobs=1, progress=False),
-        "pareto_figure": lambda: figure_png(pareto_figure(pareto_result, paper=True)),
-        "robustness_figure": lambda: figure_png(robustness_figure(robust_result, robust_scenario)),
     }
+    if not args.no_sweeps:
+        cases["pareto_sweep"] = lambda: sweep(pareto_scenario, jobs=1, progress=False)
+        cases["pareto_figure"] = lambda: figure_png(
+            pareto_figure(pareto_result, paper=True, scenario=pareto_scenario)
+        )
+        cases["robustness_figure"] = lambda: figure_png(
+            robustness_figure(robust_result, robust_scenario)
+        )
+    folder = tempfile.TemporaryDirectory()
+    if args.against:
+        old_plots, old_comparison = old_figures(args.against, Path(folder.name))
+        cases["old_paper_figures"] = lambda: old_plots.render_paper_figures(
+            trajectories[0], trajectories[1], robot=robot, extra=trajectories[2:]
+        )
+        cases["old_comparison_figures"] = lambda: old_comparison.render_comparison_figures(
+            trajectories, robot, limits=section5.prepared.torque_limits, title="paper"
+        )
     times: dict[str, list[float]] = {name: [] for name in cases}
     command: list[float] = []
     for _ in range(args.repeats):
@@ -108,7 +150,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name}_ms: {_fmt(values, 1e3, 1)}")
     if command:
         print(f"reproduce_out_s: {_fmt(command)}")
-    print(f"pareto_rows: {len(pareto_result.rows)}")
+    if not args.no_sweeps:
+        print(f"pareto_rows: {len(pareto_result.rows)}")
     ratios = {
         "paper_figures_over_empty": ("paper_figures", "empty_savefig"),
         "paper_figures_over_simulations": ("paper_figures", "simulations"),
@@ -116,8 +159,12 @@ def main(argv: list[str] | None = None) -> int:
         "robustness_figure_over_empty": ("robustness_figure", "empty_savefig"),
         "pareto_figure_over_empty": ("pareto_figure", "empty_savefig"),
         "pareto_figure_over_rows": ("pareto_figure", "pareto_sweep"),
+        "paper_figures_new_over_old": ("paper_figures", "old_paper_figures"),
+        "comparison_figures_new_over_old": ("comparison_figures", "old_comparison_figures"),
     }
     for label, (num, den) in ratios.items():
+        if num not in times or den not in times:
+            continue
         per = [a / b for a, b in zip(times[num], times[den], strict=True)]
         print(f"{label}: {_fmt(per, 1.0, 2)}")
     print(f"load_average_after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")

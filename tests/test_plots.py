@@ -68,7 +68,7 @@ def _legend_texts(fig) -> list[str]:
     [
         (plot_joint_angles, "q", "[rad]"),
         (plot_torques, "tau", "[N m]"),
-        (plot_synthetic_controls, "v_cmd", "[rad/s$^2$]"),
+        (plot_synthetic_controls, "v_cmd", "[rad/s\u00b2]"),
         (plot_errors, "error", "[rad]"),
     ],
 )

@@ -23,7 +23,6 @@ Each figure is built without ``pyplot`` and rendered to PNG bytes in memory.
 
 from __future__ import annotations
 
-import io
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -40,6 +39,7 @@ from .figure_layout import (
     legend_columns,
     legend_rows,
     panel_title,
+    png_bytes,
 )
 from .plots import DPI, LINEWIDTHS
 from .time_series import MAX_LEGEND_ENTRIES, time_series_figure
@@ -196,9 +196,7 @@ def render_comparison_figures(
     }
     out = {}
     for name in COMPARISON_FIGURES:
-        buffer = io.BytesIO()
-        figures[name]().savefig(buffer, format="png", dpi=dpi)
-        out[name] = buffer.getvalue()
+        out[name] = png_bytes(figures[name](), dpi)
     return out
 
 
@@ -212,7 +210,7 @@ def plot_signals(signals: Sequence[tuple[str, ControllerSignals]], title: str = 
     right = 0.3 + columns * (0.7 + 0.065 * max((len(n) for n in names), default=8))
     layout = Layout(rows=len(shown), width=6.8 + right, panel_height=2.0, right=right, hspace=0.5)
     fig, grid = layout.figure(title or "controller signals")
-    grid[-1][0].set_xlabel("time $t$ [s]")
+    grid[-1][0].set_xlabel("time t [s]")
     for (ax,), (label, sig) in zip(grid, shown, strict=True):
         header = sig.header()[1:]
         for k, name in enumerate(header):
@@ -234,7 +232,5 @@ def render_signals_figure(
     signals: Sequence[tuple[str, ControllerSignals]], *, title: str = "", dpi: int = DPI
 ) -> bytes:
     """:func:`plot_signals` as PNG bytes (the file :data:`SIGNALS_FIGURE` of a report)."""
-    buffer = io.BytesIO()
     prefix = f"{title}: " if title else ""
-    plot_signals(signals, prefix + "controller signals").savefig(buffer, format="png", dpi=dpi)
-    return buffer.getvalue()
+    return png_bytes(plot_signals(signals, prefix + "controller signals"), dpi)

@@ -42,6 +42,7 @@ __all__ = [
     "format_number",
     "format_value",
     "panel_title",
+    "png_bytes",
     "wrap_title",
 ]
 
@@ -219,6 +220,20 @@ class Layout:
         y = 1 - (0.12 + self.line * self.title_lines) / self.height
         fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, y), ncols=ncols,
                    fontsize="small", frameon=False, handlelength=3.0)  # fmt: skip
+
+
+#: zlib level of the PNGs: 3 writes them in about half the time of the default 6, for
+#: files about 10 % larger.
+PNG_COMPRESS_LEVEL: int = 3
+
+
+def png_bytes(fig: Figure, dpi: float) -> bytes:
+    """``fig`` rendered by Agg as PNG bytes (no ``bbox_inches="tight"``: the margins are set)."""
+    import io
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
+    return buffer.getvalue()
 
 
 def panel_title(ax, text: str) -> None:

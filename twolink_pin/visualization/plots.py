@@ -25,7 +25,6 @@ thin black dashes. Line labels are the trajectories' labels, which
 
 from __future__ import annotations
 
-import io
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -48,6 +47,7 @@ from .figure_layout import (
     legend_columns,
     legend_rows,
     panel_title,
+    png_bytes,
     wrap_title,
 )
 from .time_series import time_series_figure
@@ -141,13 +141,20 @@ def _time_series(
         [values(run) for run in runs],
         [_label(run, i) for i, run in enumerate(runs)],
         title=_title(title, runs),
-        ylabels=[f"${symbol}_{{{j + 1}}}$ [{unit}]" for j in range(n)],
+        ylabels=[f"{_plain(symbol)}{_SUBSCRIPTS[j + 1]} [{unit}]" for j in range(n)],
         magnitude=_plain(symbol),
         references=None if reference is None else [reference(run) for run in runs],
         band=band,
         unit=unit,
         styles=[_style(i) for i in range(len(runs))],
     )
+
+
+#: Subscript digits: labels in plain Unicode (mathtext parsing costs a tenth of a figure).
+_SUBSCRIPTS: tuple[str, ...] = tuple(
+    "".join("\u2080\u2081\u2082\u2083\u2084\u2085\u2086\u2087\u2088\u2089"[int(d)] for d in str(k))
+    for k in range(100)
+)
 
 
 def _plain(symbol: str) -> str:
@@ -186,7 +193,7 @@ def plot_synthetic_controls(
         _runs(mpc, lq, extra),
         lambda r: r.v_cmd,
         "v",
-        "rad/s$^2$",
+        "rad/s\u00b2",
         "Fig. 6: synthetic controls",
     )
 
@@ -282,8 +289,8 @@ def plot_end_effector(
             [target[0]], [target[1]], marker="*", markersize=15, markerfacecolor=TARGET_COLOR,
             markeredgecolor="black", linestyle="none", label="target", zorder=6,
         )  # fmt: skip
-        ax.set_xlabel("$x$ [m]")
-        ax.set_ylabel("height $z$ [m]")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("height z [m]")
         ax.grid(True, alpha=0.3)
     for name, q, shade in (
         ("initial pose", runs[0].q[0], "0.6"),
@@ -329,9 +336,7 @@ def render_paper_figures(
     )
     out = {}
     for name, make in zip(FIGURE_FILES, figures, strict=True):
-        buffer = io.BytesIO()
-        make().savefig(buffer, format="png", dpi=dpi)
-        out[name] = buffer.getvalue()
+        out[name] = png_bytes(make(), dpi)
     return out
 
 

@@ -21,7 +21,6 @@ artists. Runs that never settle are left out of the settling-time axes
 
 from __future__ import annotations
 
-import io
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -30,7 +29,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import ParameterError
-from .figure_layout import COLORS, LINESTYLES, Layout, axes_handles, legend_columns, legend_rows
+from .figure_layout import (
+    COLORS,
+    LINESTYLES,
+    Layout,
+    axes_handles,
+    legend_columns,
+    legend_rows,
+    png_bytes,
+)
 from .plots import DPI
 
 if TYPE_CHECKING:
@@ -332,6 +339,4 @@ def _mark_never_settled(ax, series: Sequence[RobustnessSeries]) -> None:
 
 def figure_png(fig: Figure, dpi: int = DPI) -> bytes:
     """The figure rendered as PNG bytes (Agg)."""
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=dpi)
-    return buffer.getvalue()
+    return png_bytes(fig, dpi)

@@ -126,7 +126,7 @@ def time_series_figure(
             row[1].axvspan(0.0, window, color="0.9", zorder=0)
             row[1].tick_params(labelleft=False)
     for ax in grid[-1]:
-        ax.set_xlabel("time $t$ [s]")
+        ax.set_xlabel("time t [s]")
     if cols == 2:
         left = f"(a) the first {window:g} s" if window is not None else f"(a) 0-{end:g} s"
         right = (
@@ -157,13 +157,26 @@ def _draw_references(ax, t: Sequence[Array], references: Sequence[Array], j: int
         drawn.append(ref)
 
 
+_SUPERSCRIPTS = str.maketrans(
+    "-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079"
+)
+
+
+def _decade(value: float, _position=None) -> str:
+    """``1e-3`` -> ``"10⁻³"`` in plain Unicode (no mathtext to parse)."""
+    if value <= 0:
+        return ""
+    exponent = round(np.log10(value))
+    return f"10{str(exponent).translate(_SUPERSCRIPTS)}"
+
+
 def _log_panel(ax, t, magnitudes: list[Array], labels, styles, ylabel: str) -> None:
     """``|e_j|`` of every run against time on a log scale (linear when none is positive)."""
     for k, mag in enumerate(magnitudes):
         ax.plot(t[k], mag, label=labels[k], **styles[k])
     limits = _positive_limits(magnitudes)
     if limits is not None:
-        from matplotlib.ticker import LogLocator, NullLocator
+        from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
 
         ax.set_yscale("log")
         ax.set_ylim(*limits)
@@ -171,5 +184,6 @@ def _log_panel(ax, t, magnitudes: list[Array], labels, styles, ylabel: str) -> N
         step = max(1, int(np.ceil(decades / 7)))  # at most ~7 labelled decades
         ax.yaxis.set_major_locator(LogLocator(base=10.0**step))
         ax.yaxis.set_minor_locator(NullLocator())  # ~100 unlabelled ticks cost a third of a panel
+        ax.yaxis.set_major_formatter(FuncFormatter(_decade))
     ax.set_ylabel(ylabel)
     ax.grid(True, which="major", alpha=0.3)
