@@ -58,7 +58,7 @@ class BatchMetrics:
     @staticmethod
     def names() -> tuple[str, ...]:
         """The per-joint metric names, in :class:`StepMetrics` order."""
-        return tuple(f.name for f in fields(BatchMetrics) if f.name != "band")
+        return _METRIC_NAMES
 
     def __len__(self) -> int:
         return self.tau_min.shape[0]
@@ -96,6 +96,10 @@ class BatchMetrics:
         return BatchMetrics(
             **{n: np.full((rows, nv), np.nan) for n in BatchMetrics.names()}, band=band
         )
+
+
+#: The per-joint fields of :class:`BatchMetrics` (all but the band), read once.
+_METRIC_NAMES: tuple[str, ...] = tuple(f.name for f in fields(BatchMetrics) if f.name != "band")
 
 
 def batch_settling_time(t: Array, error: Array, band: float = DEFAULT_BAND) -> Array:
@@ -149,14 +153,15 @@ def batch_step_metrics(
     e2 = e**2
     over = _overshoot(e)
     step = abs_e[:, :, 0]
-    peak = np.max(np.abs(tau), axis=2)
+    tau_min, tau_max = np.min(tau, axis=2), np.max(tau, axis=2)
+    peak = np.maximum(tau_max, -tau_min)  # max |tau|, exactly
     dt = np.diff(t)
     with np.errstate(invalid="ignore", divide="ignore"):
         pct = np.where(step > 0.0, 100.0 * over / step, np.nan)
         fraction = np.where(np.isfinite(limits) & (limits > 0), peak / limits, np.nan)
     return BatchMetrics(
-        tau_min=np.min(tau, axis=2),
-        tau_max=np.max(tau, axis=2),
+        tau_min=tau_min,
+        tau_max=tau_max,
         settling_time=_settling_time(t, abs_e, band),
         overshoot=over,
         overshoot_pct_of_step=pct,
