@@ -1,9 +1,11 @@
 """What a replay may cost: its speed, its length and the size of its animation.
 
-A Meshcat replay (:mod:`.replay_scene`) is one animation whose key frames are
-packed in pure Python by meshcat, each key transform (one moving geometry node
-of one robot copy at one frame) costing about 0.4 ms here (24008 keys took
-9 s). The bounds below are checked before any server starts or any geometry
+A Meshcat replay (:mod:`.replay_scene`) is one animation whose key frames
+(one transform per moving geometry node of each robot copy, one draw count per
+trace, at every frame) are sampled with one forward kinematics per frame and
+copy and sent as float64 arrays (:mod:`.replay_animation`): 40000 keys of a
+two-link replay took 2.8 s here with the machine loaded (load 11 on 2 cores),
+and 4.3 MB of page. The bounds below are checked before any server starts or any geometry
 is loaded, and named as the caller's argument (``speed`` in the library,
 ``--speed`` from the command line):
 
@@ -41,9 +43,9 @@ MAX_REPLAY_SECONDS: float = 86_400.0
 #: Most key frames of one replay animation; a longer replay gets fewer frames per
 #: second (Meshcat interpolates between them). 9000 frames are 5 minutes at 30 frames/s.
 MAX_ANIMATION_FRAMES: int = 9000
-#: Most key transforms (frames x moving geometry nodes x robot copies) of one
-#: animation. Meshcat packs each in pure Python (~0.4 ms each here: 24008 keys took
-#: 9 s), so 40000 keys bound the making of a replay to about 15 s.
+#: Most keys (frames x (moving geometry nodes x robot copies + traces)) of one
+#: animation: 40000 keys bound the making of a replay to a few seconds and its page
+#: to a few MB (a two-link replay of 40000 keys: 2.8 s on a loaded machine, 4.3 MB).
 MAX_ANIMATION_KEYS: int = 40_000
 #: Highest accepted frame rate [frames/s].
 MAX_FPS: float = 240.0
