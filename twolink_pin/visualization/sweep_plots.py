@@ -183,8 +183,11 @@ def _place_annotations(
             x0 = cx + dx * dpi / 72.0 - (width if ha == "right" else 0.0)
             taken.append((x0, cy + dy * dpi / 72.0, x0 + width, cy + dy * dpi / 72.0 + height))
         dx, dy, ha = choice
+        far = abs(dy) > 12 or abs(dx) > 8  # a leader line says which mark a far label names
         ax.annotate(p.label, (p.x, p.y), textcoords="offset points", xytext=(dx, dy),
                     ha=ha, fontsize="x-small", zorder=6,
+                    arrowprops={"arrowstyle": "-", "color": "0.45", "linewidth": 0.6,
+                                "shrinkA": 0, "shrinkB": 5} if far else None,
                     bbox={"boxstyle": "square,pad=0.1", "fc": "white", "ec": "none",
                           "alpha": 0.8})  # fmt: skip
 
