@@ -40,7 +40,7 @@ th { background: #f2f2f2; } td.text, th.text { text-align: left; }
 figure { margin: 1em 0; } img { max-width: 100%; border: 1px solid #eee; }
 pre { background: #f7f7f7; padding: 0.8em; overflow-x: auto; font-size: 0.8em; }
 iframe { width: 100%; height: 560px; border: 1px solid #ccc; }
-.note { font-size: 0.85em; color: #555; }
+.note { font-size: 0.85em; color: #555; } .scroll { overflow-x: auto; }
 """
 
 
@@ -71,13 +71,13 @@ def _table(
     def cls(k: int) -> str:
         return ' class="text"' if k < text_columns else ""
 
-    lines = [f'<table id="{name}">', "<tr>" + "".join(
+    lines = [f'<div class="scroll"><table id="{name}">', "<tr>" + "".join(
         f"<th{cls(k)}>{html.escape(h)}</th>" for k, h in enumerate(header)) + "</tr>"]  # fmt: skip
     for row in rows:
         lines.append("<tr>" + "".join(
             f"<td{cls(k)}>{html.escape(display_label(c)) if k < text_columns else _cell(c)}</td>"
             for k, c in enumerate(row)) + "</tr>")  # fmt: skip
-    lines.append("</table>")
+    lines.append("</table></div>")
     return "\n".join(lines)
 
 
