@@ -101,25 +101,34 @@ JS_SHOW_ONLY = (
     return new Promise(resolve => requestAnimationFrame(() => requestAnimationFrame(resolve)));
 }"""
 )
-# Length on screen [px] of the drawn part of a trace (its geometry's first `count` rings).
+# Length on screen [px] of the drawn part of a trace: the segments (ring k to ring k + 1)
+# that have triangles among the first drawRange.count indices (dashes leave gaps).
 JS_TRACE_SCREEN_LENGTH = (
     "([path, sides]) => {"
     + JS_NODE
     + """
     const mesh = node(path).children["<object>"].object;
     const pos = mesh.geometry.attributes.position;
-    const rings = Math.floor(mesh.geometry.drawRange.count / (6 * sides)) + 1;
+    const index = mesh.geometry.index.array;
+    const count = Math.min(index.length, mesh.geometry.drawRange.count);
     const size = viewer.renderer.getSize(new MeshCat.THREE.Vector2());
-    let length = 0, last = null;
-    for (let k = 0; k < Math.min(rings, pos.count / sides); k++) {
-        const c = new MeshCat.THREE.Vector3();
+    const THREE = MeshCat.THREE;
+    function centre(k) {
+        const c = new THREE.Vector3();
         for (let j = 0; j < sides; j++) {
-            c.add(new MeshCat.THREE.Vector3().fromBufferAttribute(pos, k * sides + j));
+            c.add(new THREE.Vector3().fromBufferAttribute(pos, k * sides + j));
         }
         c.divideScalar(sides).applyMatrix4(mesh.matrixWorld).project(viewer.camera);
-        const p = [(c.x + 1) * size.x / 2, (1 - c.y) * size.y / 2];
-        if (last) { length += Math.hypot(p[0] - last[0], p[1] - last[1]); }
-        last = p;
+        return [(c.x + 1) * size.x / 2, (1 - c.y) * size.y / 2];
+    }
+    const segments = new Set();
+    for (let i = 0; i < count; i += 3) {
+        segments.add(Math.floor(Math.min(index[i], index[i + 1], index[i + 2]) / sides));
+    }
+    let length = 0;
+    for (const k of segments) {
+        const a = centre(k), b = centre(k + 1);
+        length += Math.hypot(b[0] - a[0], b[1] - a[1]);
     }
     return length;
 }"""
