@@ -50,6 +50,17 @@ LOOP_PAUSE_S: float = 1.0
 
 
 # ------------------------------------------------------------------ HTML file
+#: Meshcat's controls (animations open, scene tree closed) shown where the page is wide
+#: enough (at least :data:`CONTROLS_MIN_WIDTH_PX`): on a narrow page they would cover
+#: the motion, and the replay plays without them.
+CONTROLS_MIN_WIDTH_PX: int = 1000
+_CONTROLS_SCRIPT: str = (
+    "<script>viewer.gui.__folders.Scene.close();"
+    f"if (window.innerWidth >= {CONTROLS_MIN_WIDTH_PX}) {{ viewer.gui.open(); }} "
+    "else { viewer.gui.close(); }</script>"
+)
+
+
 def _legend(scene: ReplayScene) -> str:
     rows = []
     for i, (label, color) in enumerate(zip(scene.labels, scene.colors, strict=True)):
@@ -68,7 +79,7 @@ def _legend(scene: ReplayScene) -> str:
     rows.append(
         f"<div style='opacity:0.7'>{scene.duration:.3g} s at speed {scene.speed:g}, "
         f"held {scene.hold:g} s, looping; "
-        "Controls &rarr; Animations: play, pause, time</div>"
+        "Open Controls &rarr; Animations: pause, time</div>"
     )
     return (
         '<div id="twolink-legend" style="position:absolute;left:10px;top:10px;padding:6px 10px;'
@@ -131,9 +142,7 @@ def replay_page(
     recorder = SceneRecorder()
     vis = Visualizer(window=recorder)
     scene = build_replay_scene(vis, items, robot, speed=speed, fps=fps, play=False, loop=True)
-    extra = (
-        _legend(scene) + "<script>viewer.gui.open(); viewer.gui.__folders.Scene.close();</script>"
-    )
+    extra = _legend(scene) + _CONTROLS_SCRIPT
     return recorder.page(extra_html=extra, title="twolink-pin replay")
 
 
