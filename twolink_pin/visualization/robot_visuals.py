@@ -20,7 +20,7 @@ from ..exceptions import UrdfError
 if TYPE_CHECKING:  # pragma: no cover
     from ..models.robot_model import RobotModel
 
-__all__ = ["rgba", "split_geometry", "visual_model"]
+__all__ = ["split_geometry", "visual_model"]
 
 
 def visual_model(robot: RobotModel) -> pin.GeometryModel:
@@ -55,8 +55,3 @@ def split_geometry(geom: pin.GeometryModel) -> tuple[pin.GeometryModel, pin.Geom
     for obj in geom.geometryObjects:
         (fixed if obj.parentJoint == 0 else moving).addGeometryObject(obj)
     return fixed, moving
-
-
-def rgba(color: int, opacity: float) -> list[float]:
-    """``[r, g, b, a]`` in ``[0, 1]`` of a colour ``0xRRGGBB`` and an opacity."""
-    return [((color >> 16) & 255) / 255, ((color >> 8) & 255) / 255, (color & 255) / 255, opacity]
