@@ -99,6 +99,9 @@ def format_run(
         lines.append(summary)
     lines.append("")
     lines += metrics_table(m, traj.joint_names).splitlines()
+    from ..studies.comparison import EFFORT_LINE
+
+    lines.append(EFFORT_LINE)  # the table's effort column, explained
     if options.torque_limits is not None:
         lines.append("applied torques clipped to the URDF effort limits (--saturate)")
     return "\n".join(lines)
