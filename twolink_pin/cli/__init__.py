@@ -54,6 +54,17 @@ def build_parser():
     return parser
 
 
+_PARSERS: list = []
+
+
+def _parser():
+    """The parser of :func:`build_parser`, built once per process (~20 ms; a program that
+    calls :func:`main` many times, the test suite, builds it once)."""
+    if not _PARSERS:
+        _PARSERS.append(build_parser())
+    return _PARSERS[0]
+
+
 def _version_action():
     """``--version``: the installed release, read only when asked.
 
@@ -221,7 +232,7 @@ def _run(argv: Sequence[str] | None) -> int:
         from ..exceptions import TwoLinkPinError
         from ._args import UsageError
 
-        parser = build_parser()
+        parser = _parser()
     try:
         args = parser.parse_args(argv)
         if _swallowing_imports_needed(args):
@@ -237,6 +248,14 @@ def _run(argv: Sequence[str] | None) -> int:
     except (TwoLinkPinError, ControllerError) as error:
         interrupts.check()  # an error caused by an interrupt is an interrupt
         _say(f"{ERROR_PREFIX}{error}")
+        return EXIT_USAGE
+    except OSError as error:
+        if error.filename is None or isinstance(error, BrokenPipeError):
+            raise
+        # A path the user named that the system refuses (a name too long, a
+        # permission) where no check of the package saw it first: still one line.
+        interrupts.check()
+        _say(f"{ERROR_PREFIX}{error.filename}: {error.strerror or error}")
         return EXIT_USAGE
 
 
