@@ -54,15 +54,19 @@ def build_parser():
     return parser
 
 
-_PARSERS: list = []
+_PARSERS: dict = {}
 
 
 def _parser():
-    """The parser of :func:`build_parser`, built once per process (~20 ms; a program that
-    calls :func:`main` many times, the test suite, builds it once)."""
-    if not _PARSERS:
-        _PARSERS.append(build_parser())
-    return _PARSERS[0]
+    """The parser of :func:`build_parser`, built again only when the registry of
+    controller kinds changed (~20 ms; a program that calls :func:`main` many times,
+    the test suite, builds it once)."""
+    from ..studies.controller_specs import CONTROLLER_KINDS
+
+    key = (build_parser, tuple(CONTROLLER_KINDS.items()))
+    if _PARSERS.get("key") != key:
+        _PARSERS.update(key=key, parser=build_parser())
+    return _PARSERS["parser"]
 
 
 def _version_action():
