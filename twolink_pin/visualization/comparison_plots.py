@@ -91,15 +91,29 @@ def _joint_values(robot: RobotModel, q: np.ndarray) -> np.ndarray:
     return robot.difference_batch(np.tile(robot.neutral(), (len(q), 1)), q)
 
 
+#: Joint names longer than this put the quantity on a second line of the axis label.
+LONG_NAME: int = 10
+
+
 def _series(runs, values, title: str, ylabel: str, **keywords) -> Figure:
+    """``ylabel``: ``"{name} [rad]"``-like; a long joint name gets a line of its own."""
     n = min(runs[0].nv, MAX_PANELS)
     names = runs[0].joint_names
+    split = max(len(name) for name in names[:n]) > LONG_NAME
+    quantity, unit = (part.strip() for part in ylabel.split("{name}"))
+    labels = [
+        f"{names[j]}\n{quantity} {unit}".replace("\n ", "\n") if split
+        else ylabel.format(name=names[j])
+        for j in range(n)
+    ]  # fmt: skip
+    if "band" in keywords:
+        keywords["log_ylabels"] = [f"|{quantity or 'e'}| {unit}"] * n
     return time_series_figure(
         [run.t for run in runs],
         [v[:, :n] for v in values],
         _labels(runs),
         title=title,
-        ylabels=[ylabel.format(name=names[j]) for j in range(n)],
+        ylabels=labels,
         styles=[_style(i) for i in range(len(runs))],
         **keywords,
     )

@@ -74,6 +74,7 @@ def time_series_figure(
     band: float | None = None,
     unit: str = "rad",
     limits: Array | None = None,
+    log_ylabels: Sequence[str] | None = None,
 ) -> Figure:
     """Runs ``k`` (``t[k]`` [s], ``values[k]`` of shape ``(n, joints)``) against time.
 
@@ -87,6 +88,7 @@ def time_series_figure(
         band: the settling band [``unit``]; given, the figure has the log panel.
         limits: per joint, a symmetric limit drawn as grey dotted lines
             (the torque clip); non-finite ones are left out.
+        log_ylabels: the log panels' labels (default ``|ylabel|``).
     """
     joints = len(ylabels)
     window = action_window(t, values)
@@ -100,6 +102,7 @@ def time_series_figure(
         panel_height=2.2 if joints <= 3 else 1.6,
         width_ratios=(2.3, 1.0) if cols == 2 else (1.0,),
         wspace=0.85 if log_panel else 0.3, title_lines=title.count("\n") + 1,
+        left=0.85 + 0.18 * max(label.count("\n") for label in ylabels),
         legend_rows=legend_rows([*shown, *extra], LEGEND_WIDTH),
     )  # fmt: skip
     fig, grid = layout.figure(title, sharex="col", sharey=False if log_panel else "row")
@@ -118,7 +121,11 @@ def time_series_figure(
             row[0].set_xlim(0.0, window)
         if log_panel:
             magnitudes = [np.abs(v[:, j]) for v in values]
-            _log_panel(row[1], t, magnitudes, labels, styles, f"|{ylabels[j]}".replace(" [", "| ["))
+            log_label = (
+                log_ylabels[j] if log_ylabels is not None
+                else f"|{ylabels[j]}".replace(" [", "| [")
+            )  # fmt: skip
+            _log_panel(row[1], t, magnitudes, labels, styles, log_label)
             if band > 0:
                 row[1].axhline(band, color=BAND_COLOR, linestyle=(0, (4, 2)), linewidth=1.0,
                                label=f"settling band {band:g} {unit}")  # fmt: skip
