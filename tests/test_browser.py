@@ -327,9 +327,16 @@ def _check_mesh_page(page, path, scene, duration: float) -> None:
 
 def test_live_server_url(page, runs, robot):
     before = listening_sockets()
+    errors: list[str] = []
+    page.on("pageerror", lambda error: errors.append(str(error)))
     with LiveReplay(runs, robot, fps=FPS, port=0) as live:
         page.goto(live.url)
         _check_scene(page, live.scene, runs[0].duration)
+        # Sent again (as serve_live does each loop), it plays from the start.
+        live.play()
+        page.wait_for_timeout(500)
+        assert page.evaluate(JS_PLAYBACK)[:2] == [True, True]
         # The live page runs the replay's runtime too: the traces can grow.
         assert page.evaluate(JS_DRAW_COUNT, live.scene.trace_paths[0]) is not None
     assert listening_sockets() == before
+    assert errors == []

@@ -20,7 +20,9 @@ new material. :meth:`SceneRecorder.page` writes:
 :data:`RUNTIME_JS` (also injected in the live viewer's page) gives every
 three.js object the number property ``twolinkDrawCount``: setting it draws
 only that many triangle indices of the object's meshes, which is how an
-animation makes a trace grow.
+animation makes a trace grow; and it restarts from t = 0, once the scene has
+been drawn twice, an animation that plays as soon as it arrives (the live
+server's), so that the meshes sent with it do not eat into it.
 """
 
 from __future__ import annotations
@@ -58,6 +60,18 @@ RUNTIME_JS: str = """
             });
         },
     });
+    // An animation that plays on arrival starts again from t = 0 once the scene has been
+    // drawn twice: the meshes sent with it and the first (slow) frames do not eat into it.
+    const setAnimation = MeshCat.Viewer.prototype.set_animation;
+    MeshCat.Viewer.prototype.set_animation = function (animations, options) {
+        setAnimation.call(this, animations, options);
+        const animator = this.animator;
+        if (animator.playing) {
+            requestAnimationFrame(() => requestAnimationFrame(() => {
+                if (animator.playing) { animator.seek(0); animator.play(); }
+            }));
+        }
+    };
 })();
 """
 
