@@ -7,7 +7,7 @@ node named after it (``replay/<slug>``) with two children:
   others at the same base (the paper's comparison is MPC against LQ on the
   same arm, so the poses are easiest to compare on top of each other), every
   shape of it in the trajectory's colour (:data:`PALETTE`, the legend's and the
-  figures' colour: blue, red, purple, ...); the first copy is opaque, the others
+  figures' colour: blue, vermillion, reddish purple, ...); the first copy is opaque, the others
   translucent. Meshes are sent as binary triangles (:mod:`.mesh_geometry`),
   shared by every copy in a static page. Geometry fixed to the world (the
   base) is drawn once, in its URDF colour;
@@ -17,12 +17,13 @@ node named after it (``replay/<slug>``) with two children:
   thinner, each set the first's radius nearer the camera than the one before,
   so that where the paths coincide each shows as a coloured core on the one
   behind it; the dashes take turns (with n trajectories, one dash in n is each
-  dashed trace's), so coinciding paths read blue, red, purple, ... along the way.
+  dashed trace's), so coinciding paths read blue, vermillion, reddish purple,
+  ... along the way.
 
-plus, under ``replay/targets``, a green sphere at each distinct target: the
-end-effector position of the final reference configuration, or, where the
+plus, under ``replay/targets``, a yellow sphere (the figures' target colour) at
+each distinct target: the end-effector position of the final reference configuration, or, where the
 reference moves, a sphere moving with the reference's end-effector position
-and a faint green ghost of the robot at the reference configuration
+and a faint yellow ghost of the robot at the reference configuration
 (``targets/ghost<k>``).
 
 The camera looks at the centre of the motion's bounding box
@@ -63,6 +64,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..simulation.trajectory import Trajectory
+from . import figure_layout
 from .mesh_geometry import shape_geometries
 from .replay_animation import AnimationCommand, ReplayAnimation
 from .replay_inputs import check_replay_inputs, configuration_at, ee_points, frame_numbers, slugs
@@ -86,11 +88,14 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
-#: Colours (0xRRGGBB) of the 1st, 2nd, ... trajectory; the same as in :mod:`.plots`.
-PALETTE: tuple[int, ...] = (0x1F77B4, 0xD62728, 0x9467BD, 0x8C564B, 0xE377C2, 0x17BECF)
+#: Colours (0xRRGGBB) of the 1st, 2nd, ... trajectory: the figures' colour-blind-safe
+#: palette (:data:`.figure_layout.COLORS`), without its yellow, which marks the target.
+PALETTE: tuple[int, ...] = tuple(
+    int(color[1:], 16) for color in figure_layout.COLORS if color != figure_layout.TARGET_COLOR
+)
 #: Colour, opacity and radius (fraction of the motion's extent) of the target markers;
 #: slightly larger than the two-link arm's tip mass, so it shows around it at the end.
-TARGET_COLOR: int = 0x2CA02C
+TARGET_COLOR: int = int(figure_layout.TARGET_COLOR[1:], 16)
 TARGET_OPACITY: float = 0.6
 TARGET_RADIUS: float = 0.045
 #: Opacity of the ghost robot drawn at a moving reference.
