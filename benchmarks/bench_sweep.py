@@ -115,8 +115,9 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=2, help="jobs of the engine's figures (2)")
     parser.add_argument("--quick", action="store_true", help="a small grid, one round")
     args = parser.parse_args()
-    if args.quick:
+    if args.quick:  # 18 rows of 1-s runs, once: that the script runs, not a figure
         args.step, args.repeats, args.loop_rows = 0.5, 1, 2
+        args.duration = min(args.duration, 1.0)
     for name in ("repeats", "loop_rows", "jobs"):
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} {getattr(args, name)}: expected >= 1")

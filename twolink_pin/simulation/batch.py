@@ -21,10 +21,10 @@ its own adaptive step (:mod:`.batch_integrator`), so a row equals what
 to rounding on a smooth closed loop (where the torque saturates, rounding can
 tip a step's acceptance at the kink: then to the integrator's tolerance, about
 1e-5 rad at the default 1e-6). Outputs at the shared sample times come from the dense output,
-their torques from one batched RNEA call per chunk of variants, and the
-metrics from :mod:`.batch_metrics`. A variant that diverges is flagged (status
-and reason, as :class:`~twolink_pin.SimulationDiverged` would say) and the
-others go on.
+their torques from one batched RNEA pass per chunk of variants (traced, as
+``simulate``'s, where the model offers it), and the metrics from :mod:`.batch_metrics`.
+A variant that diverges is flagged (status and reason, as
+:class:`~twolink_pin.SimulationDiverged` would say) and the others go on.
 
 What cannot share a batch -- another Pinocchio model (URDF, payload, gravity),
 a stateful or nonlinear controller, sampled control, Coulomb friction,
@@ -268,11 +268,8 @@ class _ClosedLoop:
         return np.asarray(out).reshape(self.nv, -1)
 
     def output_torques(self, q: Matrix, v: Matrix, a: Matrix) -> Matrix:
-        """``RNEA_model(q, v, a)`` ``(nv, n)`` at the output samples (columns): the
-        traced RNEA where the controller's model offers it for ``n`` states
-        (:meth:`~twolink_pin.models.batch_forms.BatchForms.traced_rnea`: fast paths
-        on, the cost model), else :meth:`rnea`; the same numbers as ``simulate``'s
-        torques at its samples (``RobotModel.inverse_dynamics_batch``)."""
+        """``RNEA_model(q, v, a)`` ``(nv, n)`` at the samples: the traced RNEA where the
+        model's batch forms offer it for ``n`` states (as ``simulate``'s), else :meth:`rnea`."""
         traced = self.model.batch.traced_rnea(q.shape[1])
         if traced is None:
             return self.rnea(q, v, a)
