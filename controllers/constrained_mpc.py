@@ -310,7 +310,9 @@ class ConstrainedMPC(Controller):
         d_hat = np.zeros(n) if self.observer is None else self.observer.update(t, q, v)
         M0 = model.mass_matrix(q)
         b0 = model.nonlinear_effects(q, v)
-        shift = 1 if self._t_prev is None else max(1, int(round((t - self._t_prev) / self._dt)))
+        # Prediction steps elapsed since the last solution: none when the control rate is
+        # faster than 1/dt (the last solution, unshifted, is then the better warm start).
+        shift = 1 if self._t_prev is None else int(round((t - self._t_prev) / self._dt))
         u_ws, z_ws = shifted_warm_start(
             self._u_prev, self._z_prev, shift, p0, w0,
             Gp=self._Gp, Gw=self._Gw, tk=self._tk, K=self._K_tail, dt=self._dt,

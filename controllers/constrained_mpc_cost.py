@@ -21,8 +21,11 @@ from .exceptions import InvalidParameterError
 #: 17 ms at 100, 0.34 s at 300, 3.4 s at 600, 7.9 s at 1000); with few active limits it
 #: is less (Panda, N = 300: 0.64 s against 14 s estimated): an upper estimate.
 QP_STEP_SECONDS: tuple[float, float, float] = (5e-4, 2e-5, 1.5e-9)
-#: Longest closed loop of a constrained MPC, estimated by :func:`qp_step_seconds` [s].
-MAX_QP_SECONDS: float = 600.0
+#: Longest closed loop of a constrained MPC, estimated by :func:`qp_step_seconds` [s]: five
+#: minutes of the upper estimate, whose steps take a third of it or less when few limits
+#: are active (the paper's run: 1.4 ms estimated at N = 30, a median step of 0.4 ms), so
+#: that a run refused would have taken minutes.
+MAX_QP_SECONDS: float = 300.0
 
 
 def qp_step_seconds(horizon: int, nv: int) -> float:

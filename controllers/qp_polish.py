@@ -111,4 +111,5 @@ def polish_on_active_set(
         return None
     return x_out, z_out
 
+
 __all__ = ["ACTIVE_MULTIPLIER", "ACTIVE_SLACK", "polish_on_active_set"]

@@ -90,7 +90,7 @@ def test_qp_time_refuses_exactly_above_its_budget():
     ("entry", "simulation", "key", "fragment"),
     [
         ({"horizon": 1e6}, {}, "controllers[0].horizon", "<= 1000"),
-        ({"horizon": 500}, {"duration": 10.0}, "controllers[0].horizon", "~600 s"),
+        ({"horizon": 500}, {"duration": 10.0}, "controllers[0].horizon", "~300 s"),
         ({"dt": 1e-9}, {"duration": 2.0}, "controllers[0].dt", "control periods"),
     ],
 )
@@ -105,6 +105,47 @@ def test_cmpc_scenarios_too_large_are_refused_naming_the_key(entry, simulation, 
     assert caught.value.key == key
     assert fragment in caught.value.reason
     assert peak() < REFUSAL_BYTES
+
+
+def test_cmpc_rate_above_its_own_names_the_control_rate(tmp_path, capsys):
+    """0.3 s at 1 MHz: 300000 QPs of ~1.4 ms estimated, ~427 s; refused at the rate typed."""
+    with deadline(REFUSAL_SECONDS), peak_traced_bytes() as peak:
+        status, out, err = cli(capsys, "simulate", "--controller", "cmpc", "--duration", "0.3",
+                               "--control-rate", "1e6")  # fmt: skip
+    assert_user_error(status, err, "--control-rate = 1000000.0 is invalid", "~427 s",
+                      "at most ~300 s")  # fmt: skip
+    assert out == "" and peak() < REFUSAL_BYTES
+    path = tmp_path / "fast.toml"
+    path.write_text(
+        '[robot]\nname = "two_link"\n[simulation]\nduration = 0.3\ncontrol_rate = 1e6\n'
+        '[[controllers]]\nkind = "cmpc"\n'
+    )
+    with deadline(REFUSAL_SECONDS):
+        status, out, err = cli(capsys, "compare", path, "--no-replay")
+    assert_user_error(status, err, "fast.toml: simulation.control_rate", "got 1000000.0")
+    # At its own rate (1/dt = 100 Hz) the same horizon is accepted; the horizon stays named
+    # when it is what costs (no control rate faster than 1/dt).
+    qp_cost.check_qp_time(30, 30, 2)
+    with deadline(REFUSAL_SECONDS):
+        status, out, err = cli(capsys, "simulate", "--controller", "cmpc", "--duration", "0.3",
+                               "--horizon", "500", "--mpc-dt", "0.001")  # fmt: skip
+    assert_user_error(status, err, "--horizon = 500 is invalid", "~453 s")
+
+
+@pytest.mark.parametrize("kind", ["cmpc", "pid", "lqi", "adaptive"])
+def test_every_sampled_law_is_bounded_before_it_is_built(kind, capsys, monkeypatch):
+    """A control rate that the run cannot afford is refused before the controller exists."""
+    from twolink_pin.studies.controller_specs import CONTROLLER_KINDS
+
+    def never(self, model):
+        raise AssertionError(f"{kind} built before its run was bounded")
+
+    monkeypatch.setattr(CONTROLLER_KINDS[kind], "build", never)
+    with deadline(REFUSAL_SECONDS):
+        status, out, err = cli(capsys, "simulate", "--controller", kind, "--duration", "2",
+                               "--control-rate", "1e6")  # fmt: skip
+    assert_user_error(status, err, "--control-rate", "1000000")
+    assert out == ""
 
 
 def test_cmpc_on_panda_names_the_horizon_that_fits(tmp_path, capsys):

@@ -125,7 +125,9 @@ def check_run_costs(
             own_rate = 1.0 / own[1]
         if own_rate is not None:
             periods = max(1, math.ceil(duration * own_rate - 1e-9))
-            spec.check_run_cost(periods, model.nv, scenario.name, where, names)
+            faster = rate is not None and own is not None and rate * own[1] > 1.0
+            _check_sampled_cost(spec, periods, model.nv, scenario.name, where, names,
+                                (rate_key, rate) if faster else None)  # fmt: skip
             continue
         try:
             outer = spec.outer_loop()
@@ -138,6 +140,28 @@ def check_run_costs(
                 fastest_pole(*outer.gains(model.nv)), duration_name=names(duration_key),
                 tuning=", ".join(given) or f"the tuning of {names(where)}",
             )  # fmt: skip
+
+
+def _check_sampled_cost(spec, periods, nv, source, where, names, rate) -> None:
+    """What a sampled controller's kind bounds of its own for ``periods`` control periods.
+
+    ``rate``: ``(key, value [Hz])`` of the scenario's control rate when it is faster than
+    the controller's own period (a constrained MPC re-planning every microsecond with a
+    10-ms prediction step): a run refused then names that key and value, the one to lower,
+    with the kind's reason.
+    """
+    try:
+        spec.check_run_cost(periods, nv, source, where, names)
+    except ScenarioError as error:
+        if rate is None:
+            raise
+        key, value = rate
+        expected = getattr(error.__cause__, "expected", None)
+        if expected is None:
+            expected = error.reason.removeprefix("expected ")
+        refused = ParameterError(names(key), value, expected)
+        refused.__cause__ = error
+        raise ScenarioError(source, key, reason(refused)) from refused
 
 
 def _check_own_period(scenario: Scenario, key: str, period: float, names: Names) -> None:
