@@ -212,3 +212,19 @@ def test_a_closed_stdout_is_no_error_for_a_command_that_prints_nothing(
     status = main(["urdf", "--out", str(tmp_path / "a.urdf")])
     monkeypatch.undo()
     assert status == 0 and (tmp_path / "a.urdf").is_file()
+
+
+def test_a_closed_stdout_descriptor_in_a_real_process(tmp_path):
+    """``twolink-pin urdf >&-``: descriptor 1 closed before Python starts."""
+    import subprocess
+
+    done = subprocess.run(
+        [sys.executable, "-m", "twolink_pin.cli", "urdf"],
+        stdin=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=tmp_path, timeout=120,
+        preexec_fn=lambda: os.close(1), text=True,
+    )  # fmt: skip
+    assert done.returncode == 1, done.stderr
+    assert done.stderr.strip().splitlines() == [
+        "twolink-pin: error: cannot write to standard output (standard output is closed)"
+    ]
+    assert not list(tmp_path.iterdir())
