@@ -85,6 +85,9 @@ def test_exact_values_and_whole_numbers():
         (("simulate", "--seed", "1.5"), ("--seed", "whole number")),
         (("simulate", "--seed", "9" * 30), ("--seed", "30-digit whole number")),
         (("urdf", "--m1", "1/2/3"), ("--m1", "1/2/3")),
+        (("min-time", "--nodes", "1_0"), ("--nodes", "whole number")),
+        (("min-time", "--substeps", "1.5"), ("--substeps", "whole number")),
+        (("replay", "x.csv", "--port", "7_000"), ("--port", "whole number")),
     ],
 )
 def test_the_command_line_reads_numbers_with_the_same_parser(capsys, argv, fragments):

@@ -22,7 +22,7 @@ from ..studies.min_time import (
     check_shooting_size,
     minimum_time,
 )
-from ._args import UsageError, number, positive
+from ._args import UsageError, number, positive, whole
 from .robot_args import load_robot, robot_section
 
 
@@ -72,13 +72,13 @@ def add_min_time(sub) -> None:
     )
     run.add_argument(
         "--nodes",
-        type=int,
+        type=whole,
         default=DEFAULT_NODES,
         help=f"shooting intervals (default {DEFAULT_NODES})",
     )
     run.add_argument(
         "--substeps",
-        type=int,
+        type=whole,
         default=DEFAULT_SUBSTEPS,
         help=f"RK4 steps per interval (default {DEFAULT_SUBSTEPS})",
     )

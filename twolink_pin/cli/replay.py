@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from . import say_wrote
-from ._args import UsageError, replay_speed
+from ._args import UsageError, replay_speed, whole
 
 TYPE_CHECKING = False  # the robot and trajectory modules load when the command runs
 if TYPE_CHECKING:  # pragma: no cover
@@ -46,7 +46,7 @@ def add_replay(sub) -> None:
     parser.add_argument(
         "--speed", type=replay_speed, default=1.0, help="replay speed in [0.001, 1000] (default 1)"
     )
-    parser.add_argument("--port", type=int, default=7000, help="first web port tried (--live)")
+    parser.add_argument("--port", type=whole, default=7000, help="first web port tried (--live)")
     parser.set_defaults(run=run_replay)
 
 
