@@ -92,7 +92,7 @@ def test_panda_9999_s_is_refused_with_the_flags_named():
         )
     text = str(caught.value)
     assert text.startswith("--duration = 9999")
-    assert "7 joints" in text and "~8.1 GB" in text and "at most 2 GB" in text
+    assert "7 joints" in text and "~8.2 GB" in text and "at most 2 GB" in text
     assert "raise --output-step" in text
 
 

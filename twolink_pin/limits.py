@@ -69,10 +69,10 @@ MAX_SAMPLE_BYTES: int = 2 * 10**9
 #: Largest number of recorded samples, whatever the robot (a first check that needs no model).
 MAX_SAMPLES: int = 10_000_000
 #: Floats per output sample at the simulation's peak: ``a + b nq + c nv``. Measured
-#: with ``tracemalloc`` (peak of ``simulate``, 8 s, 20 s and 40 s runs): 30.2 floats
-#: for the two-link arm (nq = nv = 2), 42.6 for the continuous double pendulum
-#: (4, 2), 65.6 for UR5 (6, 6), 85.1 for Panda (7, 7); rounded up.
-SIMULATION_FLOATS: tuple[int, int, int] = (10, 7, 6)
+#: with ``tracemalloc`` (peak of ``simulate``, 8 s and 20 s runs; the 8-s runs bind):
+#: 34.2 floats for the two-link arm (nq = nv = 2), 36.7 for the continuous double
+#: pendulum (4, 2), 83.2 for UR5 (6, 6), 99.2 for Panda (7, 7); rounded up.
+SIMULATION_FLOATS: tuple[int, int, int] = (11, 2, 11)
 #: Peak bytes per value of the CSV text (``Trajectory.csv_bytes``: text buffer, string, bytes).
 CSV_BYTES_PER_VALUE: int = 52
 #: Peak bytes per value of the NPZ form (``Trajectory.npz_bytes``).
