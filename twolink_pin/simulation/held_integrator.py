@@ -62,6 +62,7 @@ def integrate_held(
     counters: IntegrationCounters,
     euclidean: bool,
     integrate_many: Callable[[Matrix, Matrix], Matrix] | None = None,
+    progress: Callable[[float], None] | None = None,
 ) -> tuple[Matrix, Matrix]:
     """``(Q, V)`` at ``t_out`` for the input held over each period of ``period`` [s].
 
@@ -77,6 +78,7 @@ def integrate_held(
         counters: incremented with the integrator's work.
         euclidean: True when ``integrate(q, dq)`` is ``q + dq``.
         integrate_many: row-wise ``integrate`` for the dense output.
+        progress: told each period's start time ``t_k`` [s], or ``None``.
 
     Raises:
         SimulationDiverged: as :func:`~.integrator.integrate_interval`.
@@ -123,6 +125,8 @@ def integrate_held(
         for k in range(n_intervals):
             t0 = k * period
             t1 = ends_t[k]
+            if progress is not None:
+                progress(t0)
             u = hold(k, t0, q, v)
             j = max(ends[k], k_out)
             if k_out < j and first_times[k_out] <= t0 + 1e-12:

@@ -31,6 +31,7 @@ from twolink_pin.controllers import Controller, Reference
 
 from .. import fast_paths
 from ..exceptions import SimulationDiverged
+from ..progress import RunProgress
 from .closed_loop import (
     Accel,
     closed_loop_acceleration,
@@ -65,6 +66,8 @@ class RunInputs:
         settings: the integrator's tolerances.
         counters: incremented with the integrator's work.
         record_ee: whether the end effector is recorded.
+        progress: told the simulated time reached (once a period, or once a
+            stage of a continuous law), or ``None``.
     """
 
     plant: Plant
@@ -78,6 +81,7 @@ class RunInputs:
     settings: IntegratorSettings
     counters: IntegrationCounters
     record_ee: bool
+    progress: RunProgress | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,10 +98,15 @@ class RunSamples:
 
 
 def integrate_intervals(
-    run: RunInputs, period: float, settings: IntegratorSettings, loop: IntervalLoop
+    run: RunInputs,
+    period: float,
+    settings: IntegratorSettings,
+    loop: IntervalLoop,
+    progress: RunProgress | None = None,
 ) -> tuple[Matrix, Matrix]:
     """``(Q, V)`` at ``run.t_out``, integrating ``[0, duration]`` one interval of
-    ``period`` [s] at a time under ``loop(k, t0, q, v)``."""
+    ``period`` [s] at a time under ``loop(k, t0, q, v)``; ``progress`` is told
+    each interval's start."""
     model, t_out = run.plant.model, run.t_out
     n_intervals = int(math.ceil(run.duration / period - 1e-9))
     if n_intervals == 1:  # the run is one interval: its samples are the run's
@@ -115,6 +124,8 @@ def integrate_intervals(
     for k in range(n_intervals):
         t0 = k * period
         t1 = min((k + 1) * period, run.duration)
+        if progress is not None:
+            progress(t0)
         accel = loop(k, t0, q, v)
         j = _segment_end(t_out, k_out, t1, k == n_intervals - 1)
         if k_out < j and t_out[k_out] <= t0 + 1e-12:
@@ -137,7 +148,9 @@ def continuous(run: RunInputs) -> RunSamples:
     # The reference at the samples is made after the integration: the integrator's dense
     # output is the run's memory peak, and these (N, nq + 2 nv) arrays need not be alive then.
     if noise is None:
-        accel = closed_loop_acceleration(plant, controller, reference, run.limits)
+        accel = _reporting(
+            closed_loop_acceleration(plant, controller, reference, run.limits), run.progress
+        )
         Q, V = integrate_intervals(run, run.duration, run.settings, lambda *_: accel)
         q_ref, v_ref, a_ref = reference.sample_batch(t_out)
         tau, v_cmd, ee, error = law_at_samples(
@@ -148,8 +161,11 @@ def continuous(run: RunInputs) -> RunSamples:
         forward = plant.forward_dynamics_function()
 
         def loop(k: int, t0: float, q: Vector, v: Vector) -> Accel:
-            return measured_acceleration(
-                plant, controller, reference, run.limits, noise_q[k], noise_v[k], forward
+            return _reporting(
+                measured_acceleration(
+                    plant, controller, reference, run.limits, noise_q[k], noise_v[k], forward
+                ),
+                run.progress,
             )
 
         period = 1.0 / noise.rate
@@ -227,13 +243,25 @@ def sampled(run: RunInputs, control_rate: float) -> RunSamples:
     if fast:
         Q, V = integrate_held(
             hold, forward, model.integrate, run.q0, run.v0, run.duration, period, run.t_out,
-            settings, run.counters, model.is_euclidean, model.integrate_batch,
+            settings, run.counters, model.is_euclidean, model.integrate_batch, run.progress,
         )  # fmt: skip
     else:
-        Q, V = integrate_intervals(run, period, settings, loop)
+        Q, V = integrate_intervals(run, period, settings, loop, run.progress)
     index = np.minimum((run.t_out / period + 1e-9).astype(int), n_periods - 1)
     q_ref = reference.sample_batch(run.t_out)[0]
     return RunSamples(Q, V, held_tau[index], held_v[index], q_ref)
+
+
+def _reporting(accel: Accel, progress: RunProgress | None) -> Accel:
+    """``accel`` itself, or with ``progress`` told every stage's time (the same numbers)."""
+    if progress is None:
+        return accel
+
+    def reported(t: float, q: Vector, v: Vector) -> Vector:
+        progress(t)
+        return accel(t, q, v)
+
+    return reported
 
 
 def _segment_end(t_out: Vector, start: int, t1: float, last: bool) -> int:

@@ -53,6 +53,7 @@ from ..limits import (
     check_sample_memory,
 )
 from ..models.robot_model import RobotModel
+from ..progress import ProgressCallback, RunProgress
 from .integrator import IntegrationCounters, IntegratorSettings
 from .intervals import RunInputs, continuous, sampled
 from .plant import Plant
@@ -113,6 +114,7 @@ def simulate(
     *,
     label: str = "",
     counters: IntegrationCounters | None = None,
+    progress: ProgressCallback | None = None,
 ) -> Trajectory:
     """Simulate the closed loop and return the sampled trajectory.
 
@@ -128,11 +130,17 @@ def simulate(
         label: stored in the trajectory ("MPC", "LQ"); default the controller's
             ``label`` (``"MPC (w0 = 3.5, ζ = 0.9)"``).
         counters: filled with the integrator's work, if given.
+        progress: ``progress(t_done, t_end)`` [s], told the simulated time
+            reached with increasing ``t_done`` at most every
+            :data:`~twolink_pin.progress.REPORT_INTERVAL` seconds of wall time,
+            and ``(duration, duration)`` at the end (see :mod:`twolink_pin.progress`);
+            it changes no number of the run.
 
     Raises:
         ParameterError: wrong size or non-finite ``q0``, ``v0`` or reference,
-            a stateful controller in continuous mode, or more noise intervals
-            than :data:`MAX_CONTROL_PERIODS`.
+            a stateful controller in continuous mode, noise drawn less than
+            once in the run (``noise.rate < 1 / duration``), or more noise
+            intervals than :data:`MAX_CONTROL_PERIODS`.
         SimulationDiverged: the closed loop left the bounds of
             ``options.integrator`` (or the controller returned NaN).
     """
@@ -160,6 +168,13 @@ def simulate(
         )
     if plant.noise is not None:
         intervals = options.duration * plant.noise.rate
+        if intervals < 1.0 - 1e-9:  # the run would have no noise interval at all
+            raise ParameterError(
+                "noise.rate",
+                plant.noise.rate,
+                "at least one noise draw in the run: a rate >= 1/duration = "
+                f"{1.0 / options.duration:g} Hz",
+            )
         if intervals > MAX_CONTROL_PERIODS:
             raise ParameterError(
                 "noise.rate",
@@ -176,6 +191,7 @@ def simulate(
         settings=options.integrator,
         counters=counters if counters is not None else IntegrationCounters(),
         record_ee=options.record_ee,
+        progress=None if progress is None else RunProgress(progress, options.duration),
     )  # fmt: skip
     if options.control_rate is None:
         out = continuous(run)
@@ -185,7 +201,7 @@ def simulate(
     ee = out.ee
     if ee is None:
         ee = robot.ee_positions(out.q) if options.record_ee else np.full((n_out, 3), np.nan)
-    return Trajectory(
+    trajectory = Trajectory(
         t=run.t_out,
         q=out.q,
         v=out.v,
@@ -197,6 +213,9 @@ def simulate(
         joint_names=robot.joint_names,
         label=label,
     )
+    if run.progress is not None:
+        run.progress.finish()
+    return trajectory
 
 
 def _check_controller_model(controller: Controller, plant: RobotModel) -> None:

@@ -37,6 +37,7 @@ from ..models import robots
 from ..models.assets import TWO_LINK_URDF
 from ..models.payload import add_payload, scale_masses
 from ..models.robot_model import RobotModel
+from ..progress import ProgressCallback, TerminalProgress
 from ..simulation.integrator import IntegratorSettings
 from ..simulation.metrics import step_metrics
 from ..simulation.plant import Friction, MeasurementNoise, Plant
@@ -332,11 +333,18 @@ def build_controller(prepared: Prepared, spec: ControllerSpec) -> Controller:
 
 
 def run_controller(
-    prepared: Prepared, spec: ControllerSpec, controller: Controller | None = None
+    prepared: Prepared,
+    spec: ControllerSpec,
+    controller: Controller | None = None,
+    progress: ProgressCallback | None = None,
 ) -> Run:
     """Simulate one controller of the prepared scenario (divergence becomes a run's status).
 
     ``controller``: the one :func:`build_controller` made for ``spec``, if the caller has it.
+    ``progress``: ``progress(t_done, t_end)`` [s] as :func:`simulate` calls it
+    (:func:`twolink_pin.progress.terminal_progress` for a command line); a
+    :class:`~twolink_pin.progress.TerminalProgress` is closed when the run ends
+    or fails.
     """
     controller = build_controller(prepared, spec) if controller is None else controller
     try:
@@ -347,6 +355,7 @@ def run_controller(
             prepared.q0,
             options=options_for(prepared, controller),
             label=spec.label,
+            progress=progress,
         )
     except SimulationDiverged as error:
         return Run(spec, "diverged", str(error), None, None, *_report(controller))
@@ -354,6 +363,9 @@ def run_controller(
         raise ScenarioError(
             prepared.scenario.name, parameter_key(error.name), _reason(error)
         ) from error
+    finally:
+        if isinstance(progress, TerminalProgress):
+            progress.close()
     metrics = step_metrics(
         trajectory, band=prepared.scenario.simulation.settling_band,
         torque_limits=prepared.metric_limits,
