@@ -35,37 +35,112 @@ _PARSER_PREFIX = r"^twolink-pin(?: [\w-]+)*: error: "
 SWALLOWING_IMPORTS = ("pinocchio.visualize", "yourdfpy")
 
 
-def build_parser():
-    """The argument parser with all subcommands."""
-    from ._args import ArgumentParser
-    from .reproduce import add_reproduce
-    from .simulate import add_simulate
+#: What the package does: the description of ``twolink-pin --help``.
+DESCRIPTION = (
+    "Computed-torque control of robot arms with Pinocchio: the paper's analytic MPC, LQ and "
+    "PD, a constrained receding-horizon MPC under torque limits (QP), PID, LQI and an "
+    "adaptive law; scenarios compared side by side, sweeps and Meshcat replays."
+)
 
-    parser = ArgumentParser(
-        prog="twolink-pin",
-        description="Computed-torque control (analytic MPC, LQ, PD) of robot arms with Pinocchio.",
-    )
+#: Every subcommand, in the order of ``twolink-pin --help``: its module (which
+#: defines ``add_<name>(sub)``) and its one-line help.
+COMMANDS: dict[str, tuple[str, str]] = {
+    "reproduce": (
+        "reproduce",
+        "reproduce Tables 1 and 2 of Guechi et al. (and, with --out, Figures 3-7)",
+    ),
+    "simulate": ("simulate", "simulate one closed-loop run and print its metrics"),
+    "replay": (
+        "replay",
+        "replay saved trajectories in Meshcat (self-contained HTML or a live server)",
+    ),
+    "urdf": ("urdf", "write a two-link URDF with other masses and lengths"),
+    "compare": (
+        "compare",
+        "run every controller of a scenario file and print their metrics side by side",
+    ),
+    "min-time": (
+        "min_time",
+        "the shortest rest-to-rest maneuver under torque limits (an upper bound on it)",
+    ),
+    "sweep": (
+        "sweep",
+        "run every variant of a scenario over a grid of parameters (parallel, resumable)",
+    ),
+}
+
+
+def command_help(name: str) -> str:
+    """The one-line help of subcommand ``name`` (its parser and ``twolink-pin --help``)."""
+    return COMMANDS[name][1]
+
+
+def build_parser(command: str | None = None):
+    """The argument parser with all subcommands.
+
+    With ``command``, only that subcommand gets its arguments (and imports the
+    module that defines them); the others are listed by name and help line, so
+    that ``twolink-pin --help`` and one command's start-up import no other
+    command's parser.
+    """
+    from importlib import import_module
+
+    from ._args import ArgumentParser
+
+    parser = ArgumentParser(prog="twolink-pin", description=DESCRIPTION)
     parser.add_argument("--version", action=_version_action(), help="show the version and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=ArgumentParser)
     sub.required = True
-    add_reproduce(sub)
-    add_simulate(sub)
-    _add_optional_commands(sub)
+    for name, (module, text) in COMMANDS.items():
+        if command is None or name == command:
+            add = getattr(import_module(f"{__name__}.{module}"), f"add_{module}")
+            add(sub)
+        else:
+            sub.add_parser(name, help=text, add_help=False)
     return parser
 
 
+#: :func:`build_parser` as :func:`_parser` calls it (with one argument).
+_build_parser = build_parser
+#: The parser that :func:`_parser` built last: ``{"key": ..., "parser": ...}``.
 _PARSERS: dict = {}
+#: The registry of controller kinds (its flags are ``simulate``'s).
+_REGISTRY = "twolink_pin.studies.controller_specs"
 
 
-def _parser():
-    """The parser of :func:`build_parser`, built again only when the registry of
-    controller kinds changed (~20 ms; a program that calls :func:`main` many times,
-    the test suite, builds it once)."""
-    from ..studies.controller_specs import CONTROLLER_KINDS
+def command_of(argv: Sequence[str]) -> str | None:
+    """The subcommand that ``argv`` names (its first argument that is no option), or ``None``.
 
-    key = (build_parser, tuple(CONTROLLER_KINDS.items()))
+    The top-level parser's only options (``--version``, ``--help``) take no value,
+    so argparse takes the same word for the subcommand.
+    """
+    for i, word in enumerate(argv):
+        if word == "--":
+            return argv[i + 1] if i + 1 < len(argv) else None
+        if not word.startswith("-"):
+            return word
+    return None
+
+
+def _registry_key() -> tuple | None:
+    """The registered controller kinds, if the registry is loaded (else no parser read it)."""
+    registry = sys.modules.get(_REGISTRY)
+    return None if registry is None else tuple(registry.CONTROLLER_KINDS.items())
+
+
+def _parser(argv: Sequence[str] | None = None):
+    """The parser of :func:`build_parser` for the subcommand of ``argv``, built again
+    only for another subcommand or when the registry of controller kinds changed
+    (~20 ms; a program that calls :func:`main` many times, the test suite, builds it
+    once). A word that names no subcommand gets every subcommand listed by name: the
+    error then names the choices."""
+    command = command_of(sys.argv[1:] if argv is None else argv)
+    if command not in COMMANDS:
+        command = ""
+    key = (command, _registry_key())
     if _PARSERS.get("key") != key:
-        _PARSERS.update(key=key, parser=build_parser())
+        parser = _build_parser(command)
+        _PARSERS.update(key=(command, _registry_key()), parser=parser)
     return _PARSERS["parser"]
 
 
@@ -93,18 +168,6 @@ def _version_action():
             parser.exit()
 
     return Version
-
-
-def _add_optional_commands(sub) -> None:
-    """Commands that live in modules of their own (their heavy imports wait for their run)."""
-    from .compare import add_compare
-    from .min_time import add_min_time
-    from .replay import add_replay
-    from .sweep import add_sweep
-    from .urdf import add_urdf
-
-    for add in (add_replay, add_urdf, add_compare, add_min_time, add_sweep):
-        add(sub)
 
 
 class StdoutError(Exception):
@@ -236,7 +299,7 @@ def _run(argv: Sequence[str] | None) -> int:
         from ..exceptions import TwoLinkPinError
         from ._args import UsageError
 
-        parser = _parser()
+        parser = _parser(argv)
     try:
         args = parser.parse_args(argv)
         if _swallowing_imports_needed(args):

@@ -6,13 +6,14 @@ import json
 import sys
 from pathlib import Path
 
+from . import command_help
 from ._args import positive
 
 
 def add_compare(sub) -> None:
     parser = sub.add_parser(
         "compare",
-        help="run every controller of a scenario file and print their metrics side by side",
+        help=command_help("compare"),
         description=(
             "Load a TOML scenario (robot, plant, reference, simulation, controllers; see the "
             "README's 'Scenario files'), run every controller on the same plant and reference, "

@@ -11,25 +11,30 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
-
-from ..models import robots
-from ..studies.min_time import (
-    DEFAULT_NODES,
-    DEFAULT_SUBSTEPS,
-    MinimumTimeError,
-    MinimumTimeResult,
-    check_shooting_size,
-    minimum_time,
-)
+from . import command_help
 from ._args import UsageError, number, positive, whole
 from .robot_args import load_robot, robot_section
 
+TYPE_CHECKING = False
+if TYPE_CHECKING:  # pragma: no cover
+    import numpy as np
+
+    from ..studies.min_time import MinimumTimeResult
+
+#: Shooting intervals and RK4 steps per interval by default: the search's own
+#: defaults (:data:`twolink_pin.studies.min_time.DEFAULT_NODES` and
+#: ``DEFAULT_SUBSTEPS``, which ``tests/test_startup_imports.py`` holds equal),
+#: stated here so that the parser loads neither numpy nor the search.
+DEFAULT_NODES: int = 200
+DEFAULT_SUBSTEPS: int = 1
+
 
 def add_min_time(sub) -> None:
+    from ..models.robot_names import ROBOT_NAMES
+
     parser = sub.add_parser(
         "min-time",
-        help="the shortest rest-to-rest maneuver under torque limits (an upper bound on it)",
+        help=command_help("min-time"),
         description=(
             "Minimum-time maneuver from rest at q0 to rest at q_ref with |tau_i| <= tau_max_i: "
             "direct multiple shooting (torque held on each of --nodes intervals, RK4 on the "
@@ -45,7 +50,7 @@ def add_min_time(sub) -> None:
     robot.add_argument(
         "--robot",
         metavar="NAME",
-        help=f"a known robot: {', '.join(robots.robot_names())} (default: two_link)",
+        help=f"a known robot: {', '.join(ROBOT_NAMES)} (default: two_link)",
     )
     robot.add_argument("--urdf", type=Path, help="URDF file (default: the bundled arm)")
     robot.add_argument(
@@ -87,6 +92,8 @@ def add_min_time(sub) -> None:
 
 
 def run_min_time(args) -> int:
+    from ..studies.min_time import MinimumTimeError, check_shooting_size, minimum_time
+
     if args.nodes < 2:
         raise UsageError(f"--nodes {args.nodes}: expected an integer >= 2")
     if args.substeps < 1:
@@ -136,6 +143,8 @@ def not_converged(result: MinimumTimeResult) -> str:
 
 def torque_limits(args, robot) -> np.ndarray:
     """``--tau-max`` broadcast to the joints, else the URDF's finite effort limits."""
+    import numpy as np
+
     n = robot.nv
     if args.tau_max is not None:
         if len(args.tau_max) not in (1, n):
@@ -155,6 +164,7 @@ def torque_limits(args, robot) -> np.ndarray:
 
 def format_result(name, joints, gravity, q0, q_ref, result: MinimumTimeResult) -> str:
     """Human-readable summary."""
+    import numpy as np
 
     def fmt(values) -> str:
         return "[" + ", ".join(f"{v:.4g}" for v in values) + "]"

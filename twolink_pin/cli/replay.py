@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from . import say_wrote
+from . import command_help, say_wrote
 from ._args import UsageError, replay_speed, whole
 
 TYPE_CHECKING = False  # the robot and trajectory modules load when the command runs
@@ -18,7 +18,7 @@ HTML_SUFFIXES = (".html", ".htm")
 def add_replay(sub) -> None:
     parser = sub.add_parser(
         "replay",
-        help="replay saved trajectories in Meshcat (self-contained HTML or a live server)",
+        help=command_help("replay"),
         description=(
             "Replay one or more trajectory files (.csv or .npz, as written by simulate --save or "
             "reproduce --out): the robot drawn from its URDF, one arm per file in its own colour, "

@@ -7,7 +7,7 @@ import math
 import sys
 from pathlib import Path
 
-from . import say_wrote
+from . import command_help, say_wrote
 from ._args import replay_speed
 
 TYPE_CHECKING = False  # the studies load when the command runs, not with the parser
@@ -27,7 +27,7 @@ _QUANTITIES = (
 def add_reproduce(sub) -> None:
     parser = sub.add_parser(
         "reproduce",
-        help="reproduce Tables 1 and 2 of Guechi et al. (and, with --out, Figures 3-7)",
+        help=command_help("reproduce"),
         description=(
             "Simulate the 8 rows of Tables 1 (analytic MPC, zeta = 0.9) and 2 (LQ, Q = diag(1, 0)) "
             "with g = 10 m/s^2, q0 = (-pi/2, pi/2), q_ref = (pi/2, -pi/2), and print each metric "

@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 from ..exceptions import ScenarioError, TwoLinkPinError
-from . import say_wrote
+from . import command_help, say_wrote
 from ._args import UsageError, number, number_in, positive
 from .controller_args import add_controller_arguments, controller_spec
 from .robot_args import check_robot_flags
@@ -53,13 +53,13 @@ def _description() -> str:
 
 
 def add_simulate(sub) -> None:
-    from ..models import robots
     from ..models.assets import TWO_LINK_URDF
+    from ..models.robot_names import ROBOT_NAMES
     from ..studies.sections import MAX_GRAVITY
 
     parser = sub.add_parser(
         "simulate",
-        help="simulate one closed-loop run and print its metrics",
+        help=command_help("simulate"),
         description=_description,
     )
     add_controller_arguments(parser)
@@ -67,7 +67,7 @@ def add_simulate(sub) -> None:
     robot.add_argument(
         "--robot",
         metavar="NAME",
-        help=f"a known robot: {', '.join(robots.robot_names())} (default: two_link)",
+        help=f"a known robot: {', '.join(ROBOT_NAMES)} (default: two_link)",
     )
     robot.add_argument("--urdf", type=Path, help=f"URDF file (default: {TWO_LINK_URDF.name})")
     robot.add_argument(

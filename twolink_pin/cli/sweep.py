@@ -27,6 +27,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from . import command_help
+
 
 def _jobs(text: str) -> int:
     try:
@@ -50,7 +52,7 @@ def _scheduler(text: str) -> str:
 def add_sweep(sub) -> None:
     parser = sub.add_parser(
         "sweep",
-        help="run every variant of a scenario over a grid of parameters (parallel, resumable)",
+        help=command_help("sweep"),
         description=(
             "Vary numeric values of a TOML scenario by their dotted paths (--param "
             "controllers.mpc.w0=1:8:0.25, plant.payload=0,0.5,1; ranges include their end) "

@@ -15,7 +15,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from . import say_wrote
+from . import command_help, say_wrote
 from ._args import number
 
 #: Accepted suffixes of ``--out``.
@@ -33,7 +33,7 @@ _FLAGS = {
 def add_urdf(sub) -> None:
     parser = sub.add_parser(
         "urdf",
-        help="write a two-link URDF with other masses and lengths",
+        help=command_help("urdf"),
         description=(
             "Write the paper's planar two-link arm (point masses at the link tips, angles from "
             "the upward vertical, joints about +y) with the given masses and lengths, built and "

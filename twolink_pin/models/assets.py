@@ -1,10 +1,16 @@
-"""Files shipped with twolink-pin: the URDF of the paper's arm."""
+"""Files shipped with twolink-pin: the URDF of the paper's arm.
+
+Paths and constants only, so that a parser can name the bundled file without
+loading Pinocchio; :func:`load_two_link` imports the model when called.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from .robot_model import RobotModel
+TYPE_CHECKING = False
+if TYPE_CHECKING:  # pragma: no cover
+    from .robot_model import RobotModel
 
 
 def _urdf_dir() -> Path:
@@ -27,5 +33,7 @@ PAPER_GRAVITY: float = 10.0
 
 def load_two_link(gravity: float = 9.81, ee_frame: str | None = None) -> RobotModel:
     """The bundled two-link arm as a :class:`RobotModel` (gravity in m/s^2)."""
+    from .robot_model import RobotModel
+
     # The bundled file is checked by the tests; skipping the yourdfpy check saves ~1 s.
     return RobotModel.from_urdf(TWO_LINK_URDF, gravity=gravity, ee_frame=ee_frame, validate=False)
