@@ -185,3 +185,49 @@ def test_noise_drawn_once_in_the_run_runs(paper_arm):
     options = SimulationOptions(duration=0.5)
     traj = simulate(plant, ComputedTorque(paper_arm, MPC), Q_REF, Q0, options=options)
     assert np.all(np.isfinite(traj.q)) and np.all(np.isfinite(traj.tau))
+
+
+def test_steps_line_on_a_terminal_names_the_step_and_is_cleared():
+    stream = FakeStream(tty=True)
+    steps = progress.terminal_steps("sweep: checking 9 rows", 2, stream=stream)
+    steps.step("rows and chunks")
+    steps.step("tasks")
+    assert steps.shown
+    text = stream.getvalue()
+    assert "sweep: checking 9 rows (tasks): 1/2" in text
+    steps.close()
+    assert not steps.shown
+
+
+def test_steps_line_in_a_pipe_draws_nothing():
+    stream = FakeStream(tty=False)
+    steps = progress.terminal_steps("sweep: checking 9 rows", 2, stream=stream)
+    steps.step("rows and chunks")
+    steps.close()
+    assert not steps.shown and stream.getvalue() == ""
+
+
+@pytest.mark.parametrize(
+    ("tty", "quiet"), [(True, False), (False, False), (True, True)],
+    ids=["terminal", "pipe", "quiet"],
+)  # fmt: skip
+def test_sweep_shows_its_checks_on_a_terminal_only(monkeypatch, tty, quiet):
+    from twolink_pin.studies import sweep as sweeps
+
+    data = {
+        "robot": {"gravity": 10.0},
+        "reference": {"q0": Q0.tolist(), "target": Q_REF.tolist()},
+        "simulation": {"duration": 0.2},
+        "controllers": [{"kind": "mpc", "w0": 3.5}],
+    }
+    stream = FakeStream(tty=tty)
+    monkeypatch.setattr("sys.stderr", stream)
+    monkeypatch.setattr(sweeps, "CHECK_BAR_ROWS", 0)  # a line from the first row
+    grid = ["controllers.mpc.w0=3,4"]
+    shown = False if quiet else None
+    result = sweeps.sweep(scenario_from_dict(data), grid, jobs=1, progress=shown)
+    assert [r.status for r in result.rows] == ["ok", "ok"]
+    if tty and not quiet:
+        assert "sweep: checking 2 rows (rows and chunks): 1/4" in stream.getvalue()
+    else:
+        assert stream.getvalue() == ""

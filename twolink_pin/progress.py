@@ -11,6 +11,7 @@ callback the simulator does no work for it at all.
 on stderr when stderr is a terminal, shown only once the run has taken
 :data:`SHOW_AFTER` seconds (a short run draws nothing) and cleared when it
 ends; in a pipe it draws nothing, as the sweep's and ``reproduce``'s bars.
+:func:`terminal_steps` is the same for a phase of named steps (a sweep's checks).
 """
 
 from __future__ import annotations
@@ -93,6 +94,8 @@ class TerminalProgress:
             if time.monotonic() - self._started < self.show_after:
                 return
             self._bar = _tqdm_bar(self.desc, t_end, self._stream)
+            # Its elapsed time counts from the run's start, not from the bar's.
+            self._bar.start_t -= time.monotonic() - self._started
         self._bar.n = min(t_done, t_end)
         self._bar.refresh()
         if t_done >= t_end:
@@ -138,14 +141,70 @@ def terminal_progress(
     return TerminalProgress(desc, stream, enabled, show_after)
 
 
+class StepProgress:
+    """A one-line bar of a phase made of named steps (``desc (rows): 2/5 ...``), or nothing.
+
+    :meth:`step` names the step that starts; :meth:`close` clears the line.
+    """
+
+    def __init__(self, bar: Any, desc: str = "") -> None:
+        self._bar = bar
+        self._desc = desc
+        self._steps = 0
+
+    def step(self, name: str) -> None:
+        """The previous step is done and ``name`` starts."""
+        if self._bar is None:
+            return
+        self._bar.set_description_str(f"{self._desc} ({name})", refresh=False)
+        self._bar.n = self._steps
+        self._bar.refresh()  # every step drawn (update() skips those within 0.1 s)
+        self._steps += 1
+
+    @property
+    def shown(self) -> bool:
+        """Whether the line is on the screen now."""
+        return self._bar is not None
+
+    def close(self) -> None:
+        """Clear the line, if drawn; idempotent."""
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+
+
+def terminal_steps(
+    desc: str, steps: int, *, enabled: bool | None = None, stream: TextIO | None = None
+) -> StepProgress:
+    """A one-line bar of ``steps`` named steps on a terminal (see :func:`terminal_progress`
+    for ``enabled`` and ``stream``); in a pipe, a :class:`StepProgress` that draws nothing."""
+    stream = sys.stderr if stream is None else stream
+    if enabled is None:
+        isatty = getattr(stream, "isatty", None)
+        enabled = bool(isatty()) if callable(isatty) else False
+    if not enabled:
+        return StepProgress(None)
+    import tqdm
+
+    tqdm.tqdm.monitor_interval = 0
+    size = shutil.get_terminal_size((80, 24))
+    bar = tqdm.tqdm(
+        total=steps, file=stream, desc=desc, leave=False, ncols=min(size.columns, 100),
+        nrows=size.lines, bar_format="{desc}: {n}/{total} {bar} {elapsed}",
+    )  # fmt: skip
+    return StepProgress(bar, desc)
+
+
 def _tqdm_bar(desc: str, total: float, stream: TextIO) -> Any:
     import tqdm
 
     tqdm.tqdm.monitor_interval = 0  # no monitor thread
-    # A terminal that reports no size (a fresh pseudo-terminal says 0 x 0) gets 80 x 24.
+    # A terminal that reports no size (a fresh pseudo-terminal says 0 x 0, which tqdm
+    # takes for "no room" and then draws nothing) gets 80 x 24.
     size = shutil.get_terminal_size((80, 24))
     return tqdm.tqdm(
         total=total, file=stream, desc=desc, leave=False, ncols=min(size.columns, 100),
+        nrows=size.lines,
         bar_format="{desc}: {n:.1f}/{total:g} s simulated {bar} {elapsed}<{remaining}",
     )  # fmt: skip
 
@@ -155,6 +214,8 @@ __all__ = [
     "SHOW_AFTER",
     "ProgressCallback",
     "RunProgress",
+    "StepProgress",
     "TerminalProgress",
     "terminal_progress",
+    "terminal_steps",
 ]

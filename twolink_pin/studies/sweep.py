@@ -53,6 +53,7 @@ the rows it computed to ``FILE``, one per line, when it finishes a chunk.
 
 from __future__ import annotations
 
+import itertools
 import os
 import time
 from collections.abc import Sequence
@@ -60,6 +61,7 @@ from dataclasses import replace as dc_replace
 from pathlib import Path
 from typing import Any
 
+from ..progress import terminal_steps
 from .grid import Grid
 from .scenario import Scenario
 from .sweep_evaluation import MIN_BATCH_ROWS, ROW_LOG_ENV, ChunkTask, evaluate_chunk
@@ -88,6 +90,20 @@ from .sweep_store import (
     sweep_identity,
 )
 from .sweep_variants import Invalid, as_grid, check_axes, validate_values, variant
+
+#: The steps of a sweep's checks before its first row runs, as its one-line bar names them.
+CHECK_STEPS: tuple[str, ...] = (
+    "the base scenario",
+    "rows and chunks",
+    "values",
+    "output folder",
+    "tasks",
+)
+
+#: Rows from which a sweep's checks show their one-line bar on a terminal: they take
+#: about 25 us a row (357,000 rows: 9 s on the 2-core machine under load), so from
+#: 50,000 rows they take a second or more.
+CHECK_BAR_ROWS: int = 50_000
 
 
 # ------------------------------------------------------------------ the sweep
@@ -138,31 +154,44 @@ def sweep(
     if total > MAX_ROWS and not yes:
         grid.plan(scenario, yes=False)  # raises: more than MAX_ROWS rows without yes
     prestart_pool(jobs, client)  # the pool's fork server imports while the scenario is prepared
-    nv = prepare(scenario).model.nv  # the base scenario must run at all: fail fast
-    names = metric_columns(nv)
-    check_sweep_rows(total, len(names))  # before the rows are made, even with yes
-    rows = grid.plan(scenario, yes=yes)
-    kinds = {spec.label: spec.kind for spec in scenario.controllers}
-    chunks = chunk_rows(rows)
-    identity = sweep_identity(scenario, grid, CHUNK_ROWS, names)
-    template = SweepResult(grid, grid.paths, names, ())
-    checked = validate_values(scenario, grid)
-    check_axes(scenario, grid, checked)
-    own_client, client = connect(client)
+    checking = terminal_steps(
+        f"sweep: checking {total} rows", len(CHECK_STEPS) - (out is None),
+        enabled=False if progress is False or total < CHECK_BAR_ROWS else None,
+    )  # fmt: skip
+    own_client = False
     try:
+        checking.step(CHECK_STEPS[0])
+        nv = prepare(scenario).model.nv  # the base scenario must run at all: fail fast
+        names = metric_columns(nv)
+        check_sweep_rows(total, len(names))  # before the rows are made, even with yes
+        checking.step(CHECK_STEPS[1])
+        rows = grid.plan(scenario, yes=yes)
+        kinds = {spec.label: spec.kind for spec in scenario.controllers}
+        chunks = chunk_rows(rows)
+        identity = sweep_identity(scenario, grid, CHUNK_ROWS, names)
+        template = SweepResult(grid, grid.paths, names, ())
+        checking.step(CHECK_STEPS[2])
+        checked = validate_values(scenario, grid)
+        check_axes(scenario, grid, checked)
+        own_client, client = connect(client)
         store = None
         done: dict[int, SweepRow] = {}
         if out is not None:
+            checking.step(CHECK_STEPS[3])
             store = Store(Path(out), identity, template, CHUNK_ROWS, scenario_inputs(scenario))
             done = store.open(scenario, grid, resume=resume, force=force, kinds=kinds,
                               rows=rows, chunks=chunks)  # fmt: skip
+        checking.step(CHECK_STEPS[4])
         todo = [c for c in chunks if not all(r.id in done for r in c)]
         log = os.environ.get(ROW_LOG_ENV) or None
-        tasks = [
-            ChunkTask(scenario, c, tuple({k: checked[k] for r in c for k in r.values}.items()),
-                      names, log, batch)
-            for c in todo
-        ]  # fmt: skip
+        tasks = [ChunkTask(scenario, c, _chunk_values(c, checked), names, log, batch) for c in todo]
+    except BaseException:
+        checking.close()
+        if own_client:
+            client.close()
+        raise
+    checking.close()
+    try:
         results: dict[int, SweepRow] = dict(done)
         bar = progress_bar(len(rows), len(done), progress)
         t_run = time.perf_counter()
@@ -199,6 +228,12 @@ def sweep(
     if store is not None:
         store.finish(result)
     return result
+
+
+def _chunk_values(chunk: Sequence[Any], checked: dict) -> tuple:
+    """The ``(axis path, value) -> checked value`` items a chunk's rows use, in first use order."""
+    keys = dict.fromkeys(itertools.chain.from_iterable(r.values for r in chunk))
+    return tuple((k, checked[k]) for k in keys)
 
 
 __all__ = [
