@@ -11,14 +11,20 @@ Timed, as fresh processes, alternately, ``--repeats`` times each (median):
   a whole command whose simulation is small (1001 samples, ~2 ms): imports,
   parser, loading the bundled arm, the run, the metrics table.
 
-Prints ``name: value`` lines; ``startup_ratio`` (last) is simulate / bare (the
-target: at most 1.3), ``help_ratio`` help / bare.
+Prints ``name: value`` lines; ``startup_ratio`` (last) is simulate / bare in
+wall time (the target: at most 1.3), ``help_ratio`` help / bare; the ``cpu_``
+ratios are the same in CPU time (user + system) of the processes, which other
+load on the machine disturbs less than the wall time.
 
 ``--baseline-tree DIR`` also times both commands with another checkout of the
-package first on the path (``PYTHONPATH=DIR``: e.g. a ``git worktree`` of an
-older commit), interleaved with the others in the same rounds, and prints its
-ratios as ``baseline_help_ratio`` and ``baseline_startup_ratio``: a before /
-after comparison under the same load.
+package (e.g. a ``git worktree`` of an older commit) run from that folder
+(``python -m`` puts the working folder first on the path, so the commands of
+this checkout run from its root, those of DIR from DIR, with ``PYTHONPATH=DIR``
+too), interleaved with the others in the same rounds, and prints its ratios as
+``baseline_help_ratio`` and ``baseline_startup_ratio``: a before / after
+comparison under the same load. (``twolink_pin.controllers`` and
+``twolink_pin.urdf`` come from DIR only where DIR/twolink_pin has them, e.g. as
+links to ``../controllers`` and ``../urdf``; else from the installed package.)
 
 Bytecode: an installed package runs from compiled ``.pyc`` files (pip writes
 them at install time). By default the children run with Python's bytecode
@@ -37,11 +43,13 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 CLI = [sys.executable, "-m", "twolink_pin.cli"]
 COMMANDS = {
@@ -51,16 +59,26 @@ COMMANDS = {
 }
 #: The commands also timed from ``--baseline-tree``.
 BASELINE = ("help", "simulate")
+#: The checkout this script belongs to (the working folder of its commands).
+ROOT = Path(__file__).resolve().parent.parent
 
 
-def run_once(command: list[str], env: dict[str, str] | None = None) -> float:
-    """Wall time [s] of one fresh process; fails loudly if the command fails."""
-    start = time.perf_counter()
-    proc = subprocess.run(command, capture_output=True, text=True, env=env)
-    elapsed = time.perf_counter() - start
+def _children_cpu() -> float:
+    """CPU time [s], user and system, of the finished child processes."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def run_once(
+    command: list[str], env: dict[str, str] | None = None, cwd: Path = ROOT
+) -> tuple[float, float]:
+    """Wall and CPU time [s] of one fresh process; fails loudly if the command fails."""
+    cpu, start = _children_cpu(), time.perf_counter()
+    proc = subprocess.run(command, capture_output=True, text=True, env=env, cwd=cwd)
+    elapsed, cpu = time.perf_counter() - start, _children_cpu() - cpu
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(command)} failed ({proc.returncode}): {proc.stderr.strip()}")
-    return elapsed
+    return elapsed, cpu
 
 
 def main() -> None:
@@ -89,44 +107,53 @@ def main() -> None:
         if args.bytecode == "cache":
             env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
             env["PYTHONPYCACHEPREFIX"] = cache
-        commands = {name: (command, env) for name, command in COMMANDS.items()}
+        commands = {name: (command, env, ROOT) for name, command in COMMANDS.items()}
         if args.baseline_tree is not None:
+            tree = Path(args.baseline_tree).resolve()
             base_env = dict(os.environ if env is None else env)
-            base_env["PYTHONPATH"] = os.path.abspath(args.baseline_tree)
+            base_env["PYTHONPATH"] = str(tree)
             for name in BASELINE:
-                commands[f"baseline_{name}"] = (COMMANDS[name], base_env)
-        times = time_commands(args.repeats, commands)
-    med = {name: statistics.median(t) for name, t in times.items()}
-    spread = {name: (min(t), max(t)) for name, t in times.items()}
+                commands[f"baseline_{name}"] = (COMMANDS[name], base_env, tree)
+        wall, cpu = time_commands(args.repeats, commands)
     setting = os.environ.get("PYTHONDONTWRITEBYTECODE") and "no .pyc (PYTHONDONTWRITEBYTECODE)"
     print(f"runs: {args.repeats} of each, interleaved, median [min-max]")
     print(
         "bytecode: "
         + ("cached (a temporary PYTHONPYCACHEPREFIX)" if env else setting or "Python's default")
     )
-    for name in times:
-        lo, hi = spread[name]
-        print(f"{name}_ms: {med[name] * 1e3:.0f} [{lo * 1e3:.0f}-{hi * 1e3:.0f}]")
     if args.baseline_tree is not None:
         print(f"baseline_tree: {args.baseline_tree}")
-        print(f"baseline_help_ratio: {med['baseline_help'] / med['bare']:.2f}")
-        print(f"baseline_startup_ratio: {med['baseline_simulate'] / med['bare']:.2f}")
-    print(f"help_ratio: {med['help'] / med['bare']:.2f}")
-    print(f"startup_ratio: {med['simulate'] / med['bare']:.2f}")
+    med = {name: statistics.median(t) for name, t in wall.items()}
+    cpu_med = {name: statistics.median(t) for name, t in cpu.items()}
+    for name, t in wall.items():
+        print(f"{name}_ms: {med[name] * 1e3:.0f} [{min(t) * 1e3:.0f}-{max(t) * 1e3:.0f}]")
+    for name, t in cpu.items():
+        print(f"{name}_cpu_ms: {cpu_med[name] * 1e3:.0f} [{min(t) * 1e3:.0f}-{max(t) * 1e3:.0f}]")
+    for prefix, table in (("cpu_", cpu_med), ("", med)):
+        if args.baseline_tree is not None:
+            ratio = table["baseline_help"] / table["bare"]
+            print(f"{prefix}baseline_help_ratio: {ratio:.2f}")
+            ratio = table["baseline_simulate"] / table["bare"]
+            print(f"{prefix}baseline_startup_ratio: {ratio:.2f}")
+        print(f"{prefix}help_ratio: {table['help'] / table['bare']:.2f}")
+        print(f"{prefix}startup_ratio: {table['simulate'] / table['bare']:.2f}")
 
 
 def time_commands(
-    repeats: int, commands: dict[str, tuple[list[str], dict[str, str] | None]]
-) -> dict[str, list[float]]:
-    """Wall times [s] of every ``name: (command, environment)``, ``repeats`` rounds,
-    interleaved."""
-    for command, env in commands.values():  # warm the file cache and the .pyc files
-        run_once(command, env)
-    times: dict[str, list[float]] = {name: [] for name in commands}
+    repeats: int, commands: dict[str, tuple[list[str], dict[str, str] | None, Path]]
+) -> tuple[dict[str, list[float]], dict[str, list[float]]]:
+    """Wall and CPU times [s] of every ``name: (command, environment, folder)``,
+    ``repeats`` rounds, interleaved."""
+    for command, env, cwd in commands.values():  # warm the file cache and the .pyc files
+        run_once(command, env, cwd)
+    wall: dict[str, list[float]] = {name: [] for name in commands}
+    cpu: dict[str, list[float]] = {name: [] for name in commands}
     for _ in range(repeats):
-        for name, (command, env) in commands.items():
-            times[name].append(run_once(command, env))
-    return times
+        for name, (command, env, cwd) in commands.items():
+            elapsed, used = run_once(command, env, cwd)
+            wall[name].append(elapsed)
+            cpu[name].append(used)
+    return wall, cpu
 
 
 if __name__ == "__main__":
