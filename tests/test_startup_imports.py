@@ -136,3 +136,5 @@ def test_a_run_loads_no_other_command_and_no_figures():
     for other in ("reproduce", "compare", "min_time", "replay", "sweep", "urdf"):
         assert f"twolink_pin.cli.{other}" not in modules
     assert not {"scipy", "matplotlib", "casadi", "meshcat"} & {m.split(".")[0] for m in modules}
+    # Only to write or read a file: the temporary names' OpenSSL, TOML, zip archives.
+    assert not {"secrets", "hashlib", "tomllib", "zipfile"} & modules

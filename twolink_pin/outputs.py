@@ -30,7 +30,6 @@ from __future__ import annotations
 import errno
 import os
 import re
-import secrets
 import shutil
 import signal
 import stat
@@ -267,6 +266,8 @@ class _SignalGuard:
 
 # ------------------------------------------------------------------ writing
 def _create_temp(folder: Path, name: str, kind: str) -> tuple[int, str]:
+    import secrets  # loads OpenSSL (~10 ms): only when a file is written
+
     token = secrets.token_hex(4)
     tmp = os.path.join(folder, f".{name[:160]}.{TEMP_MARK}-{os.getpid()}-{token}.{kind}")
     return os.open(
@@ -298,6 +299,8 @@ def _write_all(fd: int, data: bytes, guard: _SignalGuard) -> None:
 
 def _backup(target: Path, guard: _SignalGuard) -> str:
     """A second name for the old bytes of ``target`` (hard link, else a copy)."""
+    import secrets
+
     while True:
         token = secrets.token_hex(4)
         backup = os.path.join(

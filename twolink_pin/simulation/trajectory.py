@@ -16,7 +16,6 @@ import csv
 import io
 import re
 import warnings
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -286,6 +285,8 @@ class Trajectory:
     @classmethod
     def from_npz(cls, path: str | Path) -> Trajectory:
         """Read the NPZ form written by :meth:`to_npz`."""
+        import zipfile  # ~5 ms at start-up: only to read a file
+
         path = Path(path)
         try:
             with path.open("rb") as f:

@@ -22,8 +22,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import tomllib
-
 from .. import input_paths
 from ..exceptions import ScenarioError
 
@@ -66,6 +64,8 @@ def parse_toml(text: str, name: str) -> dict[str, Any]:
         ScenarioError: not TOML, nested deeper than :data:`MAX_NESTING`, or a whole
             number of more than 4300 digits.
     """
+    import tomllib  # ~6 ms at start-up: only to read a file
+
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
