@@ -23,7 +23,7 @@ HEAVY = ("pinocchio", "numpy", "scipy", "matplotlib", "casadi", "meshcat")
 #: Runs the command line on ``sys.argv[1:]`` in this process, then prints the
 #: modules loaded (as JSON) and the exit status.
 LOADED_MODULES = """
-import contextlib, io, json, runpy, sys
+import contextlib, io, runpy, sys
 sys.argv = ["twolink-pin", *sys.argv[1:]]
 status = 0
 with contextlib.redirect_stdout(io.StringIO()) as out:
@@ -31,7 +31,9 @@ with contextlib.redirect_stdout(io.StringIO()) as out:
         runpy.run_module("twolink_pin.cli", run_name="__main__")
     except SystemExit as exit:
         status = exit.code
-print(json.dumps({"status": status, "modules": sorted(sys.modules), "out": out.getvalue()}))
+modules = sorted(sys.modules)
+import json
+print(json.dumps({"status": status, "modules": modules, "out": out.getvalue()}))
 """
 
 
@@ -136,5 +138,6 @@ def test_a_run_loads_no_other_command_and_no_figures():
     for other in ("reproduce", "compare", "min_time", "replay", "sweep", "urdf"):
         assert f"twolink_pin.cli.{other}" not in modules
     assert not {"scipy", "matplotlib", "casadi", "meshcat"} & {m.split(".")[0] for m in modules}
-    # Only to write or read a file: the temporary names' OpenSSL, TOML, zip archives.
-    assert not {"secrets", "hashlib", "tomllib", "zipfile"} & modules
+    # Only to write or read a file (the temporary names' OpenSSL, TOML, zip archives,
+    # JSON) or to word a mistake (difflib's suggestions).
+    assert not {"secrets", "hashlib", "tomllib", "zipfile", "json", "difflib"} & modules

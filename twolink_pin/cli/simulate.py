@@ -10,7 +10,6 @@ run); its messages name the flags through the one table of
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -155,6 +154,8 @@ def run_simulate(args) -> int:
     written = write_outputs(outputs, inputs=inputs)
     name = args.robot or robot.name
     if args.format == "json":
+        import json
+
         doc = {
             "robot": robot_dict(robot, traj, name),
             "controller": report,

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -173,6 +172,8 @@ class Comparison:
         }
 
     def to_json(self) -> str:
+        import json  # only for a file or --format json (start-up)
+
         return json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
 
     def metrics_csv(self) -> bytes:

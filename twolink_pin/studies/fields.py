@@ -11,7 +11,6 @@ got -1``. Unknown keys are refused with a "did you mean" when one is close.
 
 from __future__ import annotations
 
-import difflib
 import math
 from collections.abc import Iterable
 from pathlib import Path
@@ -76,6 +75,8 @@ def check_keys(table: dict, allowed: Iterable[str], where: Where) -> None:
     allowed = tuple(allowed)
     for key in table:
         if key not in allowed:
+            import difflib  # only for a message (start-up)
+
             close = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.6)
             hint = f" (did you mean '{close[0]}'?)" if close else ""
             raise where.child(key).error(
@@ -272,6 +273,8 @@ def as_text(value: Any, w: Where, *, choices: tuple[str, ...] | None = None) -> 
     if not _encodes(value):
         raise w.error(f"expected UTF-8 text, got {show(value)} (bytes that are not UTF-8)")
     if choices is not None and value not in choices:
+        import difflib  # only for a message (start-up)
+
         close = difflib.get_close_matches(value, choices, n=1, cutoff=0.5)
         hint = f" (did you mean '{close[0]}'?)" if close else ""
         raise w.error(f"expected one of {', '.join(choices)}, got {show(value)}{hint}")
