@@ -25,6 +25,7 @@ from _cli import assert_user_error, run, run_quietly
 from _signals import STOP_SIGNAL_DEFAULTS
 
 from twolink_pin import outputs
+from twolink_pin.models.assets import TWO_LINK_URDF
 
 REPO = Path(__file__).resolve().parents[1]
 CLI = (sys.executable, "-m", "twolink_pin.cli")
@@ -291,8 +292,9 @@ def test_closed_pipe_is_quiet(tmp_path):
     ids=["importing-scipy", "importing-pinocchio", "importing-meshcat-at-run-time"],
 )
 def test_ctrl_c_at_any_moment(tmp_path, hold):
+    # The LQ law imports scipy.linalg (its Riccati equation) when it is built.
     proc = subprocess.Popen(
-        [*CLI, "simulate", "--duration", "0.5", "--html", "x.html"],
+        [*CLI, "simulate", "--controller", "lq", "--duration", "0.5", "--html", "x.html"],
         cwd=tmp_path,
         env=env_with_hold(tmp_path, hold),
         preexec_fn=STOP_SIGNAL_DEFAULTS,
@@ -314,11 +316,14 @@ def live_url(proc: subprocess.Popen) -> str:
 
 
 def test_ctrl_c_while_a_library_swallows_it(tmp_path, traj_csv):
-    # trimesh (imported by pinocchio.visualize) wraps `from scipy.spatial import
-    # cKDTree` in `except BaseException`: a Ctrl-C there was lost, and the live
-    # server ran on. Hold the process inside that import and press Ctrl-C.
+    # trimesh (imported by yourdfpy, which checks a user's URDF) wraps `from
+    # scipy.spatial import cKDTree` in `except BaseException`: a Ctrl-C there was
+    # lost, and the live server ran on. Hold the process inside that import and
+    # press Ctrl-C. (The bundled arm's file is not checked: a copy of it is.)
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_bytes(TWO_LINK_URDF.read_bytes())
     proc = subprocess.Popen(
-        [*CLI, "replay", str(traj_csv), "--live", "--port", "0"],
+        [*CLI, "replay", str(traj_csv), "--urdf", str(urdf), "--live", "--port", "0"],
         cwd=tmp_path,
         env=env_with_hold(tmp_path, "import:scipy.spatial"),
         preexec_fn=STOP_SIGNAL_DEFAULTS,

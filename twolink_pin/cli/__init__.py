@@ -30,9 +30,10 @@ EXIT_STDOUT = 1
 ERROR_PREFIX = "twolink-pin: error: "
 #: argparse's own prefix, ``twolink-pin simulate: error: `` (one prefix is kept).
 _PARSER_PREFIX = r"^twolink-pin(?: [\w-]+)*: error: "
-#: Imports that catch BaseException (trimesh, through pinocchio.visualize and
-#: yourdfpy): loaded with signals held, so that a Ctrl-C there is not lost.
-SWALLOWING_IMPORTS = ("pinocchio.visualize", "yourdfpy")
+#: Imports that catch BaseException (trimesh, through yourdfpy, which checks a user's
+#: URDF): loaded with signals held, so that a Ctrl-C there is not lost. Replays draw
+#: their meshes without ``pinocchio.visualize`` (and so without trimesh through it).
+SWALLOWING_IMPORTS = ("yourdfpy",)
 
 
 #: What the package does: the description of ``twolink-pin --help``.
@@ -282,10 +283,10 @@ def _reserve_stdout_descriptor() -> None:
 
 
 def _swallowing_imports_needed(args) -> bool:
-    """Whether the command will import a library that catches BaseException."""
-    return args.command in ("replay", "urdf", "compare") or any(
-        getattr(args, name, None) is not None for name in ("html", "out", "urdf")
-    )
+    """Whether the command may import a library that catches BaseException: yourdfpy checks
+    a URDF given by the user (``--urdf``, a scenario's ``urdf``) and writes ``urdf``'s files;
+    the bundled arm and the known robots are loaded without it."""
+    return args.command in ("urdf", "compare", "sweep") or getattr(args, "urdf", None) is not None
 
 
 def _run(argv: Sequence[str] | None) -> int:

@@ -116,6 +116,7 @@ class SimulationFailed(TwoLinkPinError):
 
 def run_simulate(args) -> int:
     from ..outputs import check_output_path, write_outputs
+    from ..progress import terminal_progress
     from ..studies.comparison import Comparison
     from ..studies.runner import build_controller, options_for, prepare, run_controller
     from .simulate_report import format_run, metrics_dict, plant_line, robot_dict
@@ -136,7 +137,7 @@ def run_simulate(args) -> int:
         )  # fmt: skip
         spec = scenario.controllers[0]
         controller = build_controller(prepared, spec)
-        run = run_controller(prepared, spec, controller)
+        run = run_controller(prepared, spec, controller, progress=terminal_progress("simulate"))
     except ScenarioError as error:
         raise as_usage_error(error, args.controller) from None
     if not run.ok:
