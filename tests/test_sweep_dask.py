@@ -139,9 +139,18 @@ def test_sweep_cli_to_another_scheme_is_one_line(capsys, tmp_path, scheme):
     assert_user_error(status, err, "--scheduler", address, f"scheme '{scheme}'")
 
 
-def test_ctrl_c_during_the_handshake_ends_the_wait_at_once(silent):
-    if not callable(signal.getsignal(signal.SIGINT)):
-        pytest.skip("SIGINT is ignored or fatal in this process: no Ctrl-C to handle")
+@pytest.fixture
+def ctrl_c_raises():
+    """Python's own SIGINT handler for the test, also where this process ignores SIGINT
+    (a job started in the background, nohup): Ctrl-C raises KeyboardInterrupt."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def test_ctrl_c_during_the_handshake_ends_the_wait_at_once(silent, ctrl_c_raises):
     main = threading.main_thread().ident
 
     def interrupt_once_connected() -> None:
