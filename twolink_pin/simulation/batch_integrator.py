@@ -141,8 +141,12 @@ def integrate_lockstep(
             err = np.where(np.isfinite(total), np.sqrt(total / n2), np.inf)
             if shared_step:
                 err = np.full_like(err, err.max())
-            factor = np.where(err == 0.0, 5.0, np.minimum(5.0, 0.9 * err**-0.2))
-            shrink = np.where(np.isfinite(err), h * np.maximum(0.2, 0.9 * err**-0.2), h * 0.2)
+            # The step-size control of dormand_prince.grown_step/shrunk_step, per row.
+            scale = dp.SAFETY * err**dp.ERROR_EXPONENT
+            factor = np.where(err == 0.0, dp.MAX_FACTOR, np.minimum(dp.MAX_FACTOR, scale))
+            shrink = np.where(
+                np.isfinite(err), h * np.maximum(dp.MIN_FACTOR, scale), h * dp.MIN_FACTOR
+            )
         accept = err <= 1.0
         # NaN fails every comparison, so this also catches a non-finite state.
         blown = accept & ~np.all(np.abs(x1) <= bound, axis=0)

@@ -24,6 +24,8 @@ References:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -72,3 +74,27 @@ for _array in (C, A, B, E, STEP, START, E8, P):
     _array.flags.writeable = False  # shared by every integrator: never written
 
 __all__ = ["A", "B", "C", "E", "E8", "P", "START", "STEP"]
+
+
+# Step-size control (Hairer, Norsett and Wanner, Solving ODE I, II.4): after a step of
+# scaled error norm ``err`` (<= 1: accepted), the next step is
+# ``h * clip(SAFETY * err**ERROR_EXPONENT, MIN_FACTOR, MAX_FACTOR)``, the exponent
+# -1/5 for the 4th-order error estimate; a non-finite error shrinks by MIN_FACTOR.
+# The single, sampled and lock-step integrators all use these numbers.
+SAFETY: float = 0.9
+ERROR_EXPONENT: float = -0.2
+MAX_FACTOR: float = 5.0
+MIN_FACTOR: float = 0.2
+
+
+def grown_step(h: float, err: float, max_step: float) -> float:
+    """The step after an accepted one of error ``err`` (<= 1) [s], at most ``max_step``."""
+    factor = MAX_FACTOR if err == 0.0 else min(MAX_FACTOR, SAFETY * err**ERROR_EXPONENT)
+    return min(h * factor, max_step)
+
+
+def shrunk_step(h: float, err: float) -> float:
+    """The retried step after a rejected one of error ``err`` (> 1, or not finite) [s]."""
+    if not math.isfinite(err):
+        return h * MIN_FACTOR
+    return h * max(MIN_FACTOR, SAFETY * err**ERROR_EXPONENT)

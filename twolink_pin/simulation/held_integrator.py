@@ -202,10 +202,10 @@ def integrate_held(
                     K0[...] = K6
                     K7[...] = x0
                     steps += 1
-                    h = min(h * (5.0 if err == 0.0 else min(5.0, 0.9 * err**-0.2)), max_step)
+                    h = dp.grown_step(h, err, max_step)
                 else:
                     rejected += 1
-                    h = h * max(0.2, 0.9 * err**-0.2) if math.isfinite(err) else h * 0.2
+                    h = dp.shrunk_step(h, err)
                     if h < h_min:
                         raise SimulationDiverged(t, f"the step size fell below {h_min:.1e} s")
             if keep:
