@@ -228,3 +228,13 @@ def test_every_readme_command_uses_options_its_subcommand_has():
         assert name in parsers, f"README runs an unknown subcommand: twolink-pin {name}"
         unknown = set(_OPTION.findall(rest)) - set(parsers[name])
         assert not unknown, f"twolink-pin {name}{rest}: no such option {sorted(unknown)}"
+
+
+def test_every_test_the_readme_names_exists():
+    """Every ``tests/FILE.py::test_name`` in the README is a test function of that file."""
+    text = (ROOT / "README.md").read_text()
+    named = re.findall(r"tests/(\w+\.py)::(test_\w+)", text)
+    assert named, "the README names no test"
+    for file, name in named:
+        source = (ROOT / "tests" / file).read_text()
+        assert re.search(rf"^def {name}\(", source, flags=re.M), f"{file}::{name}"
