@@ -344,9 +344,12 @@ def run_controller(
     ``progress``: ``progress(t_done, t_end)`` [s] as :func:`simulate` calls it
     (:func:`twolink_pin.progress.terminal_progress` for a command line); a
     :class:`~twolink_pin.progress.TerminalProgress` is closed when the run ends
-    or fails.
+    or fails; one that can draw no bar (not a terminal) is not passed to the simulator,
+    whose loops then run without the progress calls.
     """
     controller = build_controller(prepared, spec) if controller is None else controller
+    if isinstance(progress, TerminalProgress) and not progress.enabled:
+        progress = None
     try:
         trajectory = simulate(
             prepared.plant,
