@@ -141,6 +141,12 @@ def test_a_urdf_with_too_many_links_is_refused_before_parsing(capsys, tmp_path):
         for i in range(limits.MAX_URDF_LINKS + 1)
     )
     path.write_text(f'<robot name="many"><link name="base"/>{links}</robot>')
+    # The libraries a --urdf command loads on its way (Pinocchio; yourdfpy, which
+    # checks the file, and trimesh) are imported before the measurement, so that the
+    # traced peak is the refusal's alone, whichever test of the run came first.
+    import pinocchio  # noqa: F401
+    import yourdfpy  # noqa: F401
+
     _refused(
         capsys, tmp_path, "simulate", "--urdf", str(path),
         fragments=[str(path), "<link> elements", f"at most {limits.MAX_URDF_LINKS}"],
