@@ -40,11 +40,15 @@ def _warnings_are_errors():
 def _refused(capsys, tmp_path, *argv, fragments, max_peak=REFUSAL_PEAK_BYTES):
     """Run a command that must be refused quickly, leaving ``tmp_path`` as it was.
 
-    The traced peak includes the modules the command imports on its way (a
-    replay imports Meshcat): ``max_peak`` is set per case, far below what the
+    The command is run once before the measured run, so that the modules it
+    imports on its way (Pinocchio, a robot's loader, yourdfpy for a URDF, Meshcat
+    for a replay) are loaded whichever test of the run came first, and the traced
+    peak is the refusal's own: ``max_peak`` is set per case, far below what the
     refused work would allocate.
     """
     before = sorted(p.name for p in tmp_path.iterdir())
+    run(capsys, *argv)  # imports made on the command's way, outside the measurement
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
     with deadline(REFUSAL_SECONDS), peak_traced_bytes() as peak:
         status, _, err = run(capsys, *argv)
     assert_user_error(status, err, *fragments)
@@ -141,12 +145,6 @@ def test_a_urdf_with_too_many_links_is_refused_before_parsing(capsys, tmp_path):
         for i in range(limits.MAX_URDF_LINKS + 1)
     )
     path.write_text(f'<robot name="many"><link name="base"/>{links}</robot>')
-    # The libraries a --urdf command loads on its way (Pinocchio; yourdfpy, which
-    # checks the file, and trimesh) are imported before the measurement, so that the
-    # traced peak is the refusal's alone, whichever test of the run came first.
-    import pinocchio  # noqa: F401
-    import yourdfpy  # noqa: F401
-
     _refused(
         capsys, tmp_path, "simulate", "--urdf", str(path),
         fragments=[str(path), "<link> elements", f"at most {limits.MAX_URDF_LINKS}"],
@@ -271,7 +269,7 @@ def test_a_port_without_permission_says_permission_denied(capsys, tmp_path, monk
         capsys, tmp_path, "replay", str(traj), "--live", "--port", "80",
         fragments=["permission denied for port 80", "1024"], max_peak=REPLAY_PEAK_BYTES,
     )  # fmt: skip
-    assert tried == [80]
+    assert tried == [80, 80]  # port 80 alone, in the warm-up run and in the measured one
 
 
 def test_a_csv_header_with_a_utf8_bom_is_read(capsys, tmp_path):
