@@ -97,9 +97,31 @@ def _run(coroutine) -> Any:
             return loop.run_until_complete(loop.create_task(coroutine))
         except BaseException:
             _settle(loop, made)
+            made.clear()  # their tracebacks hold the frames that hold the comm
+            _drop_dangling_comms()
             raise
     finally:
         loop.close()
+
+
+def _drop_dangling_comms() -> None:
+    """Collect, now and silently, a connection the interrupted handshake left open.
+
+    A TCP comm that ``connect`` had made when it was cancelled is closed when it is
+    collected, with a "Closing dangling stream" warning from ``distributed.comm``;
+    dropping it is what an interrupt means, so it is collected here with that
+    logger's warnings held back, and the command's one line stays one line.
+    """
+    import gc
+    import logging
+
+    logger = logging.getLogger("distributed.comm")
+    level = logger.level
+    logger.setLevel(logging.ERROR)
+    try:
+        gc.collect()
+    finally:
+        logger.setLevel(level)
 
 
 def _settle(loop: asyncio.AbstractEventLoop, tasks: list[asyncio.Task]) -> None:
