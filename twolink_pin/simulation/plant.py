@@ -36,6 +36,9 @@ stick-slip friction in mechanical dynamic systems", J. Dyn. Sys. Meas. Control
   gets ``tau_c sign(f_i)`` (friction opposing the motion about to start), and
   the others are checked again.
 
+The law is evaluated by :class:`~.friction_dynamics.FrictionDynamics` with
+Pinocchio's RNEA, CRBA and ABA (its module says how, in few calls).
+
 At rest under a PD/MPC law ``v = k1 e - k2 qd`` with computed torque on an
 exact model, the net torque at a joint is ``M k1 e``, so a joint holds wherever
 ``|e| <= tau_c / (k1 M)``: that is the dead band.
@@ -56,11 +59,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import ParameterError
 from ..models.robot_model import RobotModel
+from .friction_dynamics import FrictionDynamics
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
@@ -280,63 +283,18 @@ class Plant:
         """
         if not self.has_friction:
             return self.model.forward_dynamics
-        return FrictionDynamics(self.model, self.friction).acceleration  # type: ignore[arg-type]
+        return friction_dynamics(self.model, self.friction).acceleration  # type: ignore[arg-type]
 
     def friction_torque(self, q: ArrayLike, v: ArrayLike, tau: ArrayLike) -> Vector:
         """Friction torque ``tau_f`` [N m] the plant applies at ``(q, qd)`` under ``tau``."""
         if not self.has_friction:
             return np.zeros(self.nv)
-        dyn = FrictionDynamics(self.model, self.friction)  # type: ignore[arg-type]
+        dyn = friction_dynamics(self.model, self.friction)  # type: ignore[arg-type]
         q, v, tau = (np.asarray(x, dtype=float) for x in (q, v, tau))
         return dyn.evaluate(q, v, tau)[1]
 
 
-class FrictionDynamics:
-    """Forward dynamics with viscous and Karnopp stick-slip friction (module docstring)."""
-
-    def __init__(self, model: RobotModel, friction: Friction) -> None:
-        self.model = model
-        self.b, self.tau_c = friction.per_joint(model.nv)
-        self.has_coulomb = bool(np.any(self.tau_c > 0.0))
-        self.stick_velocity = friction.stick_velocity
-        self.stick_rate = 1.0 / friction.stick_time
-        self._pin_model, self._data = model.model, model.model.createData()
-
-    def acceleration(self, q: Vector, v: Vector, tau: Vector) -> Vector:
-        """``qdd`` [rad/s^2] under the applied torque ``tau`` [N m]."""
-        if not self.has_coulomb:
-            return pin.aba(self._pin_model, self._data, q, v, tau - self.b * v)
-        return self.evaluate(q, v, tau)[0]
-
-    def evaluate(self, q: Vector, v: Vector, tau: Vector) -> tuple[Vector, Vector]:
-        """``(qdd, tau_f)``: acceleration [rad/s^2] and total friction torque [N m]."""
-        tau_c = self.tau_c
-        viscous = self.b * v
-        stuck = (tau_c > 0.0) & (np.abs(v) < self.stick_velocity)
-        coulomb = tau_c * np.sign(v)
-        if not np.any(stuck):
-            qdd = pin.aba(self._pin_model, self._data, q, v, tau - viscous - coulomb)
-            return qdd, viscous + coulomb
-        M = pin.crba(self._pin_model, self._data, q)
-        u = tau - pin.nonLinearEffects(self._pin_model, self._data, q, v) - viscous
-        while True:
-            S = np.flatnonzero(stuck)
-            F = np.flatnonzero(~stuck)
-            qdd = np.empty_like(v)
-            qdd[S] = -v[S] * self.stick_rate
-            if F.size:
-                rhs = u[F] - coulomb[F] - M[np.ix_(F, S)] @ qdd[S]
-                qdd[F] = np.linalg.solve(M[np.ix_(F, F)], rhs)
-            # Holding torque of the stuck joints: rows S of M qdd = u - f.
-            hold = u[S] - M[S] @ qdd
-            excess = np.abs(hold) / tau_c[S]
-            worst = int(np.argmax(excess))
-            if excess[worst] <= 1.0:
-                coulomb[S] = hold
-                return qdd, viscous + coulomb
-            joint = S[worst]
-            stuck[joint] = False
-            coulomb[joint] = tau_c[joint] * np.sign(hold[worst])
-            if not np.any(stuck):
-                qdd = np.linalg.solve(M, u - coulomb)
-                return qdd, viscous + coulomb
+def friction_dynamics(model: RobotModel, friction: Friction) -> FrictionDynamics:
+    """The forward dynamics of ``model`` with ``friction`` (its coefficients per joint)."""
+    b, tau_c = friction.per_joint(model.nv)
+    return FrictionDynamics(model, b, tau_c, friction.stick_velocity, friction.stick_time)
