@@ -25,6 +25,7 @@ The closed loop of each joint is then ``e'' + k2 e' + k1 e = 0`` (Eq. 19).
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -186,6 +187,44 @@ def linear_law(
     if a_ref is None:
         return k1 * e + k2 * de
     return a_ref + k1 * e + k2 * de
+
+
+#: Most joints for which :func:`constant_law_in_floats` pays: its loop over joints costs
+#: about as much as the four numpy calls of :func:`linear_law` on one state at 6-8 joints.
+MAX_FLOAT_LAW_JOINTS: int = 6
+
+
+def constant_law_in_floats(
+    k1: Vector, k2: Vector, q_ref: Vector
+) -> Callable[[Vector, Vector], Vector]:
+    """``(q, qd) -> v = k1 (q_d - q) - k2 qd`` [rad/s^2] for one state of ordinary joints
+    and a constant reference ``q_d``: :func:`linear_law` with ``qd``, in plain floats.
+
+    Each joint's ``k1 (q_d - q) - k2 qd`` is the same correctly rounded operations in the
+    same order as numpy's, so the values are those of ``linear_law(k1, k2, q_d - q,
+    None, None, qd)`` to the bit; for a closed loop evaluated at every integrator stage
+    of a few-joint arm, two ``tolist`` calls and float arithmetic cost less than four
+    numpy calls on small vectors (see :data:`MAX_FLOAT_LAW_JOINTS`).
+
+    Args:
+        k1, k2: per-joint gains [1/s^2, 1/s], ``(nv,)``.
+        q_ref: the constant reference [rad], ``(nv,)``.
+
+    Returns:
+        The law, which writes ``v`` into one array of its own and returns that array:
+        the caller uses it before the next call (as an argument to inverse dynamics).
+    """
+    gains = list(zip(k1.tolist(), k2.tolist(), q_ref.tolist()))
+    out = np.empty(len(gains))
+    joints = list(enumerate(gains))
+
+    def law(q: Vector, qd: Vector) -> Vector:
+        e, w = q.tolist(), qd.tolist()
+        for j, (a, b, r) in joints:
+            out[j] = a * (r - e[j]) - b * w[j]
+        return out
+
+    return law
 
 
 def _not_declared_linear(self: object, nv: int) -> None:

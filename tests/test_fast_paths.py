@@ -28,6 +28,7 @@ from twolink_pin.controllers import (
     ConstantReference,
     QuinticReference,
 )
+from twolink_pin.controllers.outer_loop import constant_law_in_floats, linear_law
 
 from twolink_pin import PAPER_GRAVITY, SimulationOptions, fast_paths, load_robot, load_two_link
 from twolink_pin import simulate as simulate_run
@@ -262,3 +263,38 @@ def test_the_environment_variable_turns_them_off_in_a_new_process(paper_arm):
     fast = simulate_run(paper_arm, controller, Q_REF, Q0)
     np.testing.assert_allclose(plain["q"], fast.q[::250], rtol=0, atol=STATE_ATOL)
     assert_metrics_agree(step_metrics(fast).as_dict(), plain["metrics"])
+
+
+@pytest.mark.parametrize("nv", [1, 2, 6])
+def test_law_in_floats_is_bit_identical_to_the_linear_law(nv):
+    """The fused loop's constant-reference law in plain floats gives linear_law's numbers."""
+    rng = np.random.default_rng(nv)
+    k1, k2 = rng.uniform(1.0, 100.0, nv), rng.uniform(0.5, 20.0, nv)
+    q_ref = rng.uniform(-3.0, 3.0, nv)
+    law = constant_law_in_floats(k1, k2, q_ref)
+    for _ in range(50):
+        x = rng.standard_normal(2 * nv) * 10.0 ** rng.integers(-8, 3)
+        q, qd = x[:nv], x[nv:]
+        np.testing.assert_array_equal(law(q, qd), linear_law(k1, k2, q_ref - q, None, None, qd))
+
+
+def test_paper_arm_uses_the_law_in_floats_only_with_fast_paths(monkeypatch):
+    from twolink_pin.simulation import closed_loop
+
+    calls = []
+    original = closed_loop.constant_law_in_floats
+
+    def counted(*args):
+        calls.append(args)
+        return original(*args)
+
+    monkeypatch.setattr(closed_loop, "constant_law_in_floats", counted)
+    arm = load_two_link(gravity=PAPER_GRAVITY)
+    controller = ComputedTorque(arm, AnalyticMPC.from_damping(0.9, 3.5))
+    options = SimulationOptions(duration=0.5)
+    with fast_paths.disabled():
+        plain = simulate_run(arm, controller, Q_REF, Q0, options=options)
+    assert not calls
+    fast = simulate_run(arm, controller, Q_REF, Q0, options=options)
+    assert len(calls) == 1
+    assert_runs_agree(fast, plain)

@@ -47,7 +47,11 @@ from numpy.typing import NDArray
 
 from twolink_pin.controllers import ConstantReference, Controller, Reference
 from twolink_pin.controllers.computed_torque import LinearComputedTorque
-from twolink_pin.controllers.outer_loop import linear_law
+from twolink_pin.controllers.outer_loop import (
+    MAX_FLOAT_LAW_JOINTS,
+    constant_law_in_floats,
+    linear_law,
+)
 
 from .. import fast_paths
 from ..models.robot_model import RobotModel
@@ -248,6 +252,13 @@ def _fused_computed_torque(
 
     if constant and limits is None and plant_aba:
         q_ref = reference.q
+        if model.nv <= MAX_FLOAT_LAW_JOINTS:
+            floats = constant_law_in_floats(k1, k2, q_ref)  # the same numbers, to the bit
+
+            def accel(t: float, q: Vector, v: Vector) -> Vector:
+                return aba(pm, pd, q, v, rnea(cm, cd, q, v, floats(q, v)))
+
+            return accel
 
         def accel(t: float, q: Vector, v: Vector) -> Vector:
             return aba(pm, pd, q, v, rnea(cm, cd, q, v, law(k1, k2, q_ref - q, None, None, v)))
@@ -288,6 +299,13 @@ def _law(
     rnea, cm, cd, law = pin.rnea, model.model, model.data, linear_law
     if constant:
         q_ref = reference.q  # type: ignore[attr-defined]
+        if model.nv <= MAX_FLOAT_LAW_JOINTS:
+            floats = constant_law_in_floats(k1, k2, q_ref)  # the same numbers, to the bit
+
+            def torque(t: float, q: Vector, v: Vector) -> Vector:
+                return rnea(cm, cd, q, v, floats(q, v))
+
+            return torque
 
         def torque(t: float, q: Vector, v: Vector) -> Vector:
             return rnea(cm, cd, q, v, law(k1, k2, q_ref - q, None, None, v))

@@ -121,13 +121,19 @@ def integrate_interval(
     stages: list[Matrix] = []
     # K holds the 7 stage derivatives (v, a) and, in row 7, the step's start x0,
     # so that every stage value is one product: x_i = [h a_i1 .. h a_ii, 1] @ K.
-    # The row views below are made once: writing through them is the cheapest
-    # numpy assignment (a numpy call on a 4-vector costs about as much as a
-    # Pinocchio call, so the loop keeps them few).
+    # Stage values x_2..x_6 are written into the rows of X (np.dot with its output
+    # given), the law reads them through row views made once, and the stages' rows of
+    # K are written through views made once: a numpy call on a 4-vector costs about
+    # as much as a Pinocchio call, so a stage is four (product, copy of v, law, copy of
+    # a). The states handed to ``accel`` are these views, rewritten at the next stage.
     K = np.zeros((8, 2 * nv))
     K_dq = [K[j, :nv] for j in range(8)]
     K_a = [K[j, nv:] for j in range(8)]
     K0, K6, K7 = K[0], K[6], K[7]
+    X = np.zeros((5, 2 * nv))
+    X_rows = list(X)
+    X_q = [X[j, :nv] for j in range(5)]
+    X_v = [X[j, nv:] for j in range(5)]
     # The step's coefficients h STEP + START, written in place: rows 0-4 give
     # the stage values x_2..x_6, row 5 the 5th-order solution x1.
     M = dp.START.copy()
@@ -149,33 +155,41 @@ def integrate_interval(
     scaled = [euclidean or k >= nv for k in range(n2)]
     all_scaled = all(scaled)
     error_row = dp.E8
+    dot, multiply, sqrt, isfinite = np.dot, np.multiply, math.sqrt, math.isfinite
+    grown, shrunk = dp.grown_step, dp.shrunk_step
+    x2, x3, x4, x5, x6 = X_rows
+    q2, q3, q4, q5, q6 = X_q
+    v2, v3, v4, v5, v6 = X_v
+    kv1, kv2, kv3, kv4, kv5, kv6 = K_dq[1:7]  # rows of K: the stages' v and a
+    ka1, ka2, ka3, ka4, ka5, ka6 = K_a[1:7]
+    a0 = x0.tolist()  # the step's start in plain floats (the last accepted x1's list)
     try:
         while t1 - t > eps:
             if t + h > t1 - eps:
                 h = t1 - t
-            np.multiply(A_step, h, out=M_step)
-            x = m1.dot(K)
-            K_dq[1][...] = vi = x[nv:]
-            K_a[1][...] = accel(t + c1 * h, x[:nv] if euclidean else integrate(q, x[:nv]), vi)
-            x = m2.dot(K)
-            K_dq[2][...] = vi = x[nv:]
-            K_a[2][...] = accel(t + c2 * h, x[:nv] if euclidean else integrate(q, x[:nv]), vi)
-            x = m3.dot(K)
-            K_dq[3][...] = vi = x[nv:]
-            K_a[3][...] = accel(t + c3 * h, x[:nv] if euclidean else integrate(q, x[:nv]), vi)
-            x = m4.dot(K)
-            K_dq[4][...] = vi = x[nv:]
-            K_a[4][...] = accel(t + c4 * h, x[:nv] if euclidean else integrate(q, x[:nv]), vi)
-            x = m5.dot(K)
-            K_dq[5][...] = vi = x[nv:]
-            K_a[5][...] = accel(t + c5 * h, x[:nv] if euclidean else integrate(q, x[:nv]), vi)
-            x1 = m6.dot(K)
-            K_dq[6][...] = v1 = x1[nv:]
+            multiply(A_step, h, M_step)
+            dot(m1, K, x2)
+            kv1[...] = v2
+            ka1[...] = accel(t + c1 * h, q2 if euclidean else integrate(q, q2), v2)
+            dot(m2, K, x3)
+            kv2[...] = v3
+            ka2[...] = accel(t + c2 * h, q3 if euclidean else integrate(q, q3), v3)
+            dot(m3, K, x4)
+            kv3[...] = v4
+            ka3[...] = accel(t + c3 * h, q4 if euclidean else integrate(q, q4), v4)
+            dot(m4, K, x5)
+            kv4[...] = v5
+            ka4[...] = accel(t + c4 * h, q5 if euclidean else integrate(q, q5), v5)
+            dot(m5, K, x6)
+            kv5[...] = v6
+            ka5[...] = accel(t + c5 * h, q6 if euclidean else integrate(q, q6), v6)
+            x1 = dot(m6, K)
+            kv6[...] = v1 = x1[nv:]
             q1 = x1[:nv] if euclidean else integrate(q, x1[:nv])
-            K_a[6][...] = accel(t + h, q1, v1)
+            ka6[...] = accel(t + h, q1, v1)
             evaluations += 6
             # Scaled RMS of the error estimate, in plain floats (n2 is small).
-            est, a0, a1 = error_row.dot(K).tolist(), x0.tolist(), x1.tolist()
+            est, a1 = dot(error_row, K).tolist(), x1.tolist()
             total = 0.0
             if all_scaled:
                 for e_k, p_k, r_k in zip(est, a0, a1):
@@ -186,7 +200,7 @@ def integrate_interval(
                     mag = max(abs(a0[k]), abs(a1[k])) if scaled[k] else 1.0
                     r = est[k] * h / (atol + rtol * mag)
                     total += r * r
-            err = math.sqrt(total / n2) if math.isfinite(total) else math.inf
+            err = sqrt(total / n2) if isfinite(total) else math.inf
             if err <= 1.0:
                 # NaN fails every comparison, so this also catches a non-finite state.
                 # A rounded sum of magnitudes is at least each of them: when it is
@@ -200,17 +214,18 @@ def integrate_interval(
                 stages.append(K[:7].copy())
                 t, q = t + h, q1
                 if euclidean:
-                    x0 = x1
+                    x0, a0 = x1, a1
                 else:
                     x0 = np.zeros(n2)
                     x0[nv:] = v1
+                    a0 = x0.tolist()
                 K0[...] = K6
                 K7[...] = x0
                 steps += 1
-                h = dp.grown_step(h, err, max_step)
+                h = grown(h, err, max_step)
             else:
                 rejected += 1
-                h = dp.shrunk_step(h, err)
+                h = shrunk(h, err)
                 if h < h_min:
                     raise SimulationDiverged(t, f"the step size fell below {h_min:.1e} s")
     finally:
