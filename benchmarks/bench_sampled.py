@@ -1,26 +1,36 @@
 """Benchmark: sampled control (zero-order hold at 1 kHz) against a plain Python loop.
 
-Scenario: the paper's MPC run (w0 = 3.5 rad/s, zeta = 0.9, g = 10 m/s^2,
-q0 = (-pi/2, pi/2), q_ref = (pi/2, -pi/2)), 5 s, the law evaluated at
-``--control-rate`` Hz (1000 by default) and its torque held over the period,
-outputs every 1 ms: what ``twolink-pin simulate --control-rate 1000`` runs.
+Scenario (``--case``), 5 s of the paper's step (g = 10 m/s^2, q0 = (-pi/2, pi/2),
+q_ref = (pi/2, -pi/2)), the law evaluated at ``--control-rate`` Hz (1000 by
+default) and its torque held over the period, outputs every 1 ms: what
+``twolink-pin simulate --control-rate 1000`` runs.
+
+- ``mpc`` (default): the paper's MPC (w0 = 3.5 rad/s, zeta = 0.9) under computed torque;
+- ``pid``: the PID of ``kind = "pid"`` (w0 = 3.5, triple pole) with anti-windup and
+  torques clipped at 100 N m (``IntegralComputedTorque``), as in the robust scenarios;
+- ``friction``: that PID on a plant with viscous 0.5 N m s/rad and Karnopp Coulomb
+  0.5 N m friction (``examples/scenarios/robust_friction.toml``).
+
+What is timed:
 
 - **ours**: :func:`twolink_pin.simulate` with ``control_rate`` (adaptive
   Dormand-Prince 5(4) at its default tolerances, no step longer than a period),
   torques held, end effector recorded;
 - **ours_plain**: the same call with every fast path off
   (``fast_paths.disabled()``: one ``integrate_interval`` call a period);
-- **baseline**: the zero-order-hold loop a user writes: per period, the law
-  ``v = k1 (q_d - q) - k2 qd``, ``tau = rnea(q, qd, v)`` (the same Pinocchio
-  calls), then one classical RK4 step over the period with ``qdd = aba(q, qd, tau)``
-  (four ``aba`` calls), the state stored at every period's start.
+- **baseline**: the zero-order-hold loop a user writes: per period, the law on
+  plain numpy (``v = k1 (q_d - q) - k2 qd``, or the PID with its integral,
+  clipping and clamping), ``tau = rnea(q, qd, v)`` (the same Pinocchio calls),
+  then one classical RK4 step over the period with the plant's forward dynamics
+  (``aba``, or the plant's friction law), four evaluations, the state stored at
+  every period's start.
 
 All are timed alternately in one process; each figure is the median of
 ``--repeats`` runs and the spread is the smallest and largest ratio of the
 interleaved rounds. Prints ``name: value`` lines, the headline ``speedup``
 (baseline / ours) last.
 
-Run: ``python benchmarks/bench_sampled.py [--repeats 9] [--quick]``
+Run: ``python benchmarks/bench_sampled.py [--case mpc|pid|friction] [--repeats 9] [--quick]``
 """
 
 from __future__ import annotations
@@ -31,12 +41,22 @@ import time
 
 import numpy as np
 import pinocchio as pin
-from twolink_pin.controllers import AnalyticMPC, ComputedTorque
+from twolink_pin.controllers import (
+    PID,
+    AnalyticMPC,
+    ComputedTorque,
+    IntegralActionSettings,
+    IntegralComputedTorque,
+)
 
 from twolink_pin import PAPER_GRAVITY, SimulationOptions, fast_paths, load_two_link, simulate
+from twolink_pin.simulation.plant import Friction, Plant
 
 Q0 = np.array([-np.pi / 2, np.pi / 2])
 Q_REF = np.array([np.pi / 2, -np.pi / 2])
+#: The torque limit of the PID cases [N m] (the URDF's effort limit).
+TAU_MAX = 100.0
+CASES = ("mpc", "pid", "friction")
 
 
 def run_ours(robot, controller, duration: float, rate: float):
@@ -75,10 +95,75 @@ def run_baseline(robot, k1: float, k2: float, duration: float, rate: float):
     return Q, V, T
 
 
+def run_pid_baseline(robot, forward, gains, duration: float, rate: float):
+    """The PID loop a user writes: per period ``v = kp e + ki z + kd (-qd)``, ``tau =
+    rnea(q, qd, v)`` clipped at ``TAU_MAX`` (the integral held while clipped and
+    ``e z >= 0``), ``z += h e``, then one RK4 step of ``forward(q, qd, tau)``."""
+    model, data = robot.model, robot.data
+    rnea = pin.rnea
+    kp, ki, kd = gains
+    h = 1.0 / rate
+    n = int(round(duration * rate))
+    Q, V, T = np.empty((n + 1, 2)), np.empty((n + 1, 2)), np.empty((n + 1, 2))
+    q, v, z = Q0.copy(), np.zeros(2), np.zeros(2)
+    tau = np.zeros(2)
+    for k in range(n):
+        Q[k], V[k] = q, v
+        e = Q_REF - q
+        tau = rnea(model, data, q, v, kp * e + ki * z - kd * v)
+        if np.any(np.abs(tau) > TAU_MAX):
+            tau = np.clip(tau, -TAU_MAX, TAU_MAX)
+            e = np.where(e * z >= 0.0, 0.0, e)
+        z = z + h * e
+        T[k] = tau
+        a1 = forward(q, v, tau)
+        q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+        a2 = forward(q2, v2, tau)
+        q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+        a3 = forward(q3, v3, tau)
+        q4, v4 = q + h * v3, v + h * a3
+        a4 = forward(q4, v4, tau)
+        q = q + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
+        v = v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    Q[n], V[n], T[n] = q, v, tau
+    return Q, V, T
+
+
+def case_runs(case: str, duration: float, rate: float):
+    """``(name -> run)`` of the case: ours, ours_plain and the baseline."""
+    robot = load_two_link(gravity=PAPER_GRAVITY)
+    if case == "mpc":
+        outer = AnalyticMPC.from_damping(zeta=0.9, w0=3.5)
+        controller = ComputedTorque(robot, outer)
+        k1, k2 = float(outer.k1), float(outer.k2)
+        plant = robot
+
+        def baseline():
+            return run_baseline(robot, k1, k2, duration, rate)
+
+    else:
+        pid = PID.from_natural_frequency(3.5)
+        controller = IntegralComputedTorque(robot, pid, IntegralActionSettings(tau_max=TAU_MAX))
+        friction = Friction(viscous=0.5, coulomb=0.5) if case == "friction" else None
+        plant = Plant(robot, friction)
+        forward = plant.forward_dynamics_function()
+        gains = pid.gains(2)
+
+        def baseline():
+            return run_pid_baseline(robot, forward, gains, duration, rate)
+
+    return {
+        "ours": lambda: run_ours(plant, controller, duration, rate),
+        "ours_plain": lambda: run_plain(plant, controller, duration, rate),
+        "baseline": baseline,
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=9, help="interleaved rounds (median)")
     parser.add_argument("--control-rate", type=float, default=1000.0, help="[Hz]")
+    parser.add_argument("--case", choices=CASES, default="mpc", help="law and plant (docstring)")
     parser.add_argument(
         "--quick", action="store_true", help="a 0.5-s run, 3 rounds (a smoke test, not a figure)"
     )
@@ -90,15 +175,7 @@ def main() -> None:
     if abs(rate * 1e-3 - round(rate * 1e-3)) > 1e-9 and abs(1e3 / rate - round(1e3 / rate)) > 1e-9:
         parser.error(f"--control-rate {rate:g}: expected a multiple or divisor of 1000 Hz")
 
-    robot = load_two_link(gravity=PAPER_GRAVITY)
-    outer = AnalyticMPC.from_damping(zeta=0.9, w0=3.5)
-    controller = ComputedTorque(robot, outer)
-    k1, k2 = float(outer.k1), float(outer.k2)
-    runs = {
-        "ours": lambda: run_ours(robot, controller, duration, rate),
-        "ours_plain": lambda: run_plain(robot, controller, duration, rate),
-        "baseline": lambda: run_baseline(robot, k1, k2, duration, rate),
-    }
+    runs = case_runs(args.case, duration, rate)
     results = {name: run() for name, run in runs.items()}  # warm-up
     times: dict[str, list[float]] = {name: [] for name in runs}
     for _ in range(repeats):
@@ -120,7 +197,7 @@ def main() -> None:
     ratios_plain = [p / o for p, o in zip(times["ours_plain"], times["ours"])]
     periods = int(round(duration * rate))
     print(
-        f"scenario: paper MPC w0=3.5 zeta=0.9, {duration:g} s, control at {rate:g} Hz "
+        f"scenario: {args.case}, {duration:g} s, control at {rate:g} Hz "
         f"(zero-order hold), outputs every 1 ms, median of {repeats} interleaved rounds"
     )
     print(f"periods: {periods}")

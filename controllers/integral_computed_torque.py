@@ -32,6 +32,11 @@ large steps; it is off by default so that the law is the linear PID.
 
 The reported ``v_cmd`` of a clipped step is the
 acceleration of the clipped torque on the model, ``M^-1 (tau - C - G)``.
+
+**Cost of a period.** The torque is one inverse-dynamics call ``ID(q, qd, v)``
+(``M v + C + G``); ``M`` and ``C + G`` are asked of the model only in a
+clipped step; the integral in effect at each instant is written into a
+:class:`~twolink_pin.controllers.step_log.StepLog`, not copied into a list.
 """
 
 from __future__ import annotations
@@ -49,6 +54,7 @@ from .exceptions import InvalidParameterError
 from .pid import PID
 from .reference import ReferenceSample
 from .signals import ControllerSignals
+from .step_log import StepLog
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
@@ -188,6 +194,7 @@ class IntegralComputedTorque(ComputedTorque):
                     "tau_max", arr.tolist(), f"1 or {nv} values (one per joint) [N m]"
                 )
             self.tau_max = np.broadcast_to(arr, (nv,)).copy()
+        self._limits = None if self.tau_max is None else self.tau_max.tolist()
         self.reset()
 
     def reset(self) -> None:
@@ -196,36 +203,30 @@ class IntegralComputedTorque(ComputedTorque):
         self._e_prev: Vector | None = None
         self._hold_prev: NDArray[np.bool_] | None = None
         self._steps = self._clipped = self._held = 0
-        self._times: list[float] = []
-        self._integrals: list[Vector] = []
+        self._log = StepLog(int(self.model.nv))
 
     def compute(self, t: float, q: Vector, v: Vector, ref: ReferenceSample) -> ControlOutput:
         outer, model = self.outer_loop, self.model
         if self._t_prev is not None:
             outer.accumulate(self._e_prev, t - self._t_prev, self._hold_prev)
-        self._times.append(float(t))
-        self._integrals.append(self.integral)
+        z = outer.integral
+        self._log.append(t, z if z.size else 0.0)
         e = model.difference(q, ref.q)
         v_cmd = outer.synthetic_control(e, ref.v - v, ref.a)
         hold = None
         self._steps += 1
-        if self.tau_max is None:
-            tau = model.inverse_dynamics(q, v, v_cmd)
-        else:
-            M = model.mass_matrix(q)
-            b = model.nonlinear_effects(q, v)
-            tau = M @ v_cmd + b
-            if np.any(np.abs(tau) > self.tau_max):
-                self._clipped += 1
-                tau = np.clip(tau, -self.tau_max, self.tau_max)
-                v_cmd = np.linalg.solve(M, tau - b)
-                if self.settings.anti_windup == "clamping":
-                    z = outer.integral if outer.integral.size else np.zeros_like(e)
-                    hold = e * z >= 0.0
-                    self._held += bool(np.any(hold))
+        tau = model.inverse_dynamics(q, v, v_cmd)
+        limits = self._limits
+        if limits is not None and any(abs(x) > m for x, m in zip(tau.tolist(), limits)):
+            self._clipped += 1
+            tau = np.clip(tau, -self.tau_max, self.tau_max)
+            v_cmd = np.linalg.solve(model.mass_matrix(q), tau - model.nonlinear_effects(q, v))
+            if self.settings.anti_windup == "clamping":
+                hold = e * (z if z.size else np.zeros_like(e)) >= 0.0
+                self._held += bool(np.any(hold))
         band = self.settings.integral_band
-        if band is not None:
-            outside = np.abs(e) > band
+        if band is not None and any(abs(x) > band for x in e.tolist()):
+            outside = np.abs(e) > band  # a joint inside the band integrates as without one
             hold = outside if hold is None else hold | outside
         self._t_prev, self._e_prev, self._hold_prev = float(t), e, hold
         return ControlOutput(tau=tau, v_cmd=v_cmd)
@@ -242,13 +243,8 @@ class IntegralComputedTorque(ComputedTorque):
     @property
     def stats(self) -> IntegralActionStats:
         """Steps, clipped steps and anti-windup steps since the last reset."""
-        nv = int(self.model.nv)
         return IntegralActionStats(
-            self._steps,
-            self._clipped,
-            self._held,
-            np.array(self._times),
-            np.array(self._integrals).reshape(-1, nv),
+            self._steps, self._clipped, self._held, self._log.times, self._log.rows
         )
 
     def describe(self) -> dict:
