@@ -32,8 +32,10 @@ flag that two kinds declare (``--w0``) is one flag for both.
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 from . import fields as f
 from .cmpc_spec import CMPCSpec
@@ -54,9 +56,46 @@ DEFAULT_R: float = 1.0 / 150.0
 _W0 = Setting("w0", "natural frequency [rad/s]", "--w0", above=0.0, maximum=1e4)
 _ZETA = Setting("zeta", "damping [-] (mpc: > sqrt(2)/2)", "--zeta", above=0.0, maximum=1e3)
 
+#: Where a spec keeps the law it made (an attribute of the object, not a field).
+_LAW = "_law"
+_Law = TypeVar("_Law")
+
+
+def _made_once(make: Callable[[Any], _Law]) -> Callable[[Any], _Law]:
+    """``outer_loop`` made once per spec object when the law keeps no state.
+
+    A frozen spec always makes an equal law, and a stateless outer loop
+    (``stateless = True``: no state between calls, nothing to reset) is the same
+    law wherever it is used: checking the spec (a scenario checks every spec it
+    holds), bounding its run's cost and building its controller then share one
+    law instead of making three (a sweep row's tuning, its numpy checks included,
+    was about a third of the row's preparation).
+    """
+
+    @functools.wraps(make)
+    def outer_loop(self: Any) -> _Law:
+        law = self.__dict__.get(_LAW)
+        if law is None:
+            law = make(self)
+            if getattr(law, "stateless", False) is True:
+                object.__setattr__(self, _LAW, law)
+        return law
+
+    return outer_loop
+
+
+class _LawKept:
+    """A spec that keeps its law (:func:`_made_once`) pickles, copies and compares as
+    its fields alone: the law is made again where it is needed."""
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state.pop(_LAW, None)
+        return state
+
 
 @dataclass(frozen=True)
-class MPCSpec(ControllerSpec):
+class MPCSpec(_LawKept, ControllerSpec):
     """``kind = "mpc"``: analytic MPC, ``k1 = w0^2``, ``k2 = 2 zeta w0`` (Eqs. 19-26)."""
 
     w0: Tuning | None = None
@@ -76,6 +115,7 @@ class MPCSpec(ControllerSpec):
     alternatives: ClassVar = (("h", "rho"), ("w0", "zeta"))
     report_keys: ClassVar[tuple[str, ...]] = ("h", "rho")
 
+    @_made_once
     def outer_loop(self) -> AnalyticMPC:
         from twolink_pin.controllers.analytic_mpc import AnalyticMPC
 
@@ -94,7 +134,7 @@ class MPCSpec(ControllerSpec):
 
 
 @dataclass(frozen=True)
-class LQSpec(ControllerSpec):
+class LQSpec(_LawKept, ControllerSpec):
     """``kind = "lq"``: LQ regulator with ``Q = diag(1, 0)``, ``k1 = R^-1/2`` (Eq. 37)."""
 
     R: Tuning | None = None
@@ -105,6 +145,7 @@ class LQSpec(ControllerSpec):
     )
     report_keys: ClassVar[tuple[str, ...]] = ("R",)
 
+    @_made_once
     def outer_loop(self) -> LQRegulator:
         from twolink_pin.controllers.lq_regulator import LQRegulator
 
@@ -118,7 +159,7 @@ class LQSpec(ControllerSpec):
 
 
 @dataclass(frozen=True)
-class PDSpec(ControllerSpec):
+class PDSpec(_LawKept, ControllerSpec):
     """``kind = "pd"``: ``v = kp e + kd de``, or ``kp = w0^2``, ``kd = 2 zeta w0``."""
 
     kp: Tuning | None = None
@@ -135,6 +176,7 @@ class PDSpec(ControllerSpec):
     )
     alternatives: ClassVar = (("kp", "kd"), ("w0", "zeta"))
 
+    @_made_once
     def outer_loop(self) -> PD:
         from twolink_pin.controllers.pd import PD
 

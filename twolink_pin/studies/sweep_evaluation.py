@@ -37,7 +37,7 @@ from . import paths
 from .grid import GridRow
 from .scenario import Scenario
 from .sweep_results import SweepRow, failed_row, row_metrics
-from .sweep_variants import Invalid, variant
+from .sweep_variants import Invalid, Variants
 
 #: Fewest rows run as one lock-step batch (a lone row runs through ``simulate``).
 MIN_BATCH_ROWS: int = 2
@@ -86,6 +86,7 @@ class _Chunk:
     def __init__(self, task: ChunkTask) -> None:
         self.task = task
         self.values = dict(task.values)
+        self.variants = Variants(task.scenario, self.values)
         self.environments: dict[tuple, Any] = {}
         self.signatures: dict[int, tuple] = {}
 
@@ -130,7 +131,7 @@ def _ready(chunk: _Chunk, row: GridRow) -> _Ready | SweepRow:
     base, names = chunk.task.scenario, chunk.task.metric_names
     kind = next(s.kind for s in base.controllers if s.label == row.controller)
     try:
-        scenario = variant(base, row, chunk.values)
+        scenario = chunk.variants.variant(row)
         if isinstance(scenario, Invalid):
             return failed_row(row, kind, names, "invalid", scenario.reason)
         prepared = _environment(chunk, row, scenario)

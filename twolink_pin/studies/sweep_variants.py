@@ -73,11 +73,16 @@ def checked_value(scenario: Scenario, axis: str, path: str, value: Any) -> Any:
     becomes ``1.0`` for a gain), or :class:`Invalid` with the reason."""
     index = paths.controller_index(axis, scenario.controllers)
     spec = scenario.controllers[0 if index is None else index]
-    base = scenario.with_controllers((spec,))
+    return _checked(scenario.with_controllers((spec,)), path, value)[0]
+
+
+def _checked(base: Scenario, path: str, value: Any) -> tuple[Any, Scenario | None]:
+    """``(typed value or Invalid, the scenario with it set or None)`` on the restricted ``base``."""
     try:
-        return paths.get(_set(base, path, value), path)
+        scenario = _set(base, path, value)
+        return paths.get(scenario, path), scenario
     except (ScenarioError, ControllerError) as error:
-        return Invalid(str(error))
+        return Invalid(str(error)), None
 
 
 def validate_values(scenario: Scenario, grid: Grid) -> dict[tuple[str, Any], tuple[str, Any]]:
@@ -141,11 +146,63 @@ def variant(base: Scenario, row: GridRow, values: Mapping) -> Scenario | Invalid
     Raises:
         ScenarioError: values that are valid one by one but not together.
     """
-    spec = next(s for s in base.controllers if s.label == row.controller)
-    scenario = base.with_controllers((spec,))
-    for key in row.values:
-        path, typed = resolve(base, values, key)
-        if isinstance(typed, Invalid):
-            return typed
-        scenario = _set(scenario, path, typed)
-    return scenario
+    return Variants(base, values).variant(row)
+
+
+class Variants:
+    """The rows' scenarios of one base scenario, made with the least rebuilding.
+
+    The same as :func:`resolve` and :func:`variant` (the same checks, the same
+    scenarios), with two things made once: the base restricted to each controller,
+    and, for a row with one value, its scenario, which is the one its value was
+    checked on (that value set on the same restricted base: what :func:`variant`
+    would build again). Every scenario still checks itself once where it is made.
+
+    Args:
+        base: the base scenario.
+        values: as :func:`validate_values` returns it (a dict is updated in place,
+            each :class:`Unchecked` value checked once).
+    """
+
+    def __init__(self, base: Scenario, values: Mapping) -> None:
+        self.base = base
+        self.values = values
+        self._restricted: dict[str, Scenario] = {}
+        self._scenarios: dict[tuple[str, Any], Scenario] = {}
+
+    def restricted(self, label: str) -> Scenario:
+        """The base scenario with only the controller labelled ``label``."""
+        scenario = self._restricted.get(label)
+        if scenario is None:
+            spec = next(s for s in self.base.controllers if s.label == label)
+            scenario = self._restricted[label] = self.base.with_controllers((spec,))
+        return scenario
+
+    def resolve(self, key: tuple[str, Any]) -> tuple[str, Any]:
+        """:func:`resolve` of ``key``, keeping the scenario its value was checked on."""
+        path, typed = self.values[key]
+        if not isinstance(typed, Unchecked):
+            return path, typed
+        index = paths.controller_index(typed.axis, self.base.controllers)
+        label = self.base.controllers[0 if index is None else index].label
+        raw = typed.value
+        typed, scenario = _checked(self.restricted(label), path, raw)
+        if isinstance(self.values, dict):
+            self.values[key] = (path, typed)
+        if scenario is not None and type(typed) is type(raw) and typed == raw:
+            self._scenarios[key] = scenario  # the value as set is the value read back
+        return path, typed
+
+    def variant(self, row: GridRow) -> Scenario | Invalid:
+        """:func:`variant` of ``row``."""
+        scenario = self.restricted(row.controller)
+        for key in row.values:
+            path, typed = self.resolve(key)
+            if isinstance(typed, Invalid):
+                return typed
+            if len(row.values) == 1:
+                made = self._scenarios.get(key)
+                if made is not None and made.controllers[0].label == row.controller:
+                    return made
+            scenario = _set(scenario, path, typed)
+        return scenario
