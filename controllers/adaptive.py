@@ -59,6 +59,7 @@ from .exceptions import DimensionError, InvalidParameterError
 from .reference import ReferenceSample
 from .regressor import RegressorDynamics
 from .signals import ControllerSignals
+from .step_log import StepLog
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
@@ -218,8 +219,7 @@ class AdaptiveComputedTorque(Controller):
         self.theta = self.model.project(self.theta0.copy())
         self._t_prev: float | None = None
         self._rate: Vector | None = None
-        self._times: list[float] = []
-        self._history: list[Vector] = []
+        self._log = StepLog(self.theta.size)
         self._projected = 0
 
     def sliding(self, e: Vector, de: Vector) -> Vector:
@@ -230,7 +230,7 @@ class AdaptiveComputedTorque(Controller):
         if self._rate is not None and self._t_prev is not None and t > self._t_prev:
             raw = self.theta + (t - self._t_prev) * self._rate
             self.theta = self.model.project(raw)
-            if not np.array_equal(self.theta, raw):
+            if (self.theta != raw).any():  # not numpy.array_equal: the same test, fewer calls
                 self._projected += 1
         e = self.model.difference(q, ref.q)
         de = ref.v - v
@@ -241,19 +241,17 @@ class AdaptiveComputedTorque(Controller):
         tau = Y @ self.theta + tau0 + self.kd * s
         self._rate = self.gain @ (Y.T @ s)
         self._t_prev = float(t)
-        self._times.append(float(t))
-        self._history.append(self.theta.copy())
+        self._log.append(t, self.theta)
         return ControlOutput(tau=tau, v_cmd=a_r)
 
     @property
     def stats(self) -> AdaptiveStats:
         """The estimate's trajectory (read by reports: ``stats.as_dict()``)."""
-        p = len(self._names)
         return AdaptiveStats(
             names=self._names,
             initial=self.model.project(self.theta0.copy()),
-            t=np.array(self._times),
-            theta=np.array(self._history).reshape(-1, p),
+            t=self._log.times,
+            theta=self._log.rows,
             projected=self._projected,
         )
 
