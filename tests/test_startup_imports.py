@@ -10,6 +10,7 @@ that hold the real thing.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -141,3 +142,56 @@ def test_a_run_loads_no_other_command_and_no_figures():
     # Only to write or read a file (the temporary names' OpenSSL, TOML, zip archives,
     # JSON) or to word a mistake (difflib's suggestions).
     assert not {"secrets", "hashlib", "tomllib", "zipfile", "json", "difflib"} & modules
+    # Only where a file is written, copied or read, a help is shown on a terminal,
+    # a value of a sweep is varied, a fraction is typed or a label is not ASCII.
+    lazy = {"tempfile", "random", "shutil", "threading", "csv", "fractions", "unicodedata"}
+    assert not lazy & modules
+    assert "twolink_pin.studies.paths" not in modules
+
+
+def test_stderr_is_captured_without_an_anonymous_memory_file(monkeypatch):
+    """The URDF parser's diagnostics are read back the same from ``tempfile``'s file."""
+    from twolink_pin.models import model_loading
+
+    def write_and_read() -> str:
+        with model_loading.captured_stderr() as captured:
+            os.write(2, b"Error: urdfdom said no\n")
+        return captured()
+
+    assert write_and_read() == "Error: urdfdom said no\n"
+    monkeypatch.delattr(os, "memfd_create", raising=False)
+    assert write_and_read() == "Error: urdfdom said no\n"
+
+
+def test_a_help_is_as_wide_as_the_terminal():
+    """Building the parser reads no terminal width; the help shown still does."""
+
+    def help_lines(columns: str) -> list[str]:
+        done = subprocess.run(
+            [sys.executable, "-m", "twolink_pin.cli", "simulate", "--help"],
+            capture_output=True, text=True, check=True, timeout=120,
+            env={**os.environ, "COLUMNS": columns},
+        )  # fmt: skip
+        return done.stdout.splitlines()
+
+    narrow, wide = help_lines("50"), help_lines("120")
+    assert len(narrow) > len(wide)
+    assert 100 < max(len(line) for line in wide) <= 118  # argparse: the width less 2 columns
+
+
+@pytest.mark.parametrize("label", ["MPC \x7f", "a\x00b", "tab\there", "line\u2028two", "\u200bx"])
+def test_a_label_with_a_control_character_is_refused(label):
+    from twolink_pin.exceptions import ScenarioError
+    from twolink_pin.studies.fields import Where
+    from twolink_pin.studies.scenario import _check_label
+
+    with pytest.raises(ScenarioError, match="printable text"):
+        _check_label(label, Where("<scenario>", "controllers[0].label"))
+
+
+@pytest.mark.parametrize("label", ["MPC (w0 = 3.5)", "LQ ~ R = 1/150", "Θ₁ für ω₀ – 3.5"])
+def test_a_printable_label_is_kept(label):
+    from twolink_pin.studies.fields import Where
+    from twolink_pin.studies.scenario import _check_label
+
+    _check_label(label, Where("<scenario>", "controllers[0].label"))

@@ -17,7 +17,10 @@ from __future__ import annotations
 
 import decimal
 import re
-from fractions import Fraction
+
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing
+if TYPE_CHECKING:
+    from fractions import Fraction
 
 #: Largest magnitude accepted for any typed number (beyond it nothing physical remains).
 MAX_MAGNITUDE: float = 1e15
@@ -71,6 +74,8 @@ def _parts(text: str) -> tuple[decimal.Decimal, decimal.Decimal | None]:
 
 
 def _exact(value: decimal.Decimal) -> Fraction:
+    from fractions import Fraction  # only for a fraction bar or an exact value (start-up)
+
     if value.is_zero() or value.adjusted() < _UNDERFLOW_EXPONENT:
         return Fraction(0)
     return Fraction(value)

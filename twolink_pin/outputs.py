@@ -30,10 +30,8 @@ from __future__ import annotations
 import errno
 import os
 import re
-import shutil
 import signal
 import stat
-import threading
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
@@ -241,6 +239,8 @@ class _SignalGuard:
             self.pending = signum
 
     def __enter__(self) -> _SignalGuard:
+        import threading  # only where a file is written (start-up of the CLI)
+
         if threading.current_thread() is threading.main_thread():
             for signum in ABORT_SIGNALS:
                 previous = signal.getsignal(signum)
@@ -315,6 +315,8 @@ def _backup(target: Path, guard: _SignalGuard) -> str:
             if error.errno not in (errno.EPERM, errno.EOPNOTSUPP, errno.EMLINK, errno.ENOSYS):
                 raise
         fd, backup = _create_temp(_folder(target), target.name, "bak")
+        import shutil  # only for a copy (start-up of the CLI)
+
         try:
             with open(target, "rb") as src, os.fdopen(fd, "wb") as dst:
                 shutil.copyfileobj(src, dst)

@@ -16,7 +16,6 @@ ends; in a pipe it draws nothing, as the sweep's and ``reproduce``'s bars.
 
 from __future__ import annotations
 
-import shutil
 import sys
 import time
 from collections.abc import Callable
@@ -184,6 +183,8 @@ def terminal_steps(
         enabled = bool(isatty()) if callable(isatty) else False
     if not enabled:
         return StepProgress(None)
+    import shutil
+
     import tqdm
 
     tqdm.tqdm.monitor_interval = 0
@@ -196,6 +197,8 @@ def terminal_steps(
 
 
 def _tqdm_bar(desc: str, total: float, stream: TextIO) -> Any:
+    import shutil
+
     import tqdm
 
     tqdm.tqdm.monitor_interval = 0  # no monitor thread

@@ -47,8 +47,31 @@ class ArgumentParser(argparse.ArgumentParser):
     """
 
     def __init__(self, *args, **kwargs) -> None:
+        self._building = False
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = _NEGATIVE_NUMBER
+
+    def add_argument(self, *args, **kwargs):
+        return self._built(super().add_argument, *args, **kwargs)
+
+    def add_subparsers(self, **kwargs):
+        return self._built(super().add_subparsers, **kwargs)
+
+    def _built(self, add, *args, **kwargs):
+        self._building, building = True, self._building
+        try:
+            return add(*args, **kwargs)
+        finally:
+            self._building = building
+
+    def _get_formatter(self):
+        # Building the parser formats a new argument's metavar (to check it) and the
+        # subcommands' prog ("twolink-pin"), neither of which a line width changes;
+        # argparse's default width is the terminal's, read through shutil (which
+        # loads zlib, bz2 and lzma): only a help or usage text that is shown reads it.
+        if self._building:
+            return self.formatter_class(prog=self.prog, width=80)
+        return super()._get_formatter()
 
     def error(self, message: str) -> None:  # type: ignore[override]
         raise UsageError(f"{self.prog}: error: {message} (see {self.prog} --help)")

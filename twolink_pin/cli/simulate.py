@@ -152,7 +152,7 @@ def run_simulate(args) -> int:
         from ..visualization.replay import replay_page
 
         outputs[args.html] = replay_page([traj], robot=robot).encode("utf-8")
-    written = write_outputs(outputs, inputs=inputs)
+    written = write_outputs(outputs, inputs=inputs) if outputs else []
     name = args.robot or robot.name
     if args.format == "json":
         import json

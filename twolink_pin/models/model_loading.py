@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -265,7 +264,7 @@ def captured_stderr() -> Iterator[Callable[[], str]]:
     except OSError:  # pragma: no cover - no stderr at all
         yield lambda: ""
         return
-    with tempfile.TemporaryFile() as buffer:
+    with _unnamed_file() as buffer:
         os.dup2(buffer.fileno(), 2)
         try:
             yield lambda: "".join(text)
@@ -274,6 +273,21 @@ def captured_stderr() -> Iterator[Callable[[], str]]:
             os.close(saved)
             buffer.seek(0)
             text.append(buffer.read().decode("utf-8", "replace"))
+
+
+def _unnamed_file():
+    """A read-write binary file without a name, gone when closed: an anonymous
+    memory file (``os.memfd_create``, Linux) where there is one, else
+    ``tempfile.TemporaryFile`` (imported only then: tempfile loads random and
+    shutil, which a command does not otherwise need)."""
+    if hasattr(os, "memfd_create"):
+        try:
+            return open(os.memfd_create("twolink-pin-stderr"), "w+b")
+        except OSError:  # pragma: no cover - e.g. a kernel without memfd
+            pass
+    import tempfile
+
+    return tempfile.TemporaryFile()
 
 
 def first_line(text: str) -> str:

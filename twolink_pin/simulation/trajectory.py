@@ -12,7 +12,6 @@ and a file that was there before is kept if the write fails.
 
 from __future__ import annotations
 
-import csv
 import io
 import re
 import warnings
@@ -206,6 +205,8 @@ class Trajectory:
         The error is recomputed as ``q_ref - q`` (exact for ordinary joints; for
         continuous joints use NPZ, which keeps the tangent-space error).
         """
+        import csv  # only where a file is read (start-up of the CLI)
+
         path = Path(path)
         try:
             with path.open(newline="", encoding="utf-8-sig") as f:  # a UTF-8 BOM is skipped

@@ -18,7 +18,6 @@ each run reports
 
 from __future__ import annotations
 
-import csv
 import io
 import math
 from dataclasses import dataclass, field
@@ -180,6 +179,8 @@ class Comparison:
         """``metrics.csv``: one row per controller and joint, one column per metric."""
         keys = [k for k, *_ in TABLE_ROWS] + ["overshoot_pct_of_step", "max_error", "rms_error",
                                               "ise", "work"]  # fmt: skip
+        import csv  # only where a file is written (start-up of the CLI)
+
         buffer = io.StringIO()
         writer = csv.writer(buffer, lineterminator="\n")
         writer.writerow(["controller", "kind", "status", "joint", *keys])

@@ -38,7 +38,6 @@ from typing import Any
 from .. import input_paths
 from ..exceptions import ScenarioError
 from . import fields as f
-from . import paths
 from .controller_specs import CONTROLLER_KINDS, ControllerSpec, controller_from_table
 from .controller_specs import with_default_label as _labelled
 from .fields import Where
@@ -157,6 +156,8 @@ class Scenario:
             ScenarioError: unknown path (with the closest known ones) or a value
                 the section refuses.
         """
+        from . import paths  # sweeps' paths: imported where a value is varied
+
         try:
             address = paths.address(self, path)
         except paths.PathError:
@@ -174,6 +175,8 @@ class Scenario:
         A value that the scenario holds as a list (``reference.q0``, a per-joint
         tuning) also has one path per element: ``reference.q0[1]``.
         """
+        from . import paths
+
         return paths.numeric_paths(self)
 
     def with_controllers(self, controllers: tuple[ControllerSpec, ...]) -> Scenario:
@@ -243,13 +246,20 @@ def _typed(value: Any) -> Any:
     return (type(value), value)
 
 
+#: Unicode categories a label may not hold: controls, formats, line and paragraph separators.
+_NOT_PRINTABLE = ("Cc", "Cf", "Zl", "Zp")
+
+
 def _check_label(label: str, where: Where) -> None:
     """A label is a short line of printable text (a column title, a legend, a file name)."""
-    import unicodedata
-
     if len(label) > MAX_LABEL:
         raise where.error(f"expected at most {MAX_LABEL} characters, got {len(label)}")
-    bad = next((c for c in label if unicodedata.category(c) in ("Cc", "Cf", "Zl", "Zp")), None)
+    if label.isascii():  # of the categories below, ASCII has only Cc: C0 controls and DEL
+        bad = next((c for c in label if c < " " or c == "\x7f"), None)
+    else:
+        import unicodedata
+
+        bad = next((c for c in label if unicodedata.category(c) in _NOT_PRINTABLE), None)
     if bad is not None:
         raise where.error(f"expected printable text, got the control character {bad!r}")
 
