@@ -5,6 +5,7 @@
   of ``pin.rnea``, state by state (bit for bit on the paper's arm).
 - A batch without samples keeps each variant's metrics and final error, equal to
   those of the batch with samples and of the plain path (fast paths off).
+- Variants are post-processed a few at a time: the chunk changes no number.
 - Chunks are handed out longest first (zero-order-hold rows before batched ones),
   and the order changes no result.
 """
@@ -96,6 +97,22 @@ def test_a_batch_without_samples_keeps_metrics_and_final_error():
     ok = np.array(full.ok)
     np.testing.assert_array_equal(full.final_error[ok], full.error[ok, -1])
     assert np.isnan(full.final_error[~ok]).all()
+
+
+@pytest.mark.parametrize("chunk", [1, 3, 64])
+def test_the_post_processing_chunk_changes_no_number(monkeypatch, chunk):
+    """Variants are post-processed a few at a time (for the cache); each one's
+    samples, torques and metrics are the same bits whatever the chunk."""
+    from twolink_pin.simulation import batch
+
+    robot = load_two_link(gravity=10.0)
+    k1, k2 = gains(7)
+    reference = simulate_batch(robot, (k1, k2), Q_REF, Q0, options=OPTIONS, torque_limits=100.0)
+    monkeypatch.setattr(batch, "CHUNK_VARIANTS", chunk)
+    other = simulate_batch(robot, (k1, k2), Q_REF, Q0, options=OPTIONS, torque_limits=100.0)
+    assert_same_metrics(reference.metrics, other.metrics)
+    for name in ("q", "v", "tau", "final_error"):
+        np.testing.assert_array_equal(getattr(other, name), getattr(reference, name))
 
 
 def test_the_plain_path_gives_the_same_final_error():
