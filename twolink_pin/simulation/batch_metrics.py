@@ -143,19 +143,27 @@ def batch_step_metrics(
     if not (isinstance(band, (int, float)) and math.isfinite(band) and band > 0):
         raise ParameterError("settling_band", band, "a finite number > 0 [rad]")
     t = np.asarray(t, dtype=float)
-    B, _, nv = error.shape
+    B, n, nv = error.shape
     if torque_limits is None:
         limits = np.full((B, nv), np.inf)
     else:
         limits = np.broadcast_to(np.asarray(torque_limits, dtype=float), (B, nv))
     e, tau = _joint_major(error), _joint_major(tau)
-    abs_e = np.abs(e)
-    e2 = e**2
+    # The four integrands |e|, e^2, tau^2 and |tau qd| in one array, so that the
+    # trapezoidal rule is four numpy calls for all of them (the same numbers as one
+    # call each: the same operations on every element, each row reduced alone).
+    integrands = np.empty((4, B, nv, n))
+    abs_e, e2, tau2, power = integrands
+    np.abs(e, abs_e)
+    np.multiply(e, e, e2)  # e**2
+    np.multiply(tau, tau, tau2)  # tau**2
+    np.multiply(tau, _joint_major(v), power)
+    np.abs(power, power)
     over = _overshoot(e)
     step = abs_e[:, :, 0]
     tau_min, tau_max = np.min(tau, axis=2), np.max(tau, axis=2)
     peak = np.maximum(tau_max, -tau_min)  # max |tau|, exactly
-    dt = np.diff(t)
+    iae, ise, effort, work = _trapezoid_last(integrands, np.diff(t))
     with np.errstate(invalid="ignore", divide="ignore"):
         pct = np.where(step > 0.0, 100.0 * over / step, np.nan)
         fraction = np.where(np.isfinite(limits) & (limits > 0), peak / limits, np.nan)
@@ -167,10 +175,10 @@ def batch_step_metrics(
         overshoot_pct_of_step=pct,
         max_error=np.max(abs_e, axis=2),
         rms_error=np.sqrt(np.mean(e2, axis=2)),
-        iae=_trapezoid_last(abs_e, dt),
-        ise=_trapezoid_last(e2, dt),
-        effort=_trapezoid_last(tau**2, dt),
-        work=_trapezoid_last(np.abs(tau * _joint_major(v)), dt),
+        iae=iae,
+        ise=ise,
+        effort=effort,
+        work=work,
         peak_torque_fraction=fraction,
         band=float(band),
     )
@@ -182,16 +190,24 @@ def _joint_major(samples: Array) -> Array:
 
 
 def _trapezoid_last(y: Array, dt: Array) -> Array:
-    """Trapezoidal rule over the last axis with steps ``dt = diff(t)`` (numpy's ``trapezoid``)."""
+    """Trapezoidal rule over the last axis with steps ``dt = diff(t)`` (numpy's ``trapezoid``):
+    ``sum(dt * (y[1:] + y[:-1]) / 2)``, in that order."""
     if y.shape[-1] < 2:
         return np.zeros(y.shape[:-1])
-    return np.add.reduce(dt * (y[..., 1:] + y[..., :-1]) / 2.0, axis=-1)
+    terms = np.add(y[..., 1:], y[..., :-1])
+    np.multiply(dt, terms, terms)
+    np.divide(terms, 2.0, terms)
+    return np.add.reduce(terms, axis=-1)
 
 
 def _overshoot(e: Array) -> Array:
-    """:func:`batch_overshoot` on joint-major errors ``(B, nv, N)``."""
+    """:func:`batch_overshoot` on joint-major errors ``(B, nv, N)``.
+
+    ``max(-sign(e_0) e)`` is ``-min(e)`` for a positive first error and ``max(e)`` for a
+    negative one (negation is exact), so no product over the samples is needed.
+    """
     direction = np.sign(e[:, :, 0])
-    past = np.max(-direction[:, :, None] * e, axis=2)
+    past = np.where(direction > 0.0, -np.min(e, axis=2), np.max(e, axis=2))
     return np.where(direction == 0.0, 0.0, np.maximum(0.0, past))
 
 
@@ -199,15 +215,20 @@ def _settling_time(t: Array, mag: Array, band: float) -> Array:
     """:func:`batch_settling_time` on joint-major magnitudes ``|e|``, ``(B, nv, N)``."""
     outside = mag > band
     n = len(t)
+    B, nv = mag.shape[:2]
     last = n - 1 - np.argmax(outside[:, :, ::-1], axis=2)  # (B, nv)
-    never = ~outside.any(axis=2)
+    # No sample outside: argmax found none and ``last`` is the last sample, inside.
+    rows = np.arange(B * nv)
+    flat_mag, flat_last = mag.reshape(B * nv, n), last.reshape(-1)
+    never = ~outside.reshape(B * nv, n)[rows, flat_last].reshape(B, nv)
     k = np.minimum(last, n - 2) if n > 1 else last
-    a = np.take_along_axis(mag, k[:, :, None], axis=2)[:, :, 0]
-    b = np.take_along_axis(mag, np.minimum(k + 1, n - 1)[:, :, None], axis=2)[:, :, 0]
+    k1 = np.minimum(k + 1, n - 1)
+    a = flat_mag[rows, k.reshape(-1)].reshape(B, nv)
+    b = flat_mag[rows, k1.reshape(-1)].reshape(B, nv)
     with np.errstate(invalid="ignore", divide="ignore"):
         frac = np.where(a != b, (a - band) / (a - b), 0.0)
     tk = t[k]
-    tk1 = t[np.minimum(k + 1, n - 1)]
+    tk1 = t[k1]
     out = tk + frac * (tk1 - tk)
     out = np.where(last == n - 1, np.nan, out)
     return np.where(never, float(t[0]), out)
