@@ -12,8 +12,10 @@ step control and arithmetic (so the same numbers), but:
   closure made per period;
 - the stage matrix, the step's coefficients and their row views are made once
   for the run, not once a period, and the coefficients again only when the step
-  size changes; the state at a period's end is the next period's start, not
-  copied;
+  size changes; stages 2-6 are computed into preallocated rows
+  (``m.dot(K, out=row)``, the same product) whose configuration and velocity
+  views are made once; the state at a period's end is the next period's start,
+  not copied;
 - a step is kept for the dense output only in a period that has output
   samples after its start (a sample at a period's start is the state there):
   with outputs at the control rate no step is kept at all;
@@ -109,6 +111,18 @@ def integrate_held(
     scaled = [euclidean or k >= nv for k in range(n2)]
     all_scaled = all(scaled)
     error_row = dp.E8
+    # Stages 2-6 are computed into rows of X (``m.dot(K, out=...)``: the same product),
+    # their configuration and velocity parts viewed once; x1 is a new array each step
+    # (it becomes the next period's start state).
+    X = np.empty((5, n2))
+    X_rows = list(X)
+    X_q = [row[:nv] for row in X_rows]
+    X_v = [row[nv:] for row in X_rows]
+    x2, x3, x4, x5, x6 = X_rows
+    q2, q3, q4, q5, q6 = X_q
+    v2, v3, v4, v5, v6 = X_v
+    Kd1, Kd2, Kd3, Kd4, Kd5, Kd6 = K_dq[1:7]
+    Ka1, Ka2, Ka3, Ka4, Ka5, Ka6 = K_a[1:7]
     zeros_dq = np.zeros(nv)
     evaluations = steps = rejected = 0
     q, v = np.asarray(q0, dtype=float), np.asarray(v0, dtype=float)
@@ -152,25 +166,25 @@ def integrate_held(
                 if h != h_coefficients:  # a step spanning each period: made once
                     np.multiply(A_step, h, out=M_step)
                     h_coefficients = h
-                x = m1.dot(K)
-                K_dq[1][...] = vi = x[nv:]
-                K_a[1][...] = forward(x[:nv] if euclidean else integrate(q, x[:nv]), vi, u)
-                x = m2.dot(K)
-                K_dq[2][...] = vi = x[nv:]
-                K_a[2][...] = forward(x[:nv] if euclidean else integrate(q, x[:nv]), vi, u)
-                x = m3.dot(K)
-                K_dq[3][...] = vi = x[nv:]
-                K_a[3][...] = forward(x[:nv] if euclidean else integrate(q, x[:nv]), vi, u)
-                x = m4.dot(K)
-                K_dq[4][...] = vi = x[nv:]
-                K_a[4][...] = forward(x[:nv] if euclidean else integrate(q, x[:nv]), vi, u)
-                x = m5.dot(K)
-                K_dq[5][...] = vi = x[nv:]
-                K_a[5][...] = forward(x[:nv] if euclidean else integrate(q, x[:nv]), vi, u)
+                m1.dot(K, out=x2)
+                Kd1[...] = v2
+                Ka1[...] = forward(q2 if euclidean else integrate(q, q2), v2, u)
+                m2.dot(K, out=x3)
+                Kd2[...] = v3
+                Ka2[...] = forward(q3 if euclidean else integrate(q, q3), v3, u)
+                m3.dot(K, out=x4)
+                Kd3[...] = v4
+                Ka3[...] = forward(q4 if euclidean else integrate(q, q4), v4, u)
+                m4.dot(K, out=x5)
+                Kd4[...] = v5
+                Ka4[...] = forward(q5 if euclidean else integrate(q, q5), v5, u)
+                m5.dot(K, out=x6)
+                Kd5[...] = v6
+                Ka5[...] = forward(q6 if euclidean else integrate(q, q6), v6, u)
                 x1 = m6.dot(K)
-                K_dq[6][...] = v1 = x1[nv:]
+                Kd6[...] = v1 = x1[nv:]
                 q1 = x1[:nv] if euclidean else integrate(q, x1[:nv])
-                K_a[6][...] = forward(q1, v1, u)
+                Ka6[...] = forward(q1, v1, u)
                 evaluations += 6
                 est, a0, a1 = error_row.dot(K).tolist(), x0.tolist(), x1.tolist()
                 total = 0.0
