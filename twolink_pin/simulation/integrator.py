@@ -121,11 +121,12 @@ def integrate_interval(
     stages: list[Matrix] = []
     # K holds the 7 stage derivatives (v, a) and, in row 7, the step's start x0,
     # so that every stage value is one product: x_i = [h a_i1 .. h a_ii, 1] @ K.
-    # Stage values x_2..x_6 are written into the rows of X (np.dot with its output
-    # given), the law reads them through row views made once, and the stages' rows of
-    # K are written through views made once: a numpy call on a 4-vector costs about
-    # as much as a Pinocchio call, so a stage is four (product, copy of v, law, copy of
-    # a). The states handed to ``accel`` are these views, rewritten at the next stage.
+    # Stage values x_2..x_6 are written into the rows of X (``ndarray.dot`` with its
+    # output given; the method, not np.dot, which adds a Python dispatch frame), the
+    # law reads them through row views made once, and the stages' rows of K are
+    # written through views made once: a numpy call on a 4-vector costs about as much
+    # as a Pinocchio call, so a stage is four (product, copy of v, law, copy of a).
+    # The states handed to ``accel`` are these views, rewritten at the next stage.
     K = np.zeros((8, 2 * nv))
     K_dq = [K[j, :nv] for j in range(8)]
     K_a = [K[j, nv:] for j in range(8)]
@@ -155,7 +156,7 @@ def integrate_interval(
     scaled = [euclidean or k >= nv for k in range(n2)]
     all_scaled = all(scaled)
     error_row = dp.E8
-    dot, multiply, sqrt, isfinite = np.dot, np.multiply, math.sqrt, math.isfinite
+    multiply, sqrt, isfinite = np.multiply, math.sqrt, math.isfinite
     grown, shrunk = dp.grown_step, dp.shrunk_step
     x2, x3, x4, x5, x6 = X_rows
     q2, q3, q4, q5, q6 = X_q
@@ -168,28 +169,28 @@ def integrate_interval(
             if t + h > t1 - eps:
                 h = t1 - t
             multiply(A_step, h, M_step)
-            dot(m1, K, x2)
+            m1.dot(K, x2)
             kv1[...] = v2
             ka1[...] = accel(t + c1 * h, q2 if euclidean else integrate(q, q2), v2)
-            dot(m2, K, x3)
+            m2.dot(K, x3)
             kv2[...] = v3
             ka2[...] = accel(t + c2 * h, q3 if euclidean else integrate(q, q3), v3)
-            dot(m3, K, x4)
+            m3.dot(K, x4)
             kv3[...] = v4
             ka3[...] = accel(t + c3 * h, q4 if euclidean else integrate(q, q4), v4)
-            dot(m4, K, x5)
+            m4.dot(K, x5)
             kv4[...] = v5
             ka4[...] = accel(t + c4 * h, q5 if euclidean else integrate(q, q5), v5)
-            dot(m5, K, x6)
+            m5.dot(K, x6)
             kv5[...] = v6
             ka5[...] = accel(t + c5 * h, q6 if euclidean else integrate(q, q6), v6)
-            x1 = dot(m6, K)
+            x1 = m6.dot(K)
             kv6[...] = v1 = x1[nv:]
             q1 = x1[:nv] if euclidean else integrate(q, x1[:nv])
             ka6[...] = accel(t + h, q1, v1)
             evaluations += 6
             # Scaled RMS of the error estimate, in plain floats (n2 is small).
-            est, a1 = dot(error_row, K).tolist(), x1.tolist()
+            est, a1 = error_row.dot(K).tolist(), x1.tolist()
             total = 0.0
             if all_scaled:
                 for e_k, p_k, r_k in zip(est, a0, a1):
@@ -271,16 +272,18 @@ def _dense_output(
     cuts[1:-1] = np.searchsorted(t_out, T[1:], side="left")
     cuts[-1] = n
     idx = np.repeat(np.arange(len(T)), np.diff(cuts))
-    s = (t_out - T[idx]) / H[idx]
-    np.clip(s, 0.0, 1.0, out=s)
     # Rows [1, s, s^2, s^3, s^4] (products, not pow: a pow call per sample costs more
-    # than the rest of the extension).
+    # than the rest of the extension), s = (t - t_j) / h_j clipped to [0, 1] in place
+    # (maximum, minimum: np.clip for floats, without its Python wrapper).
     powers = np.empty((5, n))
-    powers[0] = 1.0
-    powers[1] = s
-    np.multiply(s, s, out=powers[2])
-    np.multiply(powers[2], s, out=powers[3])
-    np.multiply(powers[2], powers[2], out=powers[4])
+    one, s, s2, s3, s4 = powers
+    one[...] = 1.0
+    np.subtract(t_out, T[idx], s)
+    np.divide(s, H[idx], s)
+    np.minimum(np.maximum(s, 0.0, out=s), 1.0, out=s)
+    np.multiply(s, s, s2)
+    np.multiply(s2, s, s3)
+    np.multiply(s2, s2, s4)
     # Step j's extension as a polynomial in s: x = [1, s, .., s^4] @ [x_j; h_j P^T K_j].
     coefficients = np.empty((len(T), 5, x_end.shape[0]))
     coefficients[:, 0] = states
@@ -290,7 +293,7 @@ def _dense_output(
     bounds = cuts.tolist()
     for j, (a, b) in enumerate(zip(bounds[:-1], bounds[1:])):
         if b > a:
-            np.dot(rows[a:b], coefficients[j], out=xs[a:b])
+            rows[a:b].dot(coefficients[j], xs[a:b])
     if euclidean:
         Q = xs[:, :nv].copy()
     else:

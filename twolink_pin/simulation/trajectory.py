@@ -67,9 +67,11 @@ class Trajectory:
         t = np.asarray(self.t, dtype=float)
         if t.ndim != 1 or t.size == 0:
             raise TrajectoryFileError(source, f"t must be a non-empty vector, got shape {t.shape}")
-        if not np.all(np.isfinite(t)):
+        # Array methods, not np.all / np.any: their Python wrappers cost more than the
+        # tests on a run's samples.
+        if not np.isfinite(t).all():
             raise TrajectoryFileError(source, f"t holds NaN or inf (first at row {_first_bad(t)})")
-        if t.size > 1 and np.any(np.diff(t) <= 0):
+        if t.size > 1 and not (t[1:] > t[:-1]).all():
             row = int(np.argmax(np.diff(t) <= 0)) + 1
             raise TrajectoryFileError(source, f"t is not strictly increasing (row {row})")
         n = t.size
@@ -84,7 +86,7 @@ class Trajectory:
                 raise TrajectoryFileError(source, f"{name} has {got} columns, expected {cols}")
         for name in ("q", "v", "q_ref"):
             arr = getattr(self, name)
-            if not np.all(np.isfinite(arr)):
+            if not np.isfinite(arr).all():
                 raise TrajectoryFileError(
                     source, f"{name} holds NaN or inf (first at row {_first_bad(arr)})"
                 )
