@@ -32,9 +32,12 @@ the default call, ``speedup_no_ee`` the same without the end effector,
 user's path / the floor; the ratios are medians of the rounds' ratios with the
 smallest and largest in brackets. ``--quick`` (a smoke test) times 3 rounds and
 leaves the floor out (numba compiles it on first use, about a minute on a loaded
-2-core machine; later runs load it from ``__pycache__``).
+2-core machine; later runs load it from ``__pycache__``). ``--clock cpu`` times
+with the thread's CPU time (``time.thread_time``) instead of the wall clock: on a
+machine shared with other work it leaves out the time the process waits for a
+core (it still counts what sharing a core's caches costs).
 
-Run: ``python benchmarks/bench_simulator.py [--repeats 15] [--quick]``
+Run: ``python benchmarks/bench_simulator.py [--repeats 15] [--quick] [--clock wall|cpu]``
 """
 
 from __future__ import annotations
@@ -118,7 +121,14 @@ def main() -> None:
     parser.add_argument(
         "--quick", action="store_true", help="3 rounds, no floor (a smoke test, not a figure)"
     )
+    parser.add_argument(
+        "--clock",
+        choices=("wall", "cpu"),
+        default="wall",
+        help="wall: time.perf_counter; cpu: the thread's CPU time (time.thread_time)",
+    )
     args = parser.parse_args()
+    clock = time.perf_counter if args.clock == "wall" else time.thread_time
     if args.quick:
         args.repeats = 3
     elif args.repeats < 5:
@@ -144,9 +154,9 @@ def main() -> None:
     times: dict[str, list[float]] = {name: [] for name in runs}
     for _ in range(args.repeats):
         for name, run in runs.items():
-            start = time.perf_counter()
+            start = clock()
             results[name] = run()
-            times[name].append(time.perf_counter() - start)
+            times[name].append(clock() - start)
 
     ours, base = results["ours"], results["baseline"]
     diffs = metric_difference(ours, base)
@@ -154,7 +164,7 @@ def main() -> None:
     med = {name: statistics.median(t) for name, t in times.items()}
     print(
         f"scenario: paper MPC w0=3.5 zeta=0.9, {DURATION:g} s, "
-        f"output every {OUTPUT_DT * 1e3:g} ms, median of {args.repeats}; "
+        f"output every {OUTPUT_DT * 1e3:g} ms, median of {args.repeats}, {args.clock} clock; "
         "ours = the default call (end effector recorded), ours_no_ee = record_ee=False, "
         "user = the default call + step_metrics()"
     )
