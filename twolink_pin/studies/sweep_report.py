@@ -252,13 +252,14 @@ def pareto_figure(
     from ..visualization.sweep_plots import ParetoSeries, plot_pareto
 
     series = []
+    fronts = result.pareto(by=by)
     for label in dict.fromkeys(str(r[by]) for r in result.rows):
         rows = [r for r in result.rows if str(r[by]) == label and r.ok]
         if not rows:
             continue
         x = result.column("peak_torque", rows)
         y = result.column("settling_time", rows)
-        front_rows = result.pareto(by=by).get(label, ())
+        front_rows = fronts.get(label, ())
         index = {r.id: i for i, r in enumerate(rows)}
         series.append(ParetoSeries(label, x, y, np.array([index[r.id] for r in front_rows])))
     marks = paper_points() if paper else []

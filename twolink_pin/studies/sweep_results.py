@@ -27,6 +27,7 @@ written again is byte-identical.
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import math
 from collections.abc import Mapping, Sequence
@@ -118,13 +119,20 @@ class SweepRow:
             return self.id
         if name in ("controller", "kind", "status", "reason"):
             return getattr(self, name)
-        for key, value in self.metrics:
-            if key == name:
-                return value
-        for key, value in self.values:
-            if key == name:
-                return value
-        return None
+        return self._columns.get(name)
+
+    @functools.cached_property
+    def _columns(self) -> dict[str, Value | float]:
+        """The metrics, then the values, by name (the first of a name wins), made once."""
+        out: dict[str, Value | float] = {}
+        for key, value in (*self.metrics, *self.values):
+            out.setdefault(key, value)
+        return out
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state.pop("_columns", None)  # made again where it is read
+        return state
 
     @property
     def ok(self) -> bool:
@@ -191,13 +199,32 @@ class SweepResult:
         """The CSV lines of ``rows`` (default: all), without the header."""
         return format_csv_rows([self.cells(r) for r in (self.rows if rows is None else rows)])
 
+    def csv_row_lines(self, rows: Sequence[SweepRow]) -> list[str]:
+        """Each row's line of :meth:`csv_lines` (``"".join`` of them is its text)."""
+        buffer = io.StringIO()
+        writer = csv.writer(buffer, lineterminator="\n")
+        lines = []
+        for row in rows:
+            writer.writerow(self.cells(row))
+            lines.append(buffer.getvalue())
+            buffer.seek(0)
+            buffer.truncate()
+        return lines
+
     def cells(self, row: SweepRow) -> list[str]:
         values = dict(row.values)
-        metrics = dict(row.metrics)
+        names = self.metric_names
+        if len(row.metrics) == len(names) and all(
+            key == name for (key, _), name in zip(row.metrics, names)
+        ):  # the usual case: the row holds the columns, in order
+            metric_cells = [_cell(value) for _, value in row.metrics]
+        else:
+            metrics = dict(row.metrics)
+            metric_cells = [_cell(metrics.get(m)) for m in names]
         return [
             str(row.id), row.controller, row.kind,
             *(_cell(values.get(a)) for a in self.axes),
-            *(_cell(metrics.get(m)) for m in self.metric_names),
+            *metric_cells,
             row.status, row.reason,
         ]  # fmt: skip
 

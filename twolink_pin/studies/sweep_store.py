@@ -105,6 +105,7 @@ class Store:
         self.chunk = chunk
         self.results = folder / RESULTS_CSV
         self.manifest = folder / MANIFEST
+        self._lines: dict[int, str] = {}  # each appended row's line, by row id
         #: The sweep's input files (its scenario, the URDFs it names): no output may be one.
         self.inputs = tuple(Path(p) for p in inputs)
 
@@ -241,8 +242,13 @@ class Store:
         return done
 
     def append(self, rows: Sequence[SweepRow]) -> None:
-        """Append finished rows to ``results.csv`` in one ``write``, then ``fsync``."""
-        data = self.template.csv_lines(rows).encode()
+        """Append finished rows to ``results.csv`` in one ``write``, then ``fsync``.
+
+        Each row's line is kept for :meth:`finish` (the sorted file is made of them)."""
+        lines = self.template.csv_row_lines(rows)
+        for row, line in zip(rows, lines):
+            self._lines[row.id] = line
+        data = "".join(lines).encode()
         fd = os.open(self.results, os.O_WRONLY | os.O_APPEND)
         try:
             written = os.write(fd, data)
@@ -258,7 +264,11 @@ class Store:
         from .sweep_report import summarize
 
         summary = json.dumps(summarize(result), indent=2, allow_nan=False) + "\n"
-        write_outputs({self.results: result.to_csv().encode(), self.folder / SUMMARY:
+        rows = result.rows
+        missing = [r for r in rows if r.id not in self._lines]  # read back by a resume
+        made = dict(zip((r.id for r in missing), result.csv_row_lines(missing)))
+        text = result.csv_header() + "".join(self._lines.get(r.id) or made[r.id] for r in rows)
+        write_outputs({self.results: text.encode(), self.folder / SUMMARY:
                        summary.encode()}, inputs=self.inputs)  # fmt: skip
 
 
