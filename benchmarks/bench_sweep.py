@@ -6,11 +6,20 @@ PID on the paper's maneuver, g = 10 m/s^2) with its duration set to
 from 1 to 8 rad/s in steps of ``--step`` (0.007: 1001 MPC rows, 1004 in all).
 
 - **cli_jobs1**, **cli_jobs2**: ``twolink-pin sweep S --param
-  controllers.mpc.w0=1:8:STEP --jobs J --out D --quiet`` in a fresh process:
-  its wall time over its rows (start-up, the grid, every row, ``results.csv``,
-  ``summary.json`` and the figures: everything the user waits for).
+  controllers.mpc.w0=1:8:STEP --jobs J --out D --quiet`` in a fresh process
+  (started in a temporary folder, this checkout first on ``PYTHONPATH``): its
+  wall time over its rows (start-up, the grid, every row, ``results.csv``,
+  ``summary.json`` and the figures: everything the user waits for);
+  ``cli_jobs1_cpu`` is the CPU time (user + system) of the ``--jobs 1`` process
+  over its rows, which the machine's load moves less than the wall time.
 - **cli_jobs2_no_plots**: the same with ``--no-plots``: the difference is what
   the figures cost the user.
+- **base_jobs1**, **base_jobs2** (with ``--baseline-tree DIR``): the same
+  commands run from another checkout of the package (``DIR`` first on
+  ``PYTHONPATH``; a ``git worktree`` of an earlier commit, with the links
+  ``twolink_pin/controllers -> ../controllers`` and ``twolink_pin/urdf ->
+  ../urdf`` that the installed layout has), in the same rounds:
+  ``speedup_vs_base_jobs1``/``_jobs2`` are its times over ours.
 - **loop** (the baseline): in this process, what a user writes without the
   sweep, a plain loop of :func:`~twolink_pin.simulate` (computed torque around
   :class:`~twolink_pin.controllers.AnalyticMPC`, no end effector) and
@@ -21,16 +30,19 @@ The cases are interleaved: each of ``--repeats`` rounds runs every case once,
 in an order rotated from round to round, so that the machine's load falls on
 all of them alike. Each figure is the median of the rounds with ``[min-max]``
 and its spread ``(max - min) / median``; the ratios are of medians. The load
-average is printed before and after. ``results.csv`` of ``--jobs 1`` and
-``--jobs 2`` (and Dask, with ``--dask``: a local cluster of two one-thread
-worker processes) must be the same bytes (``identical_results``).
+average is printed before and after. ``results.csv`` of ``--jobs 1``,
+``--jobs 2`` and ``--no-plots`` (and Dask, with ``--dask``: a local cluster of
+two one-thread worker processes) must be the same bytes (``identical_results``);
+``identical_to_base`` compares them with the other checkout's (which differ
+where that checkout computes other numbers).
 
 Beside these, the engine's own figures (``benchmarks/bench_sweep_engine.py``:
 the lock-step batch in a warm pool against solve_ivp) are printed first,
 unless ``--no-engine``. The last line, ``speedup``, is the loop's time per row
-over the command's with ``--jobs 2``.
+over the command's with ``--jobs 2``. ``--quick`` (a 0.5-s run, 11 rows, one
+round, the engine's quick figures) only shows that the script runs.
 
-Run: ``python benchmarks/bench_sweep.py [--repeats 5] [--quick] [--dask]``
+Run: ``python benchmarks/bench_sweep.py [--repeats 5] [--baseline-tree DIR] [--quick] [--dask]``
 """
 
 from __future__ import annotations
@@ -38,6 +50,7 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import resource
 import shutil
 import statistics
 import subprocess
@@ -69,17 +82,23 @@ def command(scenario: Path, axis: str, out: Path, *extra: str) -> list[str]:
     return [*cli, "sweep", str(scenario), "--param", axis, "--out", str(out), "--quiet", *extra]
 
 
-def run_cli(argv: list[str]) -> tuple[float, int]:
-    """Wall time [s] of the command and its number of rows (from ``results.csv``)."""
+def run_cli(argv: list[str], tree: Path, cwd: Path) -> tuple[float, float, int]:
+    """Wall and CPU (user + system) time [s] of the command run from ``tree``, and its
+    number of rows (from ``results.csv``). The CPU time is the process's and that of
+    the children it waited for (a pool's workers are the fork server's: not counted)."""
     out = Path(argv[argv.index("--out") + 1])
     shutil.rmtree(out, ignore_errors=True)
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
-    proc = subprocess.run(argv, capture_output=True, text=True)
+    proc = subprocess.run(argv, capture_output=True, text=True, env=env, cwd=cwd)
     elapsed = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(argv)}: exit {proc.returncode}\n{proc.stderr}")
     rows = len((out / "results.csv").read_text().splitlines()) - 1
-    return elapsed, rows
+    return elapsed, cpu, rows
 
 
 def loop_rows(w0_values: np.ndarray, duration: float) -> float:
@@ -110,19 +129,23 @@ def main() -> None:
     parser.add_argument("--step", type=float, default=0.007, help="w0 step [rad/s] (0.007)")
     parser.add_argument("--repeats", type=int, default=5, help="interleaved rounds (5)")
     parser.add_argument("--loop-rows", type=int, default=20, help="rows of the plain loop (20)")
+    parser.add_argument("--baseline-tree", type=Path, help="another checkout, timed alike")
     parser.add_argument("--dask", action="store_true", help="also check a local Dask cluster")
     parser.add_argument("--no-engine", action="store_true", help="skip the engine's figures")
     parser.add_argument("--jobs", type=int, default=2, help="jobs of the engine's figures (2)")
     parser.add_argument("--quick", action="store_true", help="a small grid, one round")
     args = parser.parse_args()
-    if args.quick:  # 18 rows of 1-s runs, once: that the script runs, not a figure
-        args.step, args.repeats, args.loop_rows = 0.5, 1, 2
-        args.duration = min(args.duration, 1.0)
+    if args.quick:  # 11 rows of 0.5-s runs, once: that the script runs, not a figure
+        args.step, args.repeats, args.loop_rows = 1.0, 1, 2
+        args.duration = min(args.duration, 0.5)
     for name in ("repeats", "loop_rows", "jobs"):
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} {getattr(args, name)}: expected >= 1")
     if not (args.duration > 0 and args.step > 0):
         parser.error("--duration and --step: expected numbers > 0")
+    base = args.baseline_tree.resolve() if args.baseline_tree is not None else None
+    if base is not None and not (base / "twolink_pin" / "cli" / "__main__.py").is_file():
+        parser.error(f"--baseline-tree {base}: expected a checkout (twolink_pin/cli/__main__.py)")
 
     if not args.no_engine:
         import bench_sweep_engine
@@ -139,14 +162,18 @@ def main() -> None:
         folder = Path(tmp)
         scenario = scenario_file(folder, args.duration)
         cases = {
-            "cli_jobs1": command(scenario, axis, folder / "j1", "--jobs", "1"),
-            "cli_jobs2": command(scenario, axis, folder / "j2", "--jobs", "2"),
-            "cli_jobs2_no_plots": command(
-                scenario, axis, folder / "np", "--jobs", "2", "--no-plots"
+            "cli_jobs1": (ROOT, command(scenario, axis, folder / "j1", "--jobs", "1")),
+            "cli_jobs2": (ROOT, command(scenario, axis, folder / "j2", "--jobs", "2")),
+            "cli_jobs2_no_plots": (
+                ROOT, command(scenario, axis, folder / "np", "--jobs", "2", "--no-plots"),
             ),
-        }
+        }  # fmt: skip
+        if base is not None:
+            cases["base_jobs1"] = (base, command(scenario, axis, folder / "b1", "--jobs", "1"))
+            cases["base_jobs2"] = (base, command(scenario, axis, folder / "b2", "--jobs", "2"))
         names = [*cases, "loop"]
         times: dict[str, list[float]] = {name: [] for name in names}
+        cpu: dict[str, list[float]] = {"cli_jobs1": [], "base_jobs1": []}
         rows = 0
         loop_rows(w0_loop[:1], args.duration)  # warm: imports, the model, the traced RNEA
         for k in range(args.repeats):
@@ -154,11 +181,15 @@ def main() -> None:
                 if name == "loop":
                     times[name].append(1e3 * loop_rows(w0_loop, args.duration))
                     continue
-                elapsed, rows = run_cli(cases[name])
+                tree, argv = cases[name]
+                elapsed, used, rows = run_cli(argv, tree, folder)
                 times[name].append(1e3 * elapsed / rows)
-        files = [(folder / d / "results.csv").read_bytes() for d in ("j1", "j2", "np")]
+                if name in cpu:
+                    cpu[name].append(1e3 * used / rows)
+        ours = [(folder / d / "results.csv").read_bytes() for d in ("j1", "j2", "np")]
         if args.dask:
-            files.append(dask_results(scenario, axis, folder / "dask"))
+            ours.append(dask_results(scenario, axis, folder / "dask", folder))
+        theirs = [(folder / d / "results.csv").read_bytes() for d in ("b1", "b2")] if base else []
     load_after = os.getloadavg()
     med = {name: statistics.median(t) for name, t in times.items()}
     print(
@@ -169,22 +200,33 @@ def main() -> None:
     print(f"load_after: {' '.join(f'{x:.2f}' for x in load_after)}")
     print(f"cpus: {os.cpu_count()}")
     print(f"sweep_rows: {rows}")
+    if base is not None:
+        print(f"baseline_tree: {base}")
     for name in names:
         print(f"{name}_ms_per_row: {summary(times[name])}")
+        if cpu.get(name):
+            print(f"{name}_cpu_ms_per_row: {summary(cpu[name])}")
     print(f"plots_ms_per_row: {med['cli_jobs2'] - med['cli_jobs2_no_plots']:.3f}")
     print(f"jobs2_over_jobs1: {med['cli_jobs1'] / med['cli_jobs2']:.2f}")
-    print(f"identical_results: {all(f == files[0] for f in files)} ({len(files)} files)")
+    if base is not None:
+        print(f"base_jobs2_over_jobs1: {med['base_jobs1'] / med['base_jobs2']:.2f}")
+        print(f"speedup_vs_base_jobs1: {med['base_jobs1'] / med['cli_jobs1']:.2f}")
+        print(f"speedup_vs_base_jobs2: {med['base_jobs2'] / med['cli_jobs2']:.2f}")
+        cpu_ratio = statistics.median(cpu["base_jobs1"]) / statistics.median(cpu["cli_jobs1"])
+        print(f"cpu_speedup_vs_base_jobs1: {cpu_ratio:.2f}")
+        print(f"identical_to_base: {all(f == ours[0] for f in theirs)} ({len(theirs)} files)")
+    print(f"identical_results: {all(f == ours[0] for f in ours)} ({len(ours)} files)")
     print(f"speedup: {med['loop'] / med['cli_jobs2']:.2f}")
 
 
-def dask_results(scenario: Path, axis: str, out: Path) -> bytes:
+def dask_results(scenario: Path, axis: str, out: Path, cwd: Path) -> bytes:
     """``results.csv`` of the command on a local Dask cluster (two one-thread workers)."""
     from distributed import LocalCluster
 
     with LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
     ) as cluster:
-        run_cli(command(scenario, axis, out, "--scheduler", cluster.scheduler_address))
+        run_cli(command(scenario, axis, out, "--scheduler", cluster.scheduler_address), ROOT, cwd)
     return (out / "results.csv").read_bytes()
 
 

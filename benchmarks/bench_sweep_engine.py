@@ -36,6 +36,8 @@ single :func:`~twolink_pin.simulate` run of the same variant, over
 ``--check-variants`` variants spread over the grid. ``engine_speedup`` (last line)
 is baseline ms per simulation / ours.
 
+``--quick`` (8 variants of 1 s, one worker, one repeat) only shows that it runs.
+
 Run: ``python benchmarks/bench_sweep_engine.py [--variants 1000] [--jobs 2] [--quick]``
 """
 
@@ -68,9 +70,14 @@ DURATION = 5.0
 OUTPUT_DT = 1e-3
 Q0 = np.array([-np.pi / 2, np.pi / 2])
 Q_REF = np.array([np.pi / 2, -np.pi / 2])
-OPTIONS = SimulationOptions(duration=DURATION, output_dt=OUTPUT_DT, record_ee=False)
 
 _ROBOT = None  # the arm of a worker process
+_OPTIONS = SimulationOptions(duration=DURATION, output_dt=OUTPUT_DT, record_ee=False)
+
+
+def options(duration: float) -> SimulationOptions:
+    """The run's options: ``duration`` [s], outputs every :data:`OUTPUT_DT`, no end effector."""
+    return SimulationOptions(duration=duration, output_dt=OUTPUT_DT, record_ee=False)
 
 
 def grid(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -87,12 +94,12 @@ def gains(w0: np.ndarray, zeta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.repeat(k1[:, None], 2, axis=1), np.repeat(k2[:, None], 2, axis=1)
 
 
-def sweep_case(w0: np.ndarray, zeta: np.ndarray) -> tuple[Scenario, list[str]]:
+def sweep_case(w0: np.ndarray, zeta: np.ndarray, duration: float) -> tuple[Scenario, list[str]]:
     """The same maneuver as a scenario, and the grid's ``w0`` and ``zeta`` as ``--param`` lists."""
     scenario = Scenario(
         robot=RobotSection(name="two_link", gravity=PAPER_GRAVITY),
         reference=ReferenceSection(q0=tuple(Q0), target=tuple(Q_REF)),
-        simulation=SimulationSection(duration=DURATION, output_dt=OUTPUT_DT),
+        simulation=SimulationSection(duration=duration, output_dt=OUTPUT_DT),
         controllers=(MPCSpec(label="MPC"),),
     )
     axes = [
@@ -102,9 +109,10 @@ def sweep_case(w0: np.ndarray, zeta: np.ndarray) -> tuple[Scenario, list[str]]:
     return scenario, axes
 
 
-def _worker_start() -> None:
-    global _ROBOT
+def _worker_start(duration: float = DURATION) -> None:
+    global _ROBOT, _OPTIONS
     _ROBOT = load_two_link(gravity=PAPER_GRAVITY)
+    _OPTIONS = options(duration)
 
 
 def _worker_ready(_: int) -> bool:
@@ -113,7 +121,7 @@ def _worker_ready(_: int) -> bool:
 
 def run_slice(k1: np.ndarray, k2: np.ndarray):
     """One batch in a worker: samples, torques and metrics computed; metrics returned."""
-    result = simulate_batch(_ROBOT, (k1, k2), Q_REF, Q0, options=OPTIONS)
+    result = simulate_batch(_ROBOT, (k1, k2), Q_REF, Q0, options=_OPTIONS)
     return result.status, result.metrics, int(np.isfinite(result.tau).all(axis=(1, 2)).sum())
 
 
@@ -125,7 +133,7 @@ def run_pool(pool: ProcessPoolExecutor, k1, k2, tasks: int):
     return status, [r[1] for r in results], sum(r[2] for r in results)
 
 
-def run_baseline(robot, k1: float, k2: float):
+def run_baseline(robot, k1: float, k2: float, duration: float):
     """solve_ivp DOP853 with the law inline, then one rnea per sample (bench_simulator)."""
     model, data = robot.model, robot.data
     rnea, aba = pin.rnea, pin.aba
@@ -135,10 +143,10 @@ def run_baseline(robot, k1: float, k2: float):
         tau = rnea(model, data, q, v, k1 * (Q_REF - q) - k2 * v)
         return np.concatenate([v, aba(model, data, q, v, tau)])
 
-    t_eval = np.arange(int(round(DURATION / OUTPUT_DT)) + 1) * OUTPUT_DT
+    t_eval = np.arange(int(round(duration / OUTPUT_DT)) + 1) * OUTPUT_DT
     y0 = np.concatenate([Q0, np.zeros(2)])
     sol = solve_ivp(
-        rhs, (0.0, DURATION), y0, method="DOP853", rtol=1e-10, atol=1e-12, t_eval=t_eval
+        rhs, (0.0, duration), y0, method="DOP853", rtol=1e-10, atol=1e-12, t_eval=t_eval
     )
     q, v = sol.y[:2].T, sol.y[2:].T
     v_cmd = k1 * (Q_REF - q) - k2 * v
@@ -171,11 +179,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--repeats", type=int, default=3, help="timed runs of each (median)")
     parser.add_argument("--baseline-variants", type=int, default=20, help="solve_ivp subset")
     parser.add_argument("--check-variants", type=int, default=50, help="simulate() checks")
-    parser.add_argument("--quick", action="store_true", help="a few variants, one repeat")
+    parser.add_argument("--duration", type=float, default=DURATION, help="run length [s] (5)")
+    parser.add_argument("--quick", action="store_true", help="a few 1-s variants, one repeat")
     args = parser.parse_args(argv)
-    if args.quick:
-        args.variants, args.repeats = 16, 1
-        args.baseline_variants, args.check_variants = 2, 4
+    if args.quick:  # that the script runs: one worker, 8 variants of 1 s
+        args.variants, args.repeats, args.jobs = 8, 1, 1
+        args.baseline_variants, args.check_variants = 1, 2
+        args.duration = min(args.duration, 1.0)
+    if not args.duration > 0:
+        parser.error(f"--duration {args.duration}: expected a number > 0 [s]")
     for name in ("variants", "jobs", "repeats", "baseline_variants", "check_variants"):
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} {getattr(args, name)}: expected >= 1")
@@ -189,12 +201,14 @@ def main(argv: list[str] | None = None) -> None:
 
     start = time.perf_counter()
     pool = ProcessPoolExecutor(
-        args.jobs, mp_context=get_context("spawn"), initializer=_worker_start
-    )
+        args.jobs, mp_context=get_context("spawn"), initializer=_worker_start,
+        initargs=(args.duration,),
+    )  # fmt: skip
     assert all(pool.map(_worker_ready, range(args.jobs)))
     pool_startup = time.perf_counter() - start
 
-    scenario, axes = sweep_case(w0, zeta)
+    scenario, axes = sweep_case(w0, zeta, args.duration)
+    run_options = options(args.duration)
     times: dict[str, list[float]] = {
         "ours": [], "ours_1proc": [], "shared": [], "sweep_api": [], "baseline": [],
     }  # fmt: skip
@@ -205,16 +219,18 @@ def main(argv: list[str] | None = None) -> None:
             status, parts, finite_rows = run_pool(pool, k1, k2, tasks)
             times["ours"].append((time.perf_counter() - start) / n)
             start = time.perf_counter()
-            single_batch = simulate_batch(robot, (k1, k2), Q_REF, Q0, options=OPTIONS)
+            single_batch = simulate_batch(robot, (k1, k2), Q_REF, Q0, options=run_options)
             times["ours_1proc"].append((time.perf_counter() - start) / n)
             start = time.perf_counter()
-            shared = simulate_batch(robot, (k1, k2), Q_REF, Q0, options=OPTIONS, shared_step=True)
+            shared = simulate_batch(
+                robot, (k1, k2), Q_REF, Q0, options=run_options, shared_step=True
+            )
             times["shared"].append((time.perf_counter() - start) / n)
             start = time.perf_counter()
             swept = sweep(scenario, axes, jobs=args.jobs, progress=False)
             times["sweep_api"].append((time.perf_counter() - start) / len(swept.rows))
             start = time.perf_counter()
-            base_tau = [run_baseline(robot, k1[i, 0], k2[i, 0]) for i in base_rows]
+            base_tau = [run_baseline(robot, k1[i, 0], k2[i, 0], args.duration) for i in base_rows]
             times["baseline"].append((time.perf_counter() - start) / len(base_rows))
     finally:
         pool.shutdown()
@@ -223,7 +239,7 @@ def main(argv: list[str] | None = None) -> None:
     for i in spread(n, args.check_variants):
         outer = AnalyticMPC.from_damping(zeta=zeta[i], w0=w0[i])
         single = step_metrics(
-            simulate(robot, ComputedTorque(robot, outer), Q_REF, Q0, options=OPTIONS)
+            simulate(robot, ComputedTorque(robot, outer), Q_REF, Q0, options=run_options)
         )
         diffs.append(metric_difference(single_batch.metrics.row(i), single))
         shared_diffs.append(metric_difference(shared.metrics.row(i), single))
@@ -234,7 +250,8 @@ def main(argv: list[str] | None = None) -> None:
     rng = {name: (min(t) * 1e3, max(t) * 1e3) for name, t in times.items()}
     print(
         f"scenario: paper MPC sweep, {n} variants (w0 {w0.min():g}..{w0.max():g} rad/s x zeta "
-        f"{zeta.min():g}..{zeta.max():g}), {DURATION:g} s, output every {OUTPUT_DT * 1e3:g} ms, "
+        f"{zeta.min():g}..{zeta.max():g}), {args.duration:g} s, "
+        f"output every {OUTPUT_DT * 1e3:g} ms, "
         f"{args.jobs} jobs, median of {args.repeats} [min-max]"
     )
     print(f"pool_startup_s: {pool_startup:.2f}")
