@@ -22,8 +22,8 @@ What is timed:
   plain numpy (``v = k1 (q_d - q) - k2 qd``, or the PID with its integral,
   clipping and clamping), ``tau = rnea(q, qd, v)`` (the same Pinocchio calls),
   then one classical RK4 step over the period with the plant's forward dynamics
-  (``aba``, or the plant's friction law), four evaluations, the state stored at
-  every period's start.
+  (``aba``, or the Karnopp law written in numpy with masks and block solves:
+  ``user_friction``), four evaluations, the state stored at every period's start.
 
 All are timed alternately in one process; each figure is the median of
 ``--repeats`` runs and the spread is the smallest and largest ratio of the
@@ -38,6 +38,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from functools import partial
 
 import numpy as np
 import pinocchio as pin
@@ -129,6 +130,40 @@ def run_pid_baseline(robot, forward, gains, duration: float, rate: float):
     return Q, V, T
 
 
+def user_friction(robot, friction: Friction):
+    """The Karnopp law as a user writes it in numpy (masks, block solves with ``M``), as
+    ``forward(q, qd, tau) -> qdd``: the baseline's plant, the same law as ours."""
+    model, data = robot.model, robot.model.createData()
+    b, tau_c = friction.per_joint(robot.nv)
+    band, rate = friction.stick_velocity, 1.0 / friction.stick_time
+
+    def forward(q, v, tau):
+        viscous = b * v
+        stuck = (tau_c > 0.0) & (np.abs(v) < band)
+        coulomb = tau_c * np.sign(v)
+        if not np.any(stuck):
+            return pin.aba(model, data, q, v, tau - viscous - coulomb)
+        M = pin.crba(model, data, q)
+        u = tau - pin.nonLinearEffects(model, data, q, v) - viscous
+        while np.any(stuck):
+            S, F = np.flatnonzero(stuck), np.flatnonzero(~stuck)
+            qdd = np.empty_like(v)
+            qdd[S] = -v[S] * rate
+            if F.size:
+                rhs = u[F] - coulomb[F] - M[np.ix_(F, S)] @ qdd[S]
+                qdd[F] = np.linalg.solve(M[np.ix_(F, F)], rhs)
+            hold = u[S] - M[S] @ qdd
+            excess = np.abs(hold) / tau_c[S]
+            worst = int(np.argmax(excess))
+            if excess[worst] <= 1.0:
+                return qdd
+            stuck[S[worst]] = False
+            coulomb[S[worst]] = tau_c[S[worst]] * np.sign(hold[worst])
+        return np.linalg.solve(M, u - coulomb)
+
+    return forward
+
+
 def case_runs(case: str, duration: float, rate: float):
     """``(name -> run)`` of the case: ours, ours_plain and the baseline."""
     robot = load_two_link(gravity=PAPER_GRAVITY)
@@ -142,11 +177,12 @@ def case_runs(case: str, duration: float, rate: float):
             return run_baseline(robot, k1, k2, duration, rate)
 
     else:
+        robot_data = (robot.model, robot.model.createData())
         pid = PID.from_natural_frequency(3.5)
         controller = IntegralComputedTorque(robot, pid, IntegralActionSettings(tau_max=TAU_MAX))
         friction = Friction(viscous=0.5, coulomb=0.5) if case == "friction" else None
         plant = Plant(robot, friction)
-        forward = plant.forward_dynamics_function()
+        forward = user_friction(robot, friction) if friction else partial(pin.aba, *robot_data)
         gains = pid.gains(2)
 
         def baseline():
