@@ -1,10 +1,16 @@
-"""The benchmark scripts run and print their figures (no timing is asserted)."""
+"""The benchmark scripts run and print their figures (no timing is asserted).
+
+Each script runs in a process of its own for seconds and shares nothing with the others:
+each test is a group of its own, spread over the workers (``tests/conftest.py``).
+"""
 
 from __future__ import annotations
 
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 # The largest metric difference allowed between ours and the reference (rad, s, N m).
@@ -29,6 +35,8 @@ def number(text: str) -> float:
     return float(text.split()[0])
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("bench_simulator.py")
 def test_simulator_benchmark_prints_its_figures_and_agrees_with_the_baseline():
     values = run_script("bench_simulator.py", "--quick")
     for key in ("ours_ms", "ours_no_ee_ms", "baseline_ms", "max_metric_difference", "speedup"):
@@ -41,6 +49,8 @@ def test_simulator_benchmark_prints_its_figures_and_agrees_with_the_baseline():
     assert float(values["max_state_difference"]) < 1e-4
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("bench_sampled.py")
 def test_sampled_benchmark_quick_mode_prints_its_figures():
     values = run_script("bench_sampled.py", "--quick")
     assert list(values)[-1] == "speedup"
@@ -52,6 +62,8 @@ def test_sampled_benchmark_quick_mode_prints_its_figures():
     assert float(values["max_state_difference_vs_baseline"]) < 1e-6
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("bench_sweep.py")
 def test_sweep_benchmark_quick_mode_prints_its_figures():
     values = run_script("bench_sweep.py", "--quick", "--jobs", "2")
     keys = list(values)
@@ -64,6 +76,8 @@ def test_sweep_benchmark_quick_mode_prints_its_figures():
     assert float(values["max_tau_difference_vs_baseline"]) < METRIC_TARGET
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("bench_startup.py")
 def test_startup_benchmark_prints_its_ratios():
     values = run_script("bench_startup.py", "--repeats", "3")
     assert list(values)[-1] == "startup_ratio"

@@ -273,6 +273,7 @@ def _check_traces(page, scene, shot, duration: float) -> None:
     page.evaluate(JS_SHOW_ONLY, [hide, hide])
 
 
+@pytest.mark.slow
 def test_two_link_page_from_disk(tmp_path, page, runs, robot):
     path = replay_html(runs, tmp_path / "replay.html", robot, fps=FPS)
     from meshcat import Visualizer
@@ -295,6 +296,7 @@ def test_two_link_page_from_disk(tmp_path, page, runs, robot):
     assert errors == []
 
 
+@pytest.mark.slow
 def test_mesh_robot_page_from_disk(tmp_path, browser):
     """UR5 (meshes): every arm in its own colour, tubes, playing after load."""
     from meshcat import Visualizer

@@ -14,6 +14,7 @@ from twolink_pin import Trajectory
 from twolink_pin.studies.paper import TABLE1, TABLE2
 
 
+@pytest.mark.usefixtures("one_run_per_scenario")
 def test_reproduce_json(capsys):
     status, out, _ = run(capsys, "reproduce", "--format", "json")
     assert status == 0
@@ -30,6 +31,7 @@ def test_reproduce_json(capsys):
     assert doc["table2"][2]["k1"] == pytest.approx(12.247, abs=5e-4)
 
 
+@pytest.mark.usefixtures("one_run_per_scenario")
 def test_reproduce_table_prints_ours_paper_and_difference(capsys):
     status, out, _ = run(capsys, "reproduce")
     assert status == 0

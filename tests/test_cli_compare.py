@@ -1,4 +1,10 @@
-"""``twolink-pin compare``: scenario files from the command line."""
+"""``twolink-pin compare``: scenario files from the command line.
+
+Every test here reads what the command makes of its runs (a table, JSON, a report), so
+each scenario is simulated once per test process (``_shared_runs``); the example
+scenarios' reports are spread over the workers, each in its own group with the tests
+that read its runs (``tests/conftest.py``).
+"""
 
 from __future__ import annotations
 
@@ -9,6 +15,7 @@ from pathlib import Path
 
 import pytest
 from _cli import assert_user_error, run, run_quietly
+from _shared_runs import shared_runs
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
 REPORT = {
@@ -17,6 +24,18 @@ REPORT = {
 }  # fmt: skip
 
 
+def example_group(name: str):
+    """The xdist group of the example scenario ``name`` and of the tests that read its runs."""
+    return pytest.mark.xdist_group(f"example {name}")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _each_scenario_simulated_once():
+    with shared_runs():
+        yield
+
+
+@example_group("paper.toml")
 def test_table_has_one_column_per_controller(capsys):
     status, out, err = run(capsys, "compare", str(EXAMPLES / "paper.toml"))
     assert status == 0, err
@@ -26,6 +45,7 @@ def test_table_has_one_column_per_controller(capsys):
     assert [float(x) for x in line.split()[3:5]] == pytest.approx([1.3855, 1.7702], abs=1e-4)
 
 
+@example_group("paper.toml")
 def test_json_holds_the_resolved_scenario(capsys):
     status, out, _ = run(capsys, "compare", str(EXAMPLES / "paper.toml"), "--format", "json")
     assert status == 0
@@ -36,6 +56,7 @@ def test_json_holds_the_resolved_scenario(capsys):
     assert doc["runs"][0]["controller"]["k1"] == pytest.approx(12.25)
 
 
+@example_group("paper.toml")
 def test_out_writes_the_whole_report(tmp_path, capsys):
     out_dir = tmp_path / "report"
     status, out, err = run(capsys, "compare", str(EXAMPLES / "paper.toml"), "--out", str(out_dir))
@@ -50,6 +71,7 @@ def test_out_writes_the_whole_report(tmp_path, capsys):
     assert (out_dir / "mpc.csv").read_text().startswith("t,q1,q2,v1,v2,tau1,tau2")
 
 
+@example_group("sampled.toml")
 def test_an_existing_report_is_kept_unless_force(tmp_path, capsys):
     out_dir = tmp_path / "report"
     out_dir.mkdir()
@@ -113,7 +135,13 @@ def example_report(tmp_path_factory):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.name)
+@pytest.mark.parametrize(
+    "path",
+    [
+        pytest.param(path, id=path.name, marks=example_group(path.name))
+        for path in sorted(EXAMPLES.glob("*.toml"))
+    ],
+)
 def test_every_example_scenario_runs_and_writes_its_report(example_report, path):
     status, err, out_dir = example_report(path)
     assert status == 0, err
@@ -130,6 +158,7 @@ def test_every_example_scenario_runs_and_writes_its_report(example_report, path)
 
 
 @pytest.mark.slow
+@example_group("adaptive_payload.toml")
 def test_adaptive_report_writes_the_estimate_and_its_figure(example_report):
     status, err, out_dir = example_report(EXAMPLES / "adaptive_payload.toml")
     assert status == 0, err
@@ -156,6 +185,7 @@ def test_every_controller_diverging_is_one_error_line_status_2_and_no_report(cap
     assert stdout == "" and not out.exists()
 
 
+@example_group("robustness.toml")
 def test_an_ignored_sweep_table_is_said_in_one_line(capsys):
     status, out, err = run(capsys, "compare", str(EXAMPLES / "robustness.toml"))
     assert status == 0, err

@@ -1,11 +1,13 @@
 """The command line under faults (full disk, signals, closed pipes): no lost file, no traceback.
 
-Each case runs the real command (in a subprocess where a signal, a full disk,
-an unwritable stdout or the process's exit is involved, in-process through
-:func:`twolink_pin.cli.main` otherwise) and checks the exit status, that stderr
-is one line naming the flag or file, that no traceback is printed, and for
-every output case that the files that existed before are byte for byte and
-mode for mode what they were, with no temporary left.
+Each case runs the real command (in a subprocess where a signal, a full disk
+during ``simulate``, an unwritable stdout or the process's exit is involved;
+in-process through :func:`twolink_pin.cli.main` otherwise, and for ``reproduce``
+on a full disk, whose simulations are shared with the other tests of the process)
+and checks the exit status, that stderr is one line naming the flag or file,
+that no traceback is printed, and for every output case that the files that
+existed before are byte for byte and mode for mode what they were, with no
+temporary left.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import time
 from pathlib import Path
 
 import pytest
-from _cli import assert_user_error, run, run_quietly
+from _cli import assert_user_error, run, run_as_user, run_quietly
 from _signals import STOP_SIGNAL_DEFAULTS
 
 from twolink_pin import outputs
@@ -161,15 +163,18 @@ def test_simulate_full_disk_keeps_the_earlier_file(small_disk):
     assert snapshot(small_disk) == before and temporaries(small_disk) == []
 
 
-def test_reproduce_full_disk_leaves_nothing_and_prints_nothing(small_disk):
+@pytest.mark.usefixtures("one_run_per_scenario")
+def test_reproduce_full_disk_leaves_nothing_and_prints_nothing(small_disk, capfd):
+    """In this process (what fills is the disk, not the process): file descriptors 1 and 2
+    captured, every warning Python would print appended to stderr."""
     out = small_disk / "out"
     out.mkdir()
     (out / "mpc.csv").write_bytes(b"an earlier mpc.csv")
     before = snapshot(out)
-    done = cli("reproduce", "--out", out, cwd=small_disk)
-    assert done.returncode == 2
-    one_error_line(done.stderr, "No space left on device")
-    assert done.stdout == ""  # no table printed before the files were written
+    status, stdout, stderr = run_as_user(capfd, "reproduce", "--out", out)
+    assert status == 2
+    one_error_line(stderr, "No space left on device")
+    assert stdout == ""  # no table printed before the files were written
     assert snapshot(out) == before and temporaries(out) == []
 
 
@@ -276,6 +281,7 @@ def test_full_stdout_is_one_line_and_exit_1(tmp_path, argv):
     one_error_line(done.stderr, "standard output", "No space left on device")
 
 
+@pytest.mark.slow
 def test_closed_pipe_is_quiet(tmp_path):
     proc = subprocess.Popen(
         [*CLI, "reproduce"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE

@@ -312,6 +312,8 @@ def _effort_limits(urdf_text: str) -> list[float]:
     ]
 
 
+@pytest.mark.slow
+@pytest.mark.usefixtures("one_run_per_scenario")
 def test_reproduce_metrics_give_the_peak_torque_fraction(tmp_path):
     """metrics.json had peak_torque_fraction [null, null] though two_link.urdf says effort=100."""
     from twolink_pin import TWO_LINK_URDF

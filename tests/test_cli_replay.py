@@ -31,6 +31,7 @@ import numpy as np
 import pytest
 from _browser import launch_chromium, listening_sockets, require_chromium
 from _cli import run_as_user, run_quietly
+from _shared_runs import shared_runs
 from _signals import STOP_SIGNAL_DEFAULTS
 
 from twolink_pin.cli import main
@@ -117,10 +118,12 @@ def _assert_self_contained(page: str) -> None:
 # ------------------------------------------------------------ reproduce --out
 @pytest.fixture(scope="module")
 def reproduced(tmp_path_factory) -> Path:
-    """``twolink-pin reproduce --out DIR``, once; the folder it wrote."""
+    """``twolink-pin reproduce --out DIR``, once; the folder it wrote (the paper's runs
+    made once per test process: these tests read the files, not the simulations)."""
     root = tmp_path_factory.mktemp("reproduce")
     out = root / "out"  # created by the command
-    status, stdout, stderr = run_quietly("reproduce", "--out", out)
+    with shared_runs():
+        status, stdout, stderr = run_quietly("reproduce", "--out", out)
     assert status == 0, stderr
     assert "Traceback" not in stderr
     assert f"wrote {len(EXPECTED_FILES)} files to" in stderr
@@ -504,6 +507,7 @@ def chromium() -> str:
 
 
 @pytest.mark.browser
+@pytest.mark.slow
 def test_live_url_shows_the_robot_in_chromium(chromium, reproduced, start_live):
     live = start_live(reproduced / "mpc.csv", _free_port())
     with launch_chromium() as browser:

@@ -154,6 +154,8 @@ _SHIFTED_CLI = (
 )
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("cmpc in several processes")
 def test_cmpc_runs_in_several_processes_save_identical_files(tmp_path):
     _malloc()
     argv = ["simulate", "--controller", "cmpc", "--gravity", "10", "--tau-max", "100",

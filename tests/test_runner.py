@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _shared_runs import shared_run_scenario
 
 from twolink_pin.exceptions import ScenarioError
 from twolink_pin.models.robots import robot_files
@@ -38,7 +39,7 @@ def scenario(**sections):
 
 
 def test_paper_file_gives_the_metrics_of_reproduce():
-    comparison = run_scenario(load_scenario(EXAMPLES / "paper.toml"))
+    comparison = shared_run_scenario(load_scenario(EXAMPLES / "paper.toml"))
     mpc_row = next(r for r in reproduce_table1() if r.parameters["w0"] == 3.5)
     lq_row = next(r for r in reproduce_table2() if r.parameters["R_label"] == "1/150")
     for label, row in (("MPC", mpc_row), ("LQ", lq_row)):
@@ -57,7 +58,7 @@ def test_paper_file_is_the_scenario_reproduce_runs():
 
 def test_constrained_mpc_of_section5_settles_in_0_6_s_within_the_torque_limit():
     """Both joints settle in <= 0.6 s, overshoot <= 0.05 rad, |tau| <= 100 N m."""
-    comparison = run_scenario(load_scenario(EXAMPLES / "paper.toml"))
+    comparison = shared_run_scenario(load_scenario(EXAMPLES / "paper.toml"))
     run = comparison.run("cmpc")
     assert max(run.metrics.settling_time) <= 0.6
     assert max(run.metrics.overshoot) <= 0.05
@@ -161,7 +162,7 @@ def test_feedforward_per_controller_overrides_the_reference():
 
 
 def test_metrics_csv_has_a_row_per_controller_and_joint():
-    comparison = run_scenario(load_scenario(EXAMPLES / "paper.toml"))
+    comparison = shared_run_scenario(load_scenario(EXAMPLES / "paper.toml"))
     rows = list(csv.reader(io.StringIO(comparison.metrics_csv().decode())))
     assert rows[0][:6] == ["controller", "kind", "status", "joint", "tau_min", "tau_max"]
     cmpc = "CMPC (N = 30, |tau| <= 100)"

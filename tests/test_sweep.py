@@ -233,11 +233,25 @@ def data_rows(path: Path) -> int:
         return 0
 
 
-def test_sigint_then_resume_gives_the_same_file_and_no_row_twice(tmp_path):
+def run_in_this_process(capsys, *args: str) -> tuple[int, str, str]:
+    """``(status, stdout, stderr)`` of ``twolink-pin sweep *args`` run in this process."""
+    from twolink_pin import cli
+
+    status = cli.main(["sweep", *args])
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+@pytest.mark.slow
+@pytest.mark.xdist_group("sweep interrupted and resumed")
+def test_sigint_then_resume_gives_the_same_file_and_no_row_twice(tmp_path, capsys, monkeypatch):
+    """Ctrl-C reaches a real process; the resume and the uninterrupted sweep it is compared
+    with are the same command run in this process (what they write is the subject)."""
     scenario = write_scenario(tmp_path / "s.toml", 0.5)
-    # Enough rows (~1 s of work) that the sweep cannot end between its first row and the signal.
-    grid = ["--param", "controllers.mpc.w0=1:16:0.01", "--param", "controllers.lq.R=1/100"]
-    n_rows = 1501 + 1
+    # Enough rows (35 chunks, ~2 s of work) that the sweep cannot end between its first
+    # row and the signal (a 242-row sweep once did).
+    grid = ["--param", "controllers.mpc.w0=1:12:0.01", "--param", "controllers.lq.R=1/100"]
+    n_rows = 1101 + 1
     log = tmp_path / "rows.log"
     env = {**os.environ, ROW_LOG_ENV: str(log), "MPLBACKEND": "Agg"}
     out = tmp_path / "interrupted"
@@ -270,30 +284,21 @@ def test_sigint_then_resume_gives_the_same_file_and_no_row_twice(tmp_path):
     computed_first = log.read_text().split()
     assert len(computed_first) == kept  # the chunks running at SIGINT were finished and kept
 
-    resumed = subprocess.run(
-        cli_command(
-            str(scenario), *grid, "--out", str(out), "--jobs", "2", "--resume", "--no-plots"
-        ),
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=120,
+    monkeypatch.setenv(ROW_LOG_ENV, str(log))
+    status, stdout, stderr = run_in_this_process(
+        capsys, str(scenario), *grid, "--out", str(out), "--jobs", "2", "--resume", "--no-plots"
     )
-    assert resumed.returncode == 0, resumed.stderr
-    assert f"{kept} reused" in resumed.stdout
+    assert status == 0, stderr
+    assert f"{kept} reused" in stdout
     counts = collections.Counter(log.read_text().split())
     assert len(counts) == n_rows and set(counts.values()) == {1}  # every row once, none twice
 
+    monkeypatch.delenv(ROW_LOG_ENV)
     whole = tmp_path / "whole"
-    env_plain = {k: v for k, v in env.items() if k != ROW_LOG_ENV}
-    plain = subprocess.run(
-        cli_command(str(scenario), *grid, "--out", str(whole), "--jobs", "1", "--no-plots"),
-        env=env_plain,
-        capture_output=True,
-        text=True,
-        timeout=120,
+    status, _, stderr = run_in_this_process(
+        capsys, str(scenario), *grid, "--out", str(whole), "--jobs", "1", "--no-plots"
     )
-    assert plain.returncode == 0, plain.stderr
+    assert status == 0, stderr
     assert (out / "results.csv").read_bytes() == (whole / "results.csv").read_bytes()
 
 
@@ -315,6 +320,8 @@ def read_pty(fd: int, proc: subprocess.Popen, timeout: float) -> str:
     return b"".join(chunks).decode(errors="replace")
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("sweep progress bar")
 def test_progress_bar_shows_on_a_terminal_and_not_in_a_pipe(tmp_path):
     scenario = write_scenario(tmp_path / "s.toml", 0.5)
     args = [str(scenario), "--param", "controllers.mpc.w0=1:4:0.5", "--jobs", "1", "--no-plots"]

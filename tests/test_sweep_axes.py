@@ -112,6 +112,7 @@ def test_cli_refuses_a_list_axis_in_one_line_writing_nothing(tmp_path, capsys):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_every_example_scenario_sweeps_on_a_small_grid(tmp_path):
     """Each file of examples/scenarios on a two-value grid of its first numeric plant or
     simulation value: no traceback, every row ok or diverged with a reason."""
