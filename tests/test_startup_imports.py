@@ -195,3 +195,24 @@ def test_a_printable_label_is_kept(label):
     from twolink_pin.studies.scenario import _check_label
 
     _check_label(label, Where("<scenario>", "controllers[0].label"))
+
+
+@pytest.mark.parametrize(("call", "frozen"), [("main()", True), ("main(['--version'])", False)])
+def test_only_the_program_s_own_run_freezes_its_objects_for_the_exit(call, frozen):
+    code = (
+        "import contextlib, gc, io, sys\n"
+        "sys.argv = ['twolink-pin', '--version']\n"
+        "from twolink_pin.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    try:\n"
+        f"        status = {call}\n"
+        "    except SystemExit as exit:\n"
+        "        status = exit.code\n"
+        "print(status, gc.get_freeze_count())\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
+    )
+    status, count = done.stdout.split()
+    assert status == "0"
+    assert (int(count) > 0) == frozen

@@ -328,7 +328,26 @@ def _run(argv: Sequence[str] | None) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the console script; returns the exit status."""
+    """Entry point of the console script; returns the exit status.
+
+    Run as the program (``argv`` is ``None``: the command line's own arguments),
+    it ends by moving every object still alive out of the cyclic garbage
+    collector's reach (``gc.freeze``): the interpreter's exit then does not walk
+    the heap of numpy, Pinocchio and the package (two full collections, ~30 M
+    instructions of a bare ``import pinocchio``'s 670 M) to find garbage that the
+    process is about to drop anyway. Called with an argument list (a program or
+    a test that runs many commands), nothing is frozen.
+    """
+    try:
+        return _main(argv)
+    finally:
+        if argv is None:
+            import gc
+
+            gc.freeze()
+
+
+def _main(argv: Sequence[str] | None) -> int:
     real_stdout = sys.stdout
     if real_stdout is None:
         _reserve_stdout_descriptor()
