@@ -19,12 +19,28 @@ machine is shared). ``--command`` also times ``twolink-pin reproduce --out``
 end to end in a fresh process (once per repeat; the minimum-time solve and the
 imports included).
 
+``--baseline-tree DIR`` times ``twolink-pin reproduce --out`` end to end with
+this checkout and with another one (e.g. ``git worktree add /tmp/base HEAD``,
+with ``twolink_pin/controllers -> ../controllers`` and ``twolink_pin/urdf ->
+../urdf`` linked inside it), alternately, in fresh processes run from a
+temporary folder (``PYTHONPATH`` names the checkout, so the working folder
+cannot shadow it), the bytecode cached as in an installed package (the first,
+untimed run of each fills a cache of its own), and this checkout once more
+with every step in one process (``serial``: the second process of
+:mod:`twolink_pin.studies.paper_worker` off). It prints each side's wall and
+CPU time (user + system of the process and its children), median [min ..
+max] and the spread ``(max - min) / median``, then ``reproduce_new_over_base``
+and ``reproduce_new_over_serial``: the medians of the rounds' ratios, in wall
+and in CPU time, with the load average before and after. ``--command-only``
+skips the in-process figure timings.
+
 ``--against REV`` also times the figures of the git revision ``REV`` (its
 ``visualization/plots.py`` and ``comparison_plots.py``, read with ``git show``
 into a temporary package, on the same runs), interleaved with today's:
 ``paper_figures_new_over_old`` is the ratio measured in one process.
 
-Run: ``python benchmarks/bench_reports.py [--repeats 5] [--command] [--against REV]``
+Run: ``python benchmarks/bench_reports.py [--repeats 5] [--command] [--against REV]
+[--baseline-tree DIR [--command-only]]``
 """
 
 from __future__ import annotations
@@ -32,6 +48,7 @@ from __future__ import annotations
 import argparse
 import io
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -75,13 +92,92 @@ def old_figures(rev: str, folder: Path):
             importlib.import_module("_old_figures.comparison_plots"))  # fmt: skip
 
 
+def _spread(values: list[float]) -> str:
+    return f"{(max(values) - min(values)) / statistics.median(values):.2f}"
+
+
+#: ``reproduce`` of this checkout with every step in one process (no second process).
+SERIAL = (
+    "import sys; from twolink_pin.studies import paper_worker; "
+    "paper_worker.can_fork = lambda: False; from twolink_pin.cli import main; "
+    "sys.exit(main(sys.argv[1:]))"
+)
+
+
+def _reproduce_once(
+    tree: Path, cwd: Path, env: dict[str, str], serial: bool = False
+) -> tuple[float, float]:
+    """Wall and CPU time [s] of one ``reproduce --out`` of checkout ``tree``."""
+    out = cwd / "out"
+    start_cli = ["-c", SERIAL] if serial else ["-m", "twolink_pin.cli"]
+    exe = [sys.executable, *start_cli, "reproduce", "--out", str(out), "--force", "--quiet"]
+    env = {**env, "PYTHONPATH": str(tree)}
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    subprocess.run(exe, check=True, capture_output=True, cwd=cwd, env=env)
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
+
+
+def compare_trees(base: Path, repeats: int) -> None:
+    """``reproduce --out`` of this checkout against ``base``, interleaved (printed).
+
+    A third side, ``serial``, is this checkout with the second process of
+    :mod:`twolink_pin.studies.paper_worker` turned off: ``new / serial`` is
+    what that process gains under the load of the moment, ``new / base``
+    what every change since ``base`` gains.
+    """
+    trees = {"new": ROOT, "serial": ROOT, "base": base.resolve()}
+    with tempfile.TemporaryDirectory() as scratch:
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        folders: dict[str, tuple[Path, dict[str, str]]] = {}
+        for name, tree in trees.items():
+            cwd = Path(scratch) / name
+            cwd.mkdir()
+            cache = str(Path(scratch) / f"pyc_{name}")
+            folders[name] = (cwd, {**env, "PYTHONPYCACHEPREFIX": cache})
+            _reproduce_once(tree, *folders[name], name == "serial")  # bytecode cached
+        print(f"load_average: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+        wall: dict[str, list[float]] = {name: [] for name in trees}
+        cpu: dict[str, list[float]] = {name: [] for name in trees}
+        for k in range(repeats):
+            order = list(trees)[k % 3 :] + list(trees)[: k % 3]  # each side first in turn
+            for name in order:
+                w, c = _reproduce_once(trees[name], *folders[name], name == "serial")
+                wall[name].append(w)
+                cpu[name].append(c)
+        for name in trees:
+            print(f"reproduce_{name}_wall_s: {_fmt(wall[name], 1.0, 2)}  "
+                  f"spread {_spread(wall[name])}")  # fmt: skip
+            print(f"reproduce_{name}_cpu_s: {_fmt(cpu[name], 1.0, 2)}  "
+                  f"spread {_spread(cpu[name])}")  # fmt: skip
+        for what, table in (("wall", wall), ("cpu", cpu)):
+            for other in ("base", "serial"):
+                per = [a / b for a, b in zip(table["new"], table[other], strict=True)]
+                print(f"reproduce_new_over_{other}_{what}: {_fmt(per, 1.0, 2)}  "
+                      f"spread {_spread(per)}")  # fmt: skip
+        print(f"load_average_after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--command", action="store_true", help="also time reproduce --out")
     parser.add_argument("--against", metavar="REV", help="also time the figures of git REV")
     parser.add_argument("--no-sweeps", action="store_true", help="leave the sweep figures out")
+    parser.add_argument("--baseline-tree", type=Path, metavar="DIR",
+                        help="time reproduce --out of this checkout against DIR's")  # fmt: skip
+    parser.add_argument("--command-only", action="store_true",
+                        help="with --baseline-tree: the command only")  # fmt: skip
     args = parser.parse_args(argv)
+    if args.baseline_tree is not None:
+        if not (args.baseline_tree / "twolink_pin").is_dir():
+            parser.error(f"--baseline-tree {args.baseline_tree}: no twolink_pin/ in it")
+        compare_trees(args.baseline_tree, args.repeats)
+        if args.command_only:
+            return 0
 
     from matplotlib.figure import Figure
 
