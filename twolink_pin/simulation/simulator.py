@@ -250,7 +250,7 @@ def _vector(name: str, value: ArrayLike, size: int, plant: RobotModel) -> Vector
             arr.tolist(),
             f"{size} {what} values (joints: {', '.join(plant.joint_names)})",
         )
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():  # the method: np.all adds a Python wrapper
         raise ParameterError(name, arr.tolist(), "finite numbers (no NaN or inf)")
     return arr
 
