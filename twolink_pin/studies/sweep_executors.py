@@ -4,7 +4,7 @@ Rows go in *chunks* of :data:`CHUNK_ROWS` consecutive rows of one controller
 (:func:`chunk_rows`; a chunk never depends on the number of jobs, so 1 job,
 2 jobs and a Dask cluster compute the same chunks and the same numbers):
 
-- in this process (:func:`run_here`);
+- in this process (:func:`run_here`; malloc tuned as a pool process's while it runs);
 - a local :class:`concurrent.futures.ProcessPoolExecutor` (:func:`run_pool`),
   the chunks handed out by their estimated cost, the longest first
   (:mod:`~twolink_pin.studies.sweep_schedule`; the same for Dask),
@@ -77,9 +77,16 @@ def check_jobs(jobs: int | None) -> int:
 
 
 def run_here(tasks: Sequence[ChunkTask], finished: Finished) -> None:
-    """Every chunk in this process, in order."""
-    for task in tasks:
-        finished(evaluate_chunk(task))
+    """Every chunk in this process, in order, with malloc tuned as a pool process's
+    (:data:`MALLOPT`) while they run, then set back to glibc's defaults
+    (:data:`MALLOPT_DEFAULTS`): a 32-row batch of the paper's 5-s run takes 1.2-1.4x
+    less CPU (5400 -> 35 minor page faults; measured 2026-12-17, load 6-7)."""
+    _tune_malloc()
+    try:
+        for task in tasks:
+            finished(evaluate_chunk(task))
+    finally:
+        _tune_malloc(MALLOPT_DEFAULTS)
 
 
 #: glibc's ``mallopt`` parameters (``malloc.h``) and the values a pool process sets:
@@ -88,6 +95,8 @@ def run_here(tasks: Sequence[ChunkTask], finished: Finished) -> None:
 #: 15 % less CPU; measured 2026-12-17 on the project's 2-core machine). The
 #: mmap threshold is glibc's largest (32 MB on 64 bits).
 MALLOPT: tuple[tuple[int, int], ...] = ((-1, 256 << 20), (-3, 32 << 20))  # trim, mmap
+#: glibc's documented defaults of the same parameters (128 kB each).
+MALLOPT_DEFAULTS: tuple[tuple[int, int], ...] = ((-1, 128 << 10), (-3, 128 << 10))
 #: Modules the parent imports while the pool runs (it only waits then): the
 #: plotting library of the sweep's figures, about a second of start-up otherwise
 #: paid after the last row.
@@ -101,14 +110,14 @@ def _worker_start() -> None:
     _tune_malloc()
 
 
-def _tune_malloc() -> None:
+def _tune_malloc(settings: Sequence[tuple[int, int]] = MALLOPT) -> None:
     if not sys.platform.startswith("linux"):
         return
     try:
         import ctypes
 
         libc = ctypes.CDLL("libc.so.6")
-        for param, value in MALLOPT:
+        for param, value in settings:
             libc.mallopt(param, value)
     except (OSError, AttributeError):  # not glibc: its defaults stay
         pass
