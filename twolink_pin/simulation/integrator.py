@@ -85,7 +85,9 @@ def integrate_interval(
     """Integrate from ``t0`` to ``t1`` and sample the solution at ``t_out``.
 
     Args:
-        accel: ``a(t, q, v)`` [rad/s^2], the closed-loop forward dynamics.
+        accel: ``a(t, q, v)`` [rad/s^2], the closed-loop forward dynamics. Its
+            ``q`` and ``v`` may be views of the integrator's stage buffer, rewritten
+            at the next stage: ``accel`` reads them and keeps no reference to them.
         integrate: ``(q, dq) -> q (+) dq`` on the configuration manifold.
         t0, q0, v0: initial time [s] and state.
         t1: final time [s] (> t0).
