@@ -104,6 +104,16 @@ WARM_IMPORTS: tuple[str, ...] = ("twolink_pin.visualization.sweep_plots", "matpl
                                  "matplotlib.backends.backend_agg")  # fmt: skip
 
 
+#: Modules the pool's fork server imports before it forks the processes: what every
+#: chunk runs (the lock-step batch too: each process imported it with its first
+#: batched chunk, about 0.1 s of CPU of a 0.25-s chunk).
+POOL_PRELOAD: tuple[str, ...] = (
+    "twolink_pin.studies.sweep_evaluation",
+    "twolink_pin.studies.runner",
+    "twolink_pin.simulation.batch",
+)
+
+
 def _worker_start() -> None:
     """A pool process: SIGINT ignored (the parent handles it), malloc tuned (:data:`MALLOPT`)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -143,9 +153,7 @@ def warm_imports(modules: Sequence[str] = WARM_IMPORTS) -> threading.Thread:
 def _pool_context():
     if "forkserver" in multiprocessing.get_all_start_methods():
         context = multiprocessing.get_context("forkserver")
-        context.set_forkserver_preload(
-            ["twolink_pin.studies.sweep_evaluation", "twolink_pin.studies.runner"]
-        )
+        context.set_forkserver_preload(list(POOL_PRELOAD))
         return context
     return multiprocessing.get_context("spawn")
 
