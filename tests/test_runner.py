@@ -21,6 +21,9 @@ from twolink_pin.studies.runner import prepare, run_scenario
 from twolink_pin.studies.scenario import load_scenario, scenario_from_dict
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
+#: The tests that run examples/scenarios/paper.toml share a worker with those of
+#: tests/test_cli_compare.py, so that its runs are made once (``_shared_runs``).
+PAPER_FILE_GROUP = pytest.mark.xdist_group("example paper.toml")
 PAPER_STEP = {
     "q0": [-math.pi / 2, math.pi / 2],
     "target": [math.pi / 2, -math.pi / 2],
@@ -38,6 +41,7 @@ def scenario(**sections):
     return scenario_from_dict(data)
 
 
+@PAPER_FILE_GROUP
 def test_paper_file_gives_the_metrics_of_reproduce():
     comparison = shared_run_scenario(load_scenario(EXAMPLES / "paper.toml"))
     mpc_row = next(r for r in reproduce_table1() if r.parameters["w0"] == 3.5)
@@ -56,6 +60,7 @@ def test_paper_file_is_the_scenario_reproduce_runs():
     assert load_scenario(EXAMPLES / "paper.toml").to_dict() == paper_scenario().to_dict()
 
 
+@PAPER_FILE_GROUP
 def test_constrained_mpc_of_section5_settles_in_0_6_s_within_the_torque_limit():
     """Both joints settle in <= 0.6 s, overshoot <= 0.05 rad, |tau| <= 100 N m."""
     comparison = shared_run_scenario(load_scenario(EXAMPLES / "paper.toml"))
@@ -161,6 +166,7 @@ def test_feedforward_per_controller_overrides_the_reference():
     assert b.metric("tracking_peak")[0] < 1e-5
 
 
+@PAPER_FILE_GROUP
 def test_metrics_csv_has_a_row_per_controller_and_joint():
     comparison = shared_run_scenario(load_scenario(EXAMPLES / "paper.toml"))
     rows = list(csv.reader(io.StringIO(comparison.metrics_csv().decode())))

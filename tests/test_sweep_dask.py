@@ -24,7 +24,13 @@ from twolink_pin import cli
 from twolink_pin.studies import sweep_executors
 from twolink_pin.studies.sweep_dask import SchedulerError, check_scheme, probe_scheduler
 
-pytest.importorskip("distributed")
+
+@pytest.fixture(scope="module", autouse=True)
+def _needs_distributed():
+    """Skip without Dask's ``distributed``, imported when these tests run (not while every
+    worker collects the suite)."""
+    pytest.importorskip("distributed")
+
 
 #: The connect timeout the tests run with [s].
 TIMEOUT = 1.0
