@@ -69,12 +69,11 @@ def test_worker_gives_the_files_of_one_process(serial_files):
 
 @pytest.fixture
 def mpc_only():
-    """A prepared scenario of one cheap run, and figures faked: the worker's protocol alone."""
+    """A scenario of one cheap run (figures are faked): the worker's protocol alone."""
     from twolink_pin.studies.controller_specs import MPCSpec
     from twolink_pin.studies.paper import paper_scenario
-    from twolink_pin.studies.runner import prepare
 
-    return prepare(paper_scenario((MPCSpec(label="MPC", w0=3.5, zeta=0.9),)))
+    return paper_scenario((MPCSpec(label="MPC", w0=3.5, zeta=0.9),))
 
 
 def _fake_figures(trajectories, robot):
@@ -87,19 +86,19 @@ def _drawn_by(figures) -> int:
 
 def test_worker_protocol_runs_then_figures(mpc_only, monkeypatch):
     from twolink_pin.studies import paper_outputs
-    from twolink_pin.studies.runner import run_controller
+    from twolink_pin.studies.runner import run_scenario
 
     monkeypatch.setattr(paper_outputs, "paper_figures", _fake_figures)
-    with paper_worker.PaperWorker.start(mpc_only, (0,), figures=True) as worker:
+    with paper_worker.PaperWorker.start(mpc_only, figures=True) as worker:
         (run,) = worker.runs()
-        ours = run_controller(mpc_only, mpc_only.scenario.controllers[0])
+        ours = run_scenario(mpc_only).runs[0]
         for name in ("t", "q", "v", "tau", "v_cmd", "ee"):
             np.testing.assert_array_equal(
                 getattr(run.trajectory, name), getattr(ours.trajectory, name)
             )
         assert run.metrics == ours.metrics
         child = worker.pid
-        figures = worker.render([run.trajectory] * 4, mpc_only.model)()
+        figures = worker.render([run.trajectory] * 4, None)()
     assert figures["figure.png"].startswith(b"4 runs")
     assert _drawn_by(figures) == child
 
@@ -112,9 +111,9 @@ def test_a_failing_worker_is_replaced_by_this_process(mpc_only, monkeypatch):
 
     monkeypatch.setattr(paper_worker, "_child", fail)
     monkeypatch.setattr(paper_outputs, "paper_figures", _fake_figures)
-    with paper_worker.PaperWorker.start(mpc_only, (0,), figures=True) as worker:
+    with paper_worker.PaperWorker.start(mpc_only, figures=True) as worker:
         assert worker.runs() is None
-        figures = worker.render([None] * 4, mpc_only.model)()
+        figures = worker.render([None] * 4, None)()
     assert _drawn_by(figures) == os.getpid()
 
 
@@ -122,10 +121,10 @@ def test_a_worker_killed_after_its_runs_is_replaced(mpc_only, monkeypatch):
     from twolink_pin.studies import paper_outputs
 
     monkeypatch.setattr(paper_outputs, "paper_figures", _fake_figures)
-    with paper_worker.PaperWorker.start(mpc_only, (0,), figures=True) as worker:
+    with paper_worker.PaperWorker.start(mpc_only, figures=True) as worker:
         (run,) = worker.runs()
         os.kill(worker.pid, 9)
-        figures = worker.render([run.trajectory] * 4, mpc_only.model)()
+        figures = worker.render([run.trajectory] * 4, None)()
     assert _drawn_by(figures) == os.getpid()
 
 

@@ -274,3 +274,22 @@ def test_an_unlabelled_trajectory_is_numbered(runs):
     mpc, lq = runs
     fig = plot_torques(mpc.with_label(""), lq.with_label(""))
     assert "run 1 vs run 2" in fig.get_suptitle()
+
+
+def test_png_holds_the_pixels_savefig_writes(runs):
+    """The PNG is Agg's image (RGB where every pixel is opaque), dpi and Software as savefig's."""
+    import io
+
+    from PIL import Image
+
+    from twolink_pin.visualization.figure_layout import png_bytes
+
+    fig = plot_errors(*runs)
+    ours = Image.open(io.BytesIO(png_bytes(fig, 120)))
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=120)
+    theirs = Image.open(io.BytesIO(buffer.getvalue()))
+    assert ours.mode == "RGB" and theirs.mode == "RGBA"
+    np.testing.assert_array_equal(np.asarray(ours.convert("RGBA")), np.asarray(theirs))
+    assert ours.info["dpi"] == theirs.info["dpi"]
+    assert ours.info["Software"] == theirs.info["Software"]

@@ -2,10 +2,10 @@
 
 :class:`PaperSession` is what ``twolink-pin reproduce`` runs, step by step
 (its progress bar names each): Table 1, Table 2, Section 5, the minimum time
-and, with ``--out``, the files. Entered, it prepares Section 5 once and
-starts a :class:`~twolink_pin.studies.paper_worker.PaperWorker` that
-simulates the PID (:data:`~twolink_pin.studies.paper.SECTION5_PID`, the
-longest run beside the constrained MPC) while this process simulates the
+and, with ``--out``, the files. Entered, it starts a
+:class:`~twolink_pin.studies.paper_worker.PaperWorker` that simulates the
+PID (:data:`~twolink_pin.studies.paper.SECTION5_PID`, the longest run beside
+the constrained MPC) while this process simulates the
 tables and the other controllers, and then, with figures wanted, renders
 Figures 3-7 (:meth:`PaperSession.render`) while this process makes the other
 files. Without a worker (one core, fast paths off, not Linux) every step
@@ -29,7 +29,7 @@ from .paper import (
     section5_comparison,
 )
 from .paper_outputs import render_here, section5_minimum_time
-from .paper_worker import PaperWorker, can_fork
+from .paper_worker import PaperWorker
 from .runner import prepare, run_controller
 
 TYPE_CHECKING = False
@@ -56,12 +56,11 @@ class PaperSession:
         self._figures = figures
         self._use_worker = worker
         self._worker: PaperWorker | None = None
-        self._prepared = None
 
     def __enter__(self) -> PaperSession:
-        if self._use_worker and can_fork():
-            self._prepared = prepare(paper_scenario())
-            self._worker = PaperWorker.start(self._prepared, WORKER_RUNS, figures=self._figures)
+        if self._use_worker:
+            theirs = paper_scenario(tuple(SECTION5_CONTROLLERS[k] for k in WORKER_RUNS))
+            self._worker = PaperWorker.start(theirs, figures=self._figures)
         return self
 
     def __exit__(self, *exc) -> None:
@@ -84,7 +83,7 @@ class PaperSession:
         the worker's share simulated by the worker."""
         if self._worker is None:
             return section5_comparison()
-        prepared = self._prepared
+        prepared = prepare(paper_scenario())
         specs = prepared.scenario.controllers
         here = [k for k in range(len(specs)) if k not in WORKER_RUNS]
         runs: dict[int, Run] = {k: run_controller(prepared, specs[k]) for k in here}

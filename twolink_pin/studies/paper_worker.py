@@ -5,12 +5,12 @@ with ``--out``, renders Figures 3-7 from Section 5's runs. The PID's 10,000
 sampled periods and the constrained MPC's 1000 QP steps are most of the
 simulated work, and the figures (with matplotlib's import) most of the rest;
 none of them needs another's result until the files are made. On a machine
-with two cores or more, :meth:`PaperWorker.start` forks the process once
-Section 5 is prepared. The child:
+with two cores or more, :meth:`PaperWorker.start` forks the process as soon
+as the modules of a run are imported. The child:
 
-1. simulates the controllers it is given (the PID) on its copy of the
-   prepared scenario and sends their runs back, while the parent simulates
-   the tables and the other controllers;
+1. simulates the scenario it is given (Section 5 with the PID alone:
+   :func:`~twolink_pin.studies.runner.run_scenario`) and sends its runs back,
+   while the parent simulates the tables and the other controllers;
 2. with figures wanted, imports matplotlib and the figures' modules while
    the parent finishes, then renders Figures 3-7 from the trajectories the
    parent sends (:func:`~twolink_pin.studies.paper_outputs.paper_figures` of
@@ -18,7 +18,9 @@ Section 5 is prepared. The child:
    replay.
 
 The child runs the parent's code on a copy of the parent's data, so its runs
-and figures are the bits the parent would compute (tested). Any failure in it
+and figures are the bits the parent would compute (tested: a run depends on
+its scenario's robot, plant, reference and simulation, not on the other
+controllers beside it). Any failure in it
 (an error, a crash, a message that does not come) makes the parent do that
 work itself, so results and error messages are the plain path's. The child
 ends silently on SIGINT, SIGTERM and SIGHUP (the parent reports them), and
@@ -45,7 +47,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..models.robot_model import RobotModel
     from ..simulation.trajectory import Trajectory
     from .comparison import Run
-    from .prepared import Prepared
+    from .scenario import Scenario
 
 __all__ = ["PaperWorker", "can_fork"]
 
@@ -63,21 +65,19 @@ def _send(stream: BinaryIO, message: object) -> None:
     stream.flush()
 
 
-def _child(prepared: Prepared, indices: Sequence[int], figures: bool,
-           inbox: BinaryIO, outbox: BinaryIO) -> None:  # fmt: skip
+def _child(scenario: Scenario, figures: bool, inbox: BinaryIO, outbox: BinaryIO) -> None:
     """What the forked process does (its exceptions end it; the parent then does the work)."""
-    from .runner import run_controller
+    from .runner import run_scenario
 
-    specs = prepared.scenario.controllers
-    runs = tuple(run_controller(prepared, specs[i]) for i in indices)
-    _send(outbox, ("runs", runs))
+    comparison = run_scenario(scenario)
+    _send(outbox, ("runs", comparison.runs))
     if not figures:
         return
     from .paper_outputs import import_figure_modules, paper_figures
 
     import_figure_modules()  # while the parent finishes its runs
     trajectories = pickle.load(inbox)
-    _send(outbox, ("figures", paper_figures(trajectories, prepared.model)))
+    _send(outbox, ("figures", paper_figures(trajectories, comparison.prepared.model)))
 
 
 class PaperWorker:
@@ -95,11 +95,9 @@ class PaperWorker:
         self._broken = False
 
     @classmethod
-    def start(
-        cls, prepared: Prepared, indices: Sequence[int], *, figures: bool
-    ) -> PaperWorker | None:
-        """Fork a child that simulates ``prepared``'s controllers ``indices`` and, with
-        ``figures``, then renders Figures 3-7; ``None`` where :func:`can_fork` says no."""
+    def start(cls, scenario: Scenario, *, figures: bool) -> PaperWorker | None:
+        """Fork a child that simulates ``scenario`` and, with ``figures``, then renders
+        Figures 3-7; ``None`` where :func:`can_fork` says no."""
         if not can_fork():
             return None
         for stream in (sys.stdout, sys.stderr):  # nothing buffered is written twice
@@ -118,7 +116,7 @@ class PaperWorker:
                 os.close(down_write)
                 os.close(up_read)
                 with os.fdopen(down_read, "rb") as inbox, os.fdopen(up_write, "wb") as outbox:
-                    _child(prepared, indices, figures, inbox, outbox)
+                    _child(scenario, figures, inbox, outbox)
                 status = 0
             except BaseException:  # noqa: BLE001 - the parent does the work instead
                 pass
@@ -141,7 +139,8 @@ class PaperWorker:
         return message[1]
 
     def runs(self) -> tuple[Run, ...] | None:
-        """The child's runs, in the order of ``indices``; ``None`` if it failed."""
+        """The child's runs, in the order of its scenario's controllers; ``None`` if it
+        failed."""
         runs = self._receive("runs")
         return runs if isinstance(runs, tuple) else None
 

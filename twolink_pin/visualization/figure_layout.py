@@ -228,11 +228,33 @@ PNG_COMPRESS_LEVEL: int = 3
 
 
 def png_bytes(fig: Figure, dpi: float) -> bytes:
-    """``fig`` rendered by Agg as PNG bytes (no ``bbox_inches="tight"``: the margins are set)."""
+    """``fig`` rendered by Agg as PNG bytes (no ``bbox_inches="tight"``: the margins are set).
+
+    The pixels are Agg's, as ``savefig(format="png")`` writes them, with the same
+    ``Software`` text and resolution; where every pixel is opaque (a figure's white
+    background) the file holds them as RGB, without the alpha channel: a quarter
+    less for zlib to compress, the same image.
+    """
     import io
 
+    import matplotlib
+    from PIL import Image, PngImagePlugin
+
+    raw = io.BytesIO()
+    fig.savefig(raw, format="rgba", dpi=dpi)
+    width = int(fig.get_figwidth() * dpi)
+    data = raw.getbuffer()
+    height = len(data) // (4 * width)
+    image = Image.frombuffer("RGBA", (width, height), data, "raw", "RGBA", 0, 1)
+    if image.getextrema()[3][0] == 255:
+        image = image.convert("RGB")
+    info = PngImagePlugin.PngInfo()
+    info.add_text(
+        "Software", f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/"
+    )
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=dpi, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
+    image.save(buffer, format="png", dpi=(dpi, dpi), pnginfo=info,
+               compress_level=PNG_COMPRESS_LEVEL)  # fmt: skip
     return buffer.getvalue()
 
 
