@@ -144,3 +144,11 @@ def test_no_worker_with_fast_paths_off():
         assert not paper_worker.can_fork()
         with PaperSession(figures=False, worker=True) as session:
             assert session._worker is None
+
+
+def test_no_child_made_means_every_step_here(mpc_only, monkeypatch):
+    def no_fork():
+        raise BlockingIOError(11, "Resource temporarily unavailable")
+
+    monkeypatch.setattr(os, "fork", no_fork)
+    assert paper_worker.PaperWorker.start(mpc_only, figures=True) is None

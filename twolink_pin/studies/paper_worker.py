@@ -97,7 +97,7 @@ class PaperWorker:
     @classmethod
     def start(cls, scenario: Scenario, *, figures: bool) -> PaperWorker | None:
         """Fork a child that simulates ``scenario`` and, with ``figures``, then renders
-        Figures 3-7; ``None`` where :func:`can_fork` says no."""
+        Figures 3-7; ``None`` where :func:`can_fork` says no or no child can be made."""
         if not can_fork():
             return None
         for stream in (sys.stdout, sys.stderr):  # nothing buffered is written twice
@@ -105,9 +105,16 @@ class PaperWorker:
                 stream.flush()
             except (OSError, ValueError):  # pragma: no cover - a closed stream
                 pass
-        down_read, down_write = os.pipe()
-        up_read, up_write = os.pipe()
-        pid = os.fork()
+        fds: list[int] = []
+        try:
+            fds.extend(os.pipe())
+            fds.extend(os.pipe())
+            pid = os.fork()
+        except OSError:  # no descriptor, process or memory left: every step runs here
+            for fd in fds:
+                os.close(fd)
+            return None
+        down_read, down_write, up_read, up_write = fds
         if pid == 0:  # pragma: no cover - the child's lines run in the child only
             status = 1
             try:
