@@ -9,11 +9,13 @@ import sys
 import numpy as np
 import pytest
 from _cli import assert_user_error, run
+from _shared_runs import REPRODUCE_GROUP
 
 from twolink_pin import Trajectory
 from twolink_pin.studies.paper import TABLE1, TABLE2
 
 
+@REPRODUCE_GROUP
 @pytest.mark.usefixtures("one_run_per_scenario")
 def test_reproduce_json(capsys):
     status, out, _ = run(capsys, "reproduce", "--format", "json")
@@ -31,6 +33,7 @@ def test_reproduce_json(capsys):
     assert doc["table2"][2]["k1"] == pytest.approx(12.247, abs=5e-4)
 
 
+@REPRODUCE_GROUP
 @pytest.mark.usefixtures("one_run_per_scenario")
 def test_reproduce_table_prints_ours_paper_and_difference(capsys):
     status, out, _ = run(capsys, "reproduce")

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import pytest
 from _cli import assert_user_error, run, run_as_user, run_quietly
+from _shared_runs import REPRODUCE_GROUP
 from _signals import STOP_SIGNAL_DEFAULTS
 
 from twolink_pin import outputs
@@ -163,6 +164,7 @@ def test_simulate_full_disk_keeps_the_earlier_file(small_disk):
     assert snapshot(small_disk) == before and temporaries(small_disk) == []
 
 
+@REPRODUCE_GROUP
 @pytest.mark.usefixtures("one_run_per_scenario")
 def test_reproduce_full_disk_leaves_nothing_and_prints_nothing(small_disk, capfd):
     """In this process (what fills is the disk, not the process): file descriptors 1 and 2

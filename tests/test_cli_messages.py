@@ -15,6 +15,7 @@ import warnings
 import numpy as np
 import pytest
 from _cli import assert_user_error, deadline, peak_traced_bytes, run
+from _shared_runs import REPRODUCE_GROUP
 
 from twolink_pin import limits
 
@@ -313,6 +314,7 @@ def _effort_limits(urdf_text: str) -> list[float]:
 
 
 @pytest.mark.slow
+@REPRODUCE_GROUP
 @pytest.mark.usefixtures("one_run_per_scenario")
 def test_reproduce_metrics_give_the_peak_torque_fraction(tmp_path):
     """metrics.json had peak_torque_fraction [null, null] though two_link.urdf says effort=100."""

@@ -31,7 +31,7 @@ import numpy as np
 import pytest
 from _browser import launch_chromium, listening_sockets, require_chromium
 from _cli import run_as_user, run_quietly
-from _shared_runs import shared_runs
+from _shared_runs import REPRODUCE_GROUP, shared_runs
 from _signals import STOP_SIGNAL_DEFAULTS
 
 from twolink_pin.cli import main
@@ -40,6 +40,9 @@ from twolink_pin.exceptions import ParameterError
 from twolink_pin.simulation.trajectory import Trajectory
 from twolink_pin.visualization.replay_scene import HOLD_S
 
+#: Every test here reads the files of one ``reproduce --out`` (a module fixture) or runs
+#: ``replay``: one group with the other tests of ``reproduce``'s runs (``_shared_runs``).
+pytestmark = REPRODUCE_GROUP
 CLI = (sys.executable, "-m", "twolink_pin.cli")
 LOOPBACK = "127.0.0.1"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
