@@ -40,7 +40,7 @@ Beside these, the engine's own figures (``benchmarks/bench_sweep_engine.py``:
 the lock-step batch in a warm pool against solve_ivp) are printed first,
 unless ``--no-engine``. The last line, ``speedup``, is the loop's time per row
 over the command's with ``--jobs 2``. ``--quick`` (a 0.5-s run, 11 rows, one
-round, the engine's quick figures) only shows that the script runs.
+round, no ``--no-plots`` case, the engine's quick figures) only shows that the script runs.
 
 Run: ``python benchmarks/bench_sweep.py [--repeats 5] [--baseline-tree DIR] [--quick] [--dask]``
 """
@@ -164,10 +164,11 @@ def main() -> None:
         cases = {
             "cli_jobs1": (ROOT, command(scenario, axis, folder / "j1", "--jobs", "1")),
             "cli_jobs2": (ROOT, command(scenario, axis, folder / "j2", "--jobs", "2")),
-            "cli_jobs2_no_plots": (
+        }
+        if not args.quick:  # the figures' cost: not a quick check's business
+            cases["cli_jobs2_no_plots"] = (
                 ROOT, command(scenario, axis, folder / "np", "--jobs", "2", "--no-plots"),
-            ),
-        }  # fmt: skip
+            )  # fmt: skip
         if base is not None:
             cases["base_jobs1"] = (base, command(scenario, axis, folder / "b1", "--jobs", "1"))
             cases["base_jobs2"] = (base, command(scenario, axis, folder / "b2", "--jobs", "2"))
@@ -186,7 +187,8 @@ def main() -> None:
                 times[name].append(1e3 * elapsed / rows)
                 if name in cpu:
                     cpu[name].append(1e3 * used / rows)
-        ours = [(folder / d / "results.csv").read_bytes() for d in ("j1", "j2", "np")]
+        ours = [(folder / d / "results.csv").read_bytes() for d in ("j1", "j2", "np")
+                if (folder / d).is_dir()]  # fmt: skip
         if args.dask:
             ours.append(dask_results(scenario, axis, folder / "dask", folder))
         theirs = [(folder / d / "results.csv").read_bytes() for d in ("b1", "b2")] if base else []
@@ -206,7 +208,8 @@ def main() -> None:
         print(f"{name}_ms_per_row: {summary(times[name])}")
         if cpu.get(name):
             print(f"{name}_cpu_ms_per_row: {summary(cpu[name])}")
-    print(f"plots_ms_per_row: {med['cli_jobs2'] - med['cli_jobs2_no_plots']:.3f}")
+    if "cli_jobs2_no_plots" in med:
+        print(f"plots_ms_per_row: {med['cli_jobs2'] - med['cli_jobs2_no_plots']:.3f}")
     print(f"jobs2_over_jobs1: {med['cli_jobs1'] / med['cli_jobs2']:.2f}")
     if base is not None:
         print(f"base_jobs2_over_jobs1: {med['base_jobs1'] / med['base_jobs2']:.2f}")
