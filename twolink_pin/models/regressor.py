@@ -54,6 +54,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from .. import fast_paths
 from ..exceptions import ParameterError
 from ..limits import MAX_PAYLOAD
 from .robot_model import RobotModel
@@ -78,6 +79,26 @@ def pseudo_inertia(phi: Vector) -> Matrix:
     J[:3, :3] = 0.5 * np.trace(inertia) * np.eye(3) - inertia
     J[:3, 3] = J[3, :3] = (hx, hy, hz)
     J[3, 3] = m
+    return J
+
+
+#: Entries of the ten parameters that make each body's 3x3 rotational inertia.
+_INERTIA_INDEX = np.array([[4, 5, 7], [5, 6, 8], [7, 8, 9]])
+_EYE3 = np.eye(3)
+
+
+def pseudo_inertias(phi: Matrix) -> Matrix:
+    """:func:`pseudo_inertia` of every row of ``phi`` (shape ``(L, 10)``), shape ``(L, 4, 4)``.
+
+    The same operations elementwise, so the same bits (the trace summed in
+    ``np.trace``'s order, ``(I_xx + I_yy) + I_zz``).
+    """
+    count = len(phi)
+    trace = (phi[:, 4] + phi[:, 6]) + phi[:, 9]
+    J = np.empty((count, 4, 4))
+    J[:, :3, :3] = (0.5 * trace)[:, None, None] * _EYE3 - phi[:, _INERTIA_INDEX]
+    J[:, :3, 3] = J[:, 3, :3] = phi[:, 1:4]
+    J[:, 3, 3] = phi[:, 0]
     return J
 
 
@@ -137,7 +158,8 @@ class PinocchioRegressor:
         self._model0 = robot.model.copy()
         self._model0.gravity.linear = np.zeros(3)
         self._data0 = self._model0.createData()
-        self._zero = np.zeros(robot.nv)
+        self._nv = int(robot.nv)
+        self._zero = np.zeros(self._nv)
         self._armature = np.asarray(self._model.armature, dtype=float).copy()
         self._has_armature = bool(np.any(self._armature != 0.0))
         self._links = self._model.njoints - 1
@@ -187,7 +209,25 @@ class PinocchioRegressor:
     def project(self, theta: Vector) -> Vector:
         theta = np.asarray(theta, dtype=float)
         if self.estimate == "payload":
+            if theta.shape == (1,) and fast_paths.enabled():
+                return np.array([_clip(float(theta[0]), self.payload_max)])
             return np.clip(theta, 0.0, self.payload_max)
+        if not fast_paths.enabled():
+            return self._project_each(theta)
+        # Every body's eigendecomposition in one call of LAPACK's syevd, as np.linalg.eigh
+        # calls it (the same bits per body; one wrapper instead of one per body).
+        with np.errstate(all="ignore"):
+            w, U = _eigh(pseudo_inertias(theta.reshape(self._links, 10)))
+        if not np.isfinite(w).all():
+            return self._project_each(theta)  # np.linalg.eigh's result or LinAlgError
+        out = theta.copy()
+        for i in np.flatnonzero(w[:, 0] < 0.0):
+            Ui = U[i]
+            out[10 * i : 10 * i + 10] = from_pseudo_inertia((Ui * np.maximum(w[i], 0.0)) @ Ui.T)
+        return out
+
+    def _project_each(self, theta: Vector) -> Vector:
+        """The projection body by body with ``np.linalg.eigh`` (the plain form)."""
         out = theta.copy()
         for i in range(self._links):
             block = slice(10 * i, 10 * i + 10)
@@ -202,7 +242,7 @@ class PinocchioRegressor:
     ) -> tuple[Matrix, Vector]:
         """``(Y, tau_0)`` with ``Y theta + tau_0 = M(q) a_ref + C(q, v) v_ref + G(q)``."""
         Y = self.full_regressor(q, v, v_ref, a_ref)
-        tau0 = self._armature * a_ref if self._has_armature else np.zeros(self.nv)
+        tau0 = self._armature * a_ref if self._has_armature else np.zeros(self._nv)
         if self.estimate == "inertia":
             return Y, tau0
         return (Y[:, self._columns] @ self._unit_point)[:, None], Y @ self._theta_model + tau0
@@ -216,9 +256,10 @@ class PinocchioRegressor:
         without the armature: ``Y_pin(q, u+, a_r) - Y_pin^(g=0)(q, u-, 0)``."""
         up = 0.5 * (v + v_ref)
         um = 0.5 * (v - v_ref)
-        Y = pin.computeJointTorqueRegressor(self._model, self._data, q, up, a_ref).copy()
-        Y -= pin.computeJointTorqueRegressor(self._model0, self._data0, q, um, self._zero)
-        return Y
+        # Each call returns its own data's buffer: their difference is a new array.
+        return pin.computeJointTorqueRegressor(
+            self._model, self._data, q, up, a_ref
+        ) - pin.computeJointTorqueRegressor(self._model0, self._data0, q, um, self._zero)
 
     def parameters_of(self, robot: RobotModel) -> Vector:
         """``theta`` of another robot with the same joints (a plant), in this set.
@@ -236,6 +277,28 @@ class PinocchioRegressor:
 
     def __repr__(self) -> str:
         return f"PinocchioRegressor({self.robot.name!r}, estimate={self.estimate!r})"
+
+
+def _clip(x: float, upper: float) -> float:
+    """``np.clip(x, 0.0, upper)`` of one number, as numpy clips: NaN stays NaN, a bound
+    replaces ``x`` only beyond it (``-0.0`` stays ``-0.0``)."""
+    if x < 0.0:
+        return 0.0
+    return upper if x > upper else x
+
+
+def _eigh_kernel():
+    """``np.linalg.eigh``'s gufunc (lower triangle, stacks of matrices), or ``np.linalg.eigh``
+    itself where this numpy does not have it."""
+    try:
+        from numpy.linalg import _umath_linalg
+
+        return _umath_linalg.eigh_lo
+    except (ImportError, AttributeError):
+        return np.linalg.eigh
+
+
+_eigh = _eigh_kernel()
 
 
 def _finite(value: object) -> bool:
