@@ -85,11 +85,12 @@ Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
 
 #: Variants post-processed together (dense output, torques, metrics): for the
-#: paper's 5001 samples, 320 kB per joint and quantity, so that a pass's arrays stay
-#: in a core's L2 cache (1 MB on the project's machine; a multiply over 5 MB costs
-#: 6x a multiply over 640 kB an element there). Measured on a 32-row batch of the
-#: paper's 5-s run (CPU time, median of 9 interleaved rounds, load 7-8): 8 variants
-#: 50 ms, 4: 54, 16: 57, 64: 77. Each variant's numbers do not depend on it.
+#: paper's 5001 samples, 320 kB per joint and quantity, near a core's L2 cache (1 MB
+#: on the project's machine). Measured on a 32-row batch of the paper's 5-s run (CPU
+#: time, interleaved, load 5-8): in a process with glibc's default malloc, 8 variants
+#: 50 ms of post-processing against 77 for 64; where freed memory is kept (glibc's
+#: ``mallopt``, as a sweep's processes set it) the whole batch costs the same either
+#: way (133 ms, median of 12). Each variant's numbers do not depend on it.
 CHUNK_VARIANTS = 8
 
 
