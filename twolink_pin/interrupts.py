@@ -26,7 +26,6 @@ __all__ = [
     "check",
     "deferred",
     "handled",
-    "import_deferred",
     "stop_signals_raise",
 ]
 
@@ -101,21 +100,6 @@ class deferred:  # noqa: N801 - used like a function: ``with deferred():``
         _state.deferring -= 1
         if not _state.deferring and exc[0] is None:
             check()
-
-
-def import_deferred(*modules: str) -> None:
-    """Import ``modules`` (those that catch ``BaseException``) inside :func:`deferred`.
-
-    A module that cannot be imported is skipped: the code that needs it reports that.
-    """
-    import importlib
-
-    for name in modules:
-        with deferred():
-            try:
-                importlib.import_module(name)
-            except ImportError:
-                pass
 
 
 class stop_signals_raise:  # noqa: N801 - used like a function: ``with stop_signals_raise():``

@@ -30,10 +30,6 @@ EXIT_STDOUT = 1
 ERROR_PREFIX = "twolink-pin: error: "
 #: argparse's own prefix, ``twolink-pin simulate: error: `` (one prefix is kept).
 _PARSER_PREFIX = r"^twolink-pin(?: [\w-]+)*: error: "
-#: Imports that catch BaseException (trimesh, through yourdfpy, which checks a user's
-#: URDF): loaded with signals held, so that a Ctrl-C there is not lost. Replays draw
-#: their meshes without ``pinocchio.visualize`` (and so without trimesh through it).
-SWALLOWING_IMPORTS = ("yourdfpy",)
 
 
 #: What the package does: the description of ``twolink-pin --help``.
@@ -282,13 +278,6 @@ def _reserve_stdout_descriptor() -> None:
             pass
 
 
-def _swallowing_imports_needed(args) -> bool:
-    """Whether the command may import a library that catches BaseException: yourdfpy checks
-    a URDF given by the user (``--urdf``, a scenario's ``urdf``) and writes ``urdf``'s files;
-    the bundled arm and the known robots are loaded without it."""
-    return args.command in ("urdf", "compare", "sweep") or getattr(args, "urdf", None) is not None
-
-
 def _run(argv: Sequence[str] | None) -> int:
     # A signal during these imports is held until they are done: numpy and
     # other C extensions turn an exception raised inside them into ImportError.
@@ -303,8 +292,6 @@ def _run(argv: Sequence[str] | None) -> int:
         parser = _parser(argv)
     try:
         args = parser.parse_args(argv)
-        if _swallowing_imports_needed(args):
-            interrupts.import_deferred(*SWALLOWING_IMPORTS)
         status = int(args.run(args) or 0)
         interrupts.check()  # an interrupt that a library swallowed
         sys.stdout.flush()

@@ -43,10 +43,21 @@ _INSTALL_HINT = "yourdfpy is needed to build and check URDF files: pip install '
 
 
 def _yourdfpy():
+    """The ``yourdfpy`` module, imported where a URDF is first checked or built.
+
+    Its import runs trimesh's, which catches ``BaseException`` around an import of
+    its own: a Ctrl-C there would be lost. The import therefore runs inside
+    :func:`~twolink_pin.interrupts.deferred`, and a stop signal that came meanwhile
+    is raised right after it (:func:`~twolink_pin.interrupts.check`).
+    """
+    from .. import interrupts
+
     try:
-        import yourdfpy
+        with interrupts.deferred():
+            import yourdfpy
     except ImportError as error:  # pragma: no cover - dependency of the project
         raise UrdfError("<yourdfpy>", _INSTALL_HINT) from error
+    interrupts.check()
     return yourdfpy
 
 
