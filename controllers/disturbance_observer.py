@@ -40,6 +40,8 @@ from __future__ import annotations
 
 import math
 import operator
+from collections.abc import Callable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -57,6 +59,27 @@ MAX_PREDICTION_STEP: float = 1e-3
 MAX_PREDICTION_STEPS: int = 40
 
 
+@runtime_checkable
+class DynamicsFunctions(Protocol):
+    """The model's ``M(q)``, ``C(q, v) + G(q)`` and ``q (+) dq`` as three functions with
+    fewer Python calls than its methods (no argument checks, no copies) and the same numbers.
+    """
+
+    def dynamics_functions(
+        self,
+    ) -> (
+        tuple[
+            Callable[[Vector], NDArray[np.float64]],
+            Callable[[Vector, Vector], Vector],
+            Callable[[Vector, Vector], Vector],
+        ]
+        | None
+    ):
+        """``(mass_matrix(q), bias(q, v), integrate(q, dq))``, or ``None`` for the model's
+        own methods. Their results are read before the next call of the same function."""
+        ...
+
+
 class AccelerationDisturbanceObserver:
     """``d^`` [rad/s^2] in ``qdd = v + d`` from measured states (see the module docstring).
 
@@ -64,12 +87,17 @@ class AccelerationDisturbanceObserver:
         model: the controller's model (``mass_matrix``, ``nonlinear_effects``;
             ``integrate`` for robots whose configuration is not a vector).
         time_constant: ``T`` [s] of the first-order filter (> 0).
+        functions: where the model's ``M``, bias and ``integrate`` come from with fewer
+            Python calls (:class:`DynamicsFunctions`, the same numbers); ignored when it
+            does not have that capability or gives ``None``.
 
     Raises:
         InvalidParameterError: ``time_constant`` not a finite number > 0.
     """
 
-    def __init__(self, model: RobotDynamics, time_constant: float) -> None:
+    def __init__(
+        self, model: RobotDynamics, time_constant: float, functions: object = None
+    ) -> None:
         ok = isinstance(time_constant, (int, float, np.floating)) and not isinstance(
             time_constant, bool
         )
@@ -80,6 +108,7 @@ class AccelerationDisturbanceObserver:
         self.model = model
         self.time_constant = float(time_constant)
         self._integrate = getattr(model, "integrate", None)
+        self._functions = functions if isinstance(functions, DynamicsFunctions) else None
         self.reset()
 
     def reset(self) -> None:
@@ -114,24 +143,30 @@ class AccelerationDisturbanceObserver:
 
         Each stage's ``M(q)^-1 (tau - C(q, v) - G(q))`` is solved by LAPACK's ``gesv``
         called as ``np.linalg.solve`` calls it, without its wrapper (the same bits, a
-        sixth of the cost). Where that gives a non-finite velocity (a singular ``M``, a
-        diverging state) the prediction is made again with ``np.linalg.solve``: its
-        result, its warnings and its ``LinAlgError``.
+        sixth of the cost), with ``M`` and the bias from the :class:`DynamicsFunctions`
+        given, if any. Where that gives a non-finite velocity (a singular ``M``, a
+        diverging state) the prediction is made again with ``np.linalg.solve`` and the
+        model's methods: their result, warnings and errors.
         """
+        direct = None if self._functions is None else self._functions.dynamics_functions()
         with np.errstate(all="ignore"):
-            fast = self._predict(q, v, tau, dt, _solve)
-        if _solve is np.linalg.solve or np.isfinite(fast).all():
+            fast = self._predict(q, v, tau, dt, _solve, direct)
+        if (_solve is np.linalg.solve and direct is None) or np.isfinite(fast).all():
             return fast
-        return self._predict(q, v, tau, dt, np.linalg.solve)
+        return self._predict(q, v, tau, dt, np.linalg.solve, None)
 
-    def _predict(self, q: Vector, v: Vector, tau: Vector, dt: float, solve) -> Vector:
+    def _predict(self, q, v, tau, dt: float, solve, direct) -> Vector:
+        """RK4 with ``solve`` and ``direct`` (:class:`DynamicsFunctions`) or the model's methods."""
         steps = min(MAX_PREDICTION_STEPS, max(1, math.ceil(dt / MAX_PREDICTION_STEP - 1e-9)))
         h = dt / steps
         # The scalar factors once (``0.5 * h * k`` is ``(0.5 * h) * k``: the same bits).
         half, sixth = 0.5 * h, h / 6.0
         model = self.model
-        step = operator.add if self._integrate is None else self._integrate
-        mass_matrix, bias = model.mass_matrix, model.nonlinear_effects
+        if direct is not None:
+            mass_matrix, bias, step = direct
+        else:
+            mass_matrix, bias = model.mass_matrix, model.nonlinear_effects
+            step = operator.add if self._integrate is None else self._integrate
         for _ in range(steps):
             k1v = solve(mass_matrix(q), tau - bias(q, v))
             k2q = v + half * k1v

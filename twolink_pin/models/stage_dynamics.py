@@ -11,9 +11,17 @@ configuration is not a vector) on the controller's arrays, whose shapes are
 right by construction, with a data buffer of its own. The numbers are the plain
 form's to the bit (the same functions on the same inputs); with the fast paths
 off (:mod:`twolink_pin.fast_paths`) it is the plain form.
+
+It also gives the offset-free controller's disturbance observer the same three
+functions, ``M(q)``, ``C(q, v) + G(q)`` and ``q (+) dq``, as direct Pinocchio calls
+(:class:`~twolink_pin.controllers.disturbance_observer.DynamicsFunctions`), for the
+RK4 prediction over each control period (40 evaluations a period at dt = 10 ms).
 """
 
 from __future__ import annotations
+
+import operator
+from functools import partial
 
 import numpy as np
 import pinocchio as pin
@@ -41,6 +49,19 @@ class PinocchioStageDynamics:
         self._model = robot.model
         self._data = self._model.createData()
         self._plain = ModelStageDynamics(robot)
+        model = self._model
+        # Data of their own: the observer reads M and the bias after the other's call.
+        self._functions = (
+            partial(pin.crba, model, model.createData()),
+            partial(pin.nonLinearEffects, model, model.createData()),
+            operator.add if robot.is_euclidean else partial(pin.integrate, model),
+        )
+
+    def dynamics_functions(self):
+        """``(M(q), C(q, v) + G(q), q (+) dq)`` as direct Pinocchio calls (results in this
+        object's buffers, read before the next call), ``None`` with the fast paths off
+        (:class:`~twolink_pin.controllers.disturbance_observer.DynamicsFunctions`)."""
+        return self._functions if fast_paths.enabled() else None
 
     def stage_dynamics(self, q: Vector, dq: Matrix, v: Matrix) -> tuple[Matrix, Matrix]:
         """``M`` (shape ``(K, nv, nv)``) and ``C + G`` (``(K, nv)``) at ``q (+) dq_k``, ``v_k``."""
