@@ -172,7 +172,9 @@ class ConstrainedMPC(Controller):
         self._fallback = AnalyticMPC.from_damping(zeta=s.fallback_zeta, w0=s.fallback_w0)
         self.observer: AccelerationDisturbanceObserver | None = None
         if s.offset_free:
-            self.observer = AccelerationDisturbanceObserver(model, s.disturbance_time_constant)
+            self.observer = AccelerationDisturbanceObserver(
+                model, s.disturbance_time_constant, stages
+            )
         self._build_matrices()
         # Constants of each step: the torque room, the stage indices and times, the LQ
         # tail of the warm start, and whether M and the bias follow the prediction.
