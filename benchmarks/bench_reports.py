@@ -25,14 +25,11 @@ with ``twolink_pin/controllers -> ../controllers`` and ``twolink_pin/urdf ->
 ../urdf`` linked inside it), alternately, in fresh processes run from a
 temporary folder (``PYTHONPATH`` names the checkout, so the working folder
 cannot shadow it), the bytecode cached as in an installed package (the first,
-untimed run of each fills a cache of its own), and this checkout once more
-with every step in one process (``serial``: the second process of
-:mod:`twolink_pin.studies.paper_worker` off). It prints each side's wall and
+untimed run of each fills a cache of its own). It prints each side's wall and
 CPU time (user + system of the process and its children), median [min ..
-max] and the spread ``(max - min) / median``, then ``reproduce_new_over_base``
-and ``reproduce_new_over_serial``: the medians of the rounds' ratios, in wall
-and in CPU time, with the load average before and after. ``--command-only``
-skips the in-process figure timings.
+max] and the spread ``(max - min) / median``, then ``reproduce_new_over_base``:
+the median of the rounds' ratios, in wall and in CPU time, with the load
+average before and after. ``--command-only`` skips the in-process figure timings.
 
 ``--against REV`` also times the figures of the git revision ``REV`` (its
 ``visualization/plots.py`` and ``comparison_plots.py``, read with ``git show``
@@ -96,21 +93,11 @@ def _spread(values: list[float]) -> str:
     return f"{(max(values) - min(values)) / statistics.median(values):.2f}"
 
 
-#: ``reproduce`` of this checkout with every step in one process (no second process).
-SERIAL = (
-    "import sys; from twolink_pin.studies import paper_worker; "
-    "paper_worker.can_fork = lambda: False; from twolink_pin.cli import main; "
-    "sys.exit(main(sys.argv[1:]))"
-)
-
-
-def _reproduce_once(
-    tree: Path, cwd: Path, env: dict[str, str], serial: bool = False
-) -> tuple[float, float]:
+def _reproduce_once(tree: Path, cwd: Path, env: dict[str, str]) -> tuple[float, float]:
     """Wall and CPU time [s] of one ``reproduce --out`` of checkout ``tree``."""
     out = cwd / "out"
-    start_cli = ["-c", SERIAL] if serial else ["-m", "twolink_pin.cli"]
-    exe = [sys.executable, *start_cli, "reproduce", "--out", str(out), "--force", "--quiet"]
+    exe = [sys.executable, "-m", "twolink_pin.cli", "reproduce", "--out", str(out)]
+    exe += ["--force", "--quiet"]
     env = {**env, "PYTHONPATH": str(tree)}
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
@@ -122,14 +109,9 @@ def _reproduce_once(
 
 
 def compare_trees(base: Path, repeats: int) -> None:
-    """``reproduce --out`` of this checkout against ``base``, interleaved (printed).
-
-    A third side, ``serial``, is this checkout with the second process of
-    :mod:`twolink_pin.studies.paper_worker` turned off: ``new / serial`` is
-    what that process gains under the load of the moment, ``new / base``
-    what every change since ``base`` gains.
-    """
-    trees = {"new": ROOT, "serial": ROOT, "base": base.resolve()}
+    """``reproduce --out`` of this checkout against ``base``, interleaved (printed):
+    ``new / base`` is what every change since ``base`` gains."""
+    trees = {"new": ROOT, "base": base.resolve()}
     with tempfile.TemporaryDirectory() as scratch:
         env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
         folders: dict[str, tuple[Path, dict[str, str]]] = {}
@@ -138,14 +120,14 @@ def compare_trees(base: Path, repeats: int) -> None:
             cwd.mkdir()
             cache = str(Path(scratch) / f"pyc_{name}")
             folders[name] = (cwd, {**env, "PYTHONPYCACHEPREFIX": cache})
-            _reproduce_once(tree, *folders[name], name == "serial")  # bytecode cached
+            _reproduce_once(tree, *folders[name])  # bytecode cached
         print(f"load_average: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
         wall: dict[str, list[float]] = {name: [] for name in trees}
         cpu: dict[str, list[float]] = {name: [] for name in trees}
         for k in range(repeats):
-            order = list(trees)[k % 3 :] + list(trees)[: k % 3]  # each side first in turn
+            order = list(trees)[k % 2 :] + list(trees)[: k % 2]  # each side first in turn
             for name in order:
-                w, c = _reproduce_once(trees[name], *folders[name], name == "serial")
+                w, c = _reproduce_once(trees[name], *folders[name])
                 wall[name].append(w)
                 cpu[name].append(c)
         for name in trees:
@@ -154,10 +136,9 @@ def compare_trees(base: Path, repeats: int) -> None:
             print(f"reproduce_{name}_cpu_s: {_fmt(cpu[name], 1.0, 2)}  "
                   f"spread {_spread(cpu[name])}")  # fmt: skip
         for what, table in (("wall", wall), ("cpu", cpu)):
-            for other in ("base", "serial"):
-                per = [a / b for a, b in zip(table["new"], table[other], strict=True)]
-                print(f"reproduce_new_over_{other}_{what}: {_fmt(per, 1.0, 2)}  "
-                      f"spread {_spread(per)}")  # fmt: skip
+            per = [a / b for a, b in zip(table["new"], table["base"], strict=True)]
+            print(f"reproduce_new_over_base_{what}: {_fmt(per, 1.0, 2)}  "
+                  f"spread {_spread(per)}")  # fmt: skip
         print(f"load_average_after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 

@@ -16,7 +16,6 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..studies.comparison import Comparison
     from ..studies.min_time import MinimumTimeResult
     from ..studies.paper import RowResult
-    from ..studies.paper_outputs import FigureRenderer
 
 
 def write_paper_outputs(
@@ -26,17 +25,15 @@ def write_paper_outputs(
     section5: Comparison,
     bound: MinimumTimeResult,
     speed: float = 1.0,
-    render: FigureRenderer | None = None,
 ) -> list[Path]:
     """Write the figures, trajectories, metrics and replay; return the paths.
 
     Every file is made in memory first and only then written, all or nothing,
     by :func:`twolink_pin.outputs.write_outputs`: a failure leaves ``out`` as it
-    was (files of an earlier run included). ``render``: how the figures are drawn
-    (:func:`~twolink_pin.studies.paper_outputs.paper_files`; default here).
+    was (files of an earlier run included).
     """
-    from ..studies.paper_outputs import paper_files, render_here
+    from ..studies.paper_outputs import paper_files
 
     check_speed(speed, "--speed")
-    files = paper_files(table1, table2, section5, bound, speed=speed, render=render or render_here)
+    files = paper_files(table1, table2, section5, bound, speed=speed)
     return write_outputs({out / name: data for name, data in files.items()})

@@ -84,9 +84,7 @@ def run(args) -> int:
     no file behind and no tables on the screen. A folder that already holds a
     report (``metrics.json``) is refused unless ``--force``, as by ``compare``.
     On a terminal a progress bar on stderr names the step running (cleared at
-    the end); in a pipe, or with ``--quiet``, nothing. Section 5's PID and the
-    figures run in a second process where one can
-    (:class:`~twolink_pin.studies.paper_session.PaperSession`): the same results.
+    the end); in a pipe, or with ``--quiet``, nothing.
     """
     if args.out is not None:
         from ..exceptions import OutputPathError
@@ -98,34 +96,32 @@ def run(args) -> int:
                 args.out, "--out already holds a report (metrics.json): pass --force to replace it"
             )
         prepare_output_dir(args.out, what="--out")
-    from ..studies.paper_outputs import section5_dict
-    from ..studies.paper_session import PaperSession
+    from ..studies.paper import reproduce_table1, reproduce_table2, section5_comparison
+    from ..studies.paper_outputs import section5_dict, section5_minimum_time
 
     steps = STEPS if args.out is not None else STEPS[:-1]
     bar = None if getattr(args, "quiet", False) else progress_bar(len(steps))
     try:
-        with PaperSession(figures=args.out is not None) as session:
-            results = []
-            work = (session.table1, session.table2, session.section5, session.minimum_time)
-            for name, step in zip(steps, work):
-                if bar is not None:
-                    bar.set_postfix_str(name)
-                results.append(step())
-                if bar is not None:
-                    bar.update(1)
-            table1, table2, section5, bound = results
-            written = []
-            if args.out is not None:
-                from .paper_outputs import write_paper_outputs
+        results = []
+        work = (reproduce_table1, reproduce_table2, section5_comparison, section5_minimum_time)
+        for name, step in zip(steps, work):
+            if bar is not None:
+                bar.set_postfix_str(name)
+            results.append(step())
+            if bar is not None:
+                bar.update(1)
+        table1, table2, section5, bound = results
+        written = []
+        if args.out is not None:
+            from .paper_outputs import write_paper_outputs
 
-                if bar is not None:
-                    bar.set_postfix_str("figures, replay")
-                written = write_paper_outputs(
-                    args.out, table1, table2, section5, bound, speed=args.speed,
-                    render=session.render,
-                )  # fmt: skip
-                if bar is not None:
-                    bar.update(1)
+            if bar is not None:
+                bar.set_postfix_str("figures, replay")
+            written = write_paper_outputs(
+                args.out, table1, table2, section5, bound, speed=args.speed
+            )
+            if bar is not None:
+                bar.update(1)
     finally:
         if bar is not None:
             bar.close()
