@@ -1,10 +1,22 @@
 """The one switch for every fast path, and the measured costs that choose between paths.
 
 A *fast path* computes exactly what a plain path computes, with fewer Python
-calls: the fused closed loop of a linear computed-torque law, the traced RNEA
-over a batch of states, the lock-step batch of a sweep. Each is chosen by a
-declared capability (a type or a protocol), never by comparing methods, and
-each one checks :func:`enabled` before it is taken.
+calls. They are:
+
+- the fused closed loop of a linear computed-torque law, its law in plain floats
+  for a constant reference, and the held-torque loop of sampled control
+  (:mod:`twolink_pin.simulation.closed_loop`, :mod:`~twolink_pin.simulation.intervals`);
+- the traced RNEA over a batch of states (:mod:`twolink_pin.models.batch_forms`);
+- the lock-step batch of a sweep (:mod:`twolink_pin.simulation.batch`,
+  :mod:`~twolink_pin.simulation.batch_support`);
+- the Karnopp friction law on plain floats for two joints
+  (:mod:`twolink_pin.simulation.friction_dynamics`);
+- the direct Pinocchio calls of the constrained MPC's prediction and disturbance
+  observer (:mod:`twolink_pin.models.stage_dynamics`);
+- the stored minimum-time solutions (:mod:`twolink_pin.studies.min_time_cache`).
+
+Each is chosen by a declared capability (a type or a protocol), never by
+comparing methods, and each one checks :func:`enabled` before it is taken.
 
 Turn them all off to debug, or to check that a result does not depend on
 them (results then equal the plain path's to the integrator's tolerance):
