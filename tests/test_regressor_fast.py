@@ -11,7 +11,13 @@ import pytest
 
 from twolink_pin import fast_paths
 from twolink_pin.models import robots
-from twolink_pin.models.regressor import PinocchioRegressor, pseudo_inertia, pseudo_inertias
+from twolink_pin.models.regressor import (
+    PinocchioRegressor,
+    _parameters_of_pseudo_inertia,
+    from_pseudo_inertia,
+    pseudo_inertia,
+    pseudo_inertias,
+)
 
 ROBOTS = ("two_link", "ur5", "panda")
 #: Entries that IEEE arithmetic treats apart (signed zeros, infinities, NaN).
@@ -31,6 +37,16 @@ def test_pseudo_inertias_are_pseudo_inertia_of_each_row_to_the_bit():
         with np.errstate(all="ignore"):
             stacked = pseudo_inertias(phi)
             assert all(_same(stacked[k], pseudo_inertia(phi[k])) for k in range(len(phi)))
+
+
+def test_parameters_of_a_pseudo_inertia_in_floats_are_from_pseudo_inertias_to_the_bit():
+    rng = np.random.default_rng(6)
+    for _ in range(300):
+        J = rng.normal(size=(4, 4)) * 10.0 ** rng.integers(-4, 4)
+        mask = rng.random(J.shape) < 0.2
+        J[mask] = rng.choice(SPECIAL, int(mask.sum()))
+        with np.errstate(all="ignore"):
+            assert _same(_parameters_of_pseudo_inertia(J), from_pseudo_inertia(J))
 
 
 @pytest.mark.parametrize("name", ROBOTS)

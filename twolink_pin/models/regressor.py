@@ -82,24 +82,24 @@ def pseudo_inertia(phi: Vector) -> Matrix:
     return J
 
 
-#: Entries of the ten parameters that make each body's 3x3 rotational inertia.
-_INERTIA_INDEX = np.array([[4, 5, 7], [5, 6, 8], [7, 8, 9]])
-_EYE3 = np.eye(3)
-
-
 def pseudo_inertias(phi: Matrix) -> Matrix:
     """:func:`pseudo_inertia` of every row of ``phi`` (shape ``(L, 10)``), shape ``(L, 4, 4)``.
 
-    The same operations elementwise, so the same bits (the trace summed in
-    ``np.trace``'s order, ``(I_xx + I_yy) + I_zz``).
+    The same operations on each number (IEEE arithmetic in Python floats, so the same
+    bits, with the trace summed in ``np.trace``'s order, ``(I_xx + I_yy) + I_zz``) and
+    one array made at the end.
     """
-    count = len(phi)
-    trace = (phi[:, 4] + phi[:, 6]) + phi[:, 9]
-    J = np.empty((count, 4, 4))
-    J[:, :3, :3] = (0.5 * trace)[:, None, None] * _EYE3 - phi[:, _INERTIA_INDEX]
-    J[:, :3, 3] = J[:, 3, :3] = phi[:, 1:4]
-    J[:, 3, 3] = phi[:, 0]
-    return J
+    rows = []
+    for m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz in np.asarray(phi, dtype=float).tolist():
+        s = 0.5 * ((ixx + iyy) + izz)
+        off = s * 0.0  # the products of 0.5 tr(I) with the identity's zeros
+        rows.append((
+            (s * 1.0 - ixx, off - ixy, off - ixz, hx),
+            (off - ixy, s * 1.0 - iyy, off - iyz, hy),
+            (off - ixz, off - iyz, s * 1.0 - izz, hz),
+            (hx, hy, hz, m),
+        ))  # fmt: skip
+    return np.array(rows, dtype=float).reshape(len(rows), 4, 4)
 
 
 def from_pseudo_inertia(J: Matrix) -> Vector:
@@ -110,6 +110,22 @@ def from_pseudo_inertia(J: Matrix) -> Vector:
     return np.array([
         J[3, 3], h[0], h[1], h[2],
         inertia[0, 0], inertia[0, 1], inertia[1, 1], inertia[0, 2], inertia[1, 2], inertia[2, 2],
+    ])  # fmt: skip
+
+
+def _parameters_of_pseudo_inertia(J: Matrix) -> Vector:
+    """:func:`from_pseudo_inertia` with the same operations on each number, in Python floats
+    (the same bits; the trace in ``np.trace``'s order)."""
+    (j00, j01, j02, j03), (j10, j11, j12, j13), (j20, j21, j22, j23), (j30, j31, j32, j33) = (
+        J.tolist()
+    )
+    s00, s11, s22 = 0.5 * (j00 + j00), 0.5 * (j11 + j11), 0.5 * (j22 + j22)
+    s01, s02, s12 = 0.5 * (j01 + j10), 0.5 * (j02 + j20), 0.5 * (j12 + j21)
+    tr = (s00 + s11) + s22
+    off = tr * 0.0
+    return np.array([
+        j33, 0.5 * (j03 + j30), 0.5 * (j13 + j31), 0.5 * (j23 + j32),
+        tr * 1.0 - s00, off - s01, tr * 1.0 - s11, off - s02, off - s12, tr * 1.0 - s22,
     ])  # fmt: skip
 
 
@@ -221,9 +237,11 @@ class PinocchioRegressor:
         if not np.isfinite(w).all():
             return self._project_each(theta)  # np.linalg.eigh's result or LinAlgError
         out = theta.copy()
-        for i in np.flatnonzero(w[:, 0] < 0.0):
-            Ui = U[i]
-            out[10 * i : 10 * i + 10] = from_pseudo_inertia((Ui * np.maximum(w[i], 0.0)) @ Ui.T)
+        for i, smallest in enumerate(w[:, 0].tolist()):
+            if smallest < 0.0:
+                Ui = U[i]
+                nearest = (Ui * np.maximum(w[i], 0.0)) @ Ui.T
+                out[10 * i : 10 * i + 10] = _parameters_of_pseudo_inertia(nearest)
         return out
 
     def _project_each(self, theta: Vector) -> Vector:
