@@ -13,6 +13,9 @@ calls. They are:
   (:mod:`twolink_pin.simulation.friction_dynamics`);
 - the direct Pinocchio calls of the constrained MPC's prediction and disturbance
   observer (:mod:`twolink_pin.models.stage_dynamics`);
+- the adaptive law's projection of every link's inertial parameters in one
+  eigendecomposition, and the payload clip on one number
+  (:mod:`twolink_pin.models.regressor`);
 - the stored minimum-time solutions (:mod:`twolink_pin.studies.min_time_cache`).
 
 Each is chosen by a declared capability (a type or a protocol), never by
