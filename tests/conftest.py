@@ -10,6 +10,12 @@ in the order the workers collect them, which :func:`pytest_collection_modifyitem
 the groups holding tests marked ``slow`` first (those with the most slow tests first),
 then the others from the largest, so that what is left at the end of a run is short
 and no worker waits long for the other.
+
+**Workers** (``-n auto``): one more than the cores this process may use
+(:func:`pytest_xdist_auto_num_workers`). Many tests wait on a child process, a browser
+or a server, and a third worker fills that time: on this project's 2-core machine,
+at load ~1, the whole suite took 262 s with three workers against 292 s with two
+(1939 tests, one run each, one after the other).
 """
 
 from __future__ import annotations
@@ -17,6 +23,14 @@ from __future__ import annotations
 import pytest
 
 from twolink_pin import PAPER_GRAVITY, load_two_link
+
+
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
+    """``-n auto``: the usable cores plus one (see the module's text)."""
+    import os
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return (cores or 1) + 1
 
 
 @pytest.fixture(scope="session")
