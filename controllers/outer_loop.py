@@ -24,6 +24,7 @@ The closed loop of each joint is then ``e'' + k2 e' + k1 e = 0`` (Eq. 19).
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 
@@ -246,7 +247,13 @@ def positive_array(
 
     With ``low``/``high`` the numbers must also lie in ``[low, high]``; the
     message then states that range (``finite numbers in [1e-08, 1e+08] [1/s^2]``).
+    A single float (or an integer that a float holds exactly) that passes is checked
+    with Python's float comparisons, the same IEEE comparisons as numpy's, without
+    numpy's reductions (~30 us a call otherwise); anything else, and every refusal,
+    takes the array checks.
     """
+    if _passes_as_float(value, allow_zero, low, high):
+        return np.asarray(value, dtype=float)
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError, OverflowError) as error:
@@ -266,6 +273,24 @@ def positive_array(
             name, value, f"finite numbers {_range(allow_zero, low, high)} [{unit}]"
         )
     return arr
+
+
+def _passes_as_float(
+    value: object, allow_zero: bool, low: float | None, high: float | None
+) -> bool:
+    """True when ``value`` is one float (or an exactly convertible int) that
+    :func:`positive_array` accepts; False for anything it must look at as an array."""
+    if isinstance(value, float):  # numpy's float64 scalars included
+        x = float(value)
+    elif type(value) is int and -(2**53) <= value <= 2**53:
+        x = float(value)
+    else:
+        return False
+    if not math.isfinite(x) or not (x >= 0.0 if allow_zero else x > 0.0):
+        return False
+    if low is not None and x < low * (1.0 - RANGE_RTOL):
+        return False
+    return high is None or x <= high * (1.0 + RANGE_RTOL)
 
 
 def _range(allow_zero: bool, low: float | None, high: float | None) -> str:
