@@ -69,7 +69,24 @@ class RunProgress:
         self._callback(self.t_end, self.t_end)
 
 
-class TerminalProgress:
+class _ShownBar:
+    """A tqdm bar on the screen (``_bar``), or none: whether it shows, and clearing it."""
+
+    _bar: Any = None
+
+    @property
+    def shown(self) -> bool:
+        """Whether the bar is on the screen now."""
+        return self._bar is not None
+
+    def close(self) -> None:
+        """Clear the bar, if drawn (also when the work failed); idempotent."""
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+
+
+class TerminalProgress(_ShownBar):
     """A progress callback drawing a tqdm bar of simulated seconds (see :func:`terminal_progress`).
 
     Attributes:
@@ -100,16 +117,9 @@ class TerminalProgress:
         if t_done >= t_end:
             self.close()
 
-    @property
-    def shown(self) -> bool:
-        """Whether the bar is on the screen now."""
-        return self._bar is not None
-
     def close(self) -> None:
         """Clear the bar, if drawn (also when the run failed); idempotent."""
-        if self._bar is not None:
-            self._bar.close()
-            self._bar = None
+        super().close()
         self.enabled = False  # a finished run draws no second bar
 
 
@@ -134,13 +144,11 @@ def terminal_progress(
     :func:`~twolink_pin.simulation.simulator.simulate`).
     """
     stream = sys.stderr if stream is None else stream
-    if enabled is None:
-        isatty = getattr(stream, "isatty", None)
-        enabled = bool(isatty()) if callable(isatty) else False
+    enabled = _drawable(stream) if enabled is None else enabled
     return TerminalProgress(desc, stream, enabled, show_after)
 
 
-class StepProgress:
+class StepProgress(_ShownBar):
     """A one-line bar of a phase made of named steps (``desc (rows): 2/5 ...``), or nothing.
 
     :meth:`step` names the step that starts; :meth:`close` clears the line.
@@ -160,17 +168,6 @@ class StepProgress:
         self._bar.refresh()  # every step drawn (update() skips those within 0.1 s)
         self._steps += 1
 
-    @property
-    def shown(self) -> bool:
-        """Whether the line is on the screen now."""
-        return self._bar is not None
-
-    def close(self) -> None:
-        """Clear the line, if drawn; idempotent."""
-        if self._bar is not None:
-            self._bar.close()
-            self._bar = None
-
 
 def terminal_steps(
     desc: str, steps: int, *, enabled: bool | None = None, stream: TextIO | None = None
@@ -178,9 +175,7 @@ def terminal_steps(
     """A one-line bar of ``steps`` named steps on a terminal (see :func:`terminal_progress`
     for ``enabled`` and ``stream``); in a pipe, a :class:`StepProgress` that draws nothing."""
     stream = sys.stderr if stream is None else stream
-    if enabled is None:
-        isatty = getattr(stream, "isatty", None)
-        enabled = bool(isatty()) if callable(isatty) else False
+    enabled = _drawable(stream) if enabled is None else enabled
     if not enabled:
         return StepProgress(None)
     import shutil
@@ -194,6 +189,12 @@ def terminal_steps(
         nrows=size.lines, bar_format="{desc}: {n}/{total} {bar} {elapsed}",
     )  # fmt: skip
     return StepProgress(bar, desc)
+
+
+def _drawable(stream: TextIO) -> bool:
+    """Whether a bar may be drawn on ``stream``: it is a terminal (``stream.isatty()``)."""
+    isatty = getattr(stream, "isatty", None)
+    return bool(isatty()) if callable(isatty) else False
 
 
 def _tqdm_bar(desc: str, total: float, stream: TextIO) -> Any:

@@ -27,7 +27,7 @@ operations run on plain floats (a fast path: no index arrays, no masks, one
 small array per Pinocchio call): every value is the same IEEE operation on the
 same operands as in the numpy form, and the Pinocchio calls get the same
 arguments, so both forms give the same numbers to the bit
-(``tests/test_plant.py`` checks it on random stuck, sliding and breakaway states).
+(``tests/test_friction_dynamics.py`` checks it on random stuck, sliding and breakaway states).
 """
 
 from __future__ import annotations
