@@ -9,7 +9,9 @@ the same way whichever signal came, and the command exits with ``128 + signum``
 Some libraries catch ``BaseException`` around their imports (trimesh, pulled in
 by ``pinocchio.visualize`` and yourdfpy, does), which would swallow a Ctrl-C
 that lands there. Such imports run inside :func:`deferred`: a signal that
-arrives during the block is raised when the block ends. :func:`check` raises a
+arrives during the block is raised when the block ends (a signal that came
+before the block is not raised again: a handler of the first Ctrl-C may hold
+signals while it cleans up). :func:`check` raises a
 signal that was delivered but swallowed all the same.
 
 This module imports nothing heavy, so that the command line can install its
@@ -54,6 +56,7 @@ class Interrupted(KeyboardInterrupt):
 
 class _State:
     pending: int | None = None  # delivered and not yet handled by the command line
+    arrived: int = 0  # stop signals delivered so far
     deferring: int = 0  # depth of deferred() blocks
 
 
@@ -62,6 +65,7 @@ _state = _State()
 
 def _handler(signum: int, frame: object) -> None:
     _state.pending = signum
+    _state.arrived += 1
     if not _state.deferring:
         raise Interrupted(signum)
 
@@ -91,15 +95,23 @@ def check() -> None:
 
 
 class deferred:  # noqa: N801 - used like a function: ``with deferred():``
-    """Hold stop signals during the block and raise the first one at its end."""
+    """Hold stop signals during the block and raise one that arrived meanwhile at its end.
+
+    Blocks nest: the outermost one raises. A block that ends with an exception
+    lets that exception go on (the signal stays pending for :func:`check`).
+    """
 
     def __enter__(self) -> None:
+        if not _state.deferring:
+            self._arrived_before = _state.arrived
         _state.deferring += 1
 
     def __exit__(self, *exc: object) -> None:
         _state.deferring -= 1
-        if not _state.deferring and exc[0] is None:
-            check()
+        if _state.deferring or exc[0] is not None:
+            return
+        if _state.arrived != self._arrived_before and _state.pending is not None:
+            raise Interrupted(_state.pending)
 
 
 class stop_signals_raise:  # noqa: N801 - used like a function: ``with stop_signals_raise():``

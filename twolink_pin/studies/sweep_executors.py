@@ -17,7 +17,10 @@ Rows go in *chunks* of :data:`CHUNK_ROWS` consecutive rows of one controller
   chunk is one task (``submit(..., pure=False)``); Dask retries a task whose
   worker died, and a task that failed for good comes back as failed rows.
 
-Each executor calls ``finished(rows)`` once per chunk, in the order chunks end.
+Each executor calls ``finished(rows)`` once per chunk, in the order chunks end,
+with stop signals held (:func:`~twolink_pin.interrupts.deferred`): a Ctrl-C that
+lands while a chunk is being written is raised once it is written, so every chunk
+computed is kept whole, and none is handed over twice.
 The progress bar (:func:`progress`) is tqdm's on stderr when it is a terminal.
 """
 
@@ -34,6 +37,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from ..exceptions import ParameterError, TwoLinkPinError
+from ..interrupts import deferred
 from .grid import GridRow
 from .sweep_dask import SchedulerError, check_scheme, probe_scheduler
 from .sweep_evaluation import ChunkTask, evaluate_chunk
@@ -84,7 +88,9 @@ def run_here(tasks: Sequence[ChunkTask], finished: Finished) -> None:
     _tune_malloc()
     try:
         for task in tasks:
-            finished(evaluate_chunk(task))
+            rows = evaluate_chunk(task)
+            with deferred():
+                finished(rows)
     finally:
         _tune_malloc(MALLOPT_DEFAULTS)
 
@@ -182,8 +188,10 @@ def run_pool(jobs: int, tasks: Sequence[ChunkTask], finished: Finished) -> None:
     handled: set[int] = set()
     try:
         for future in cf.as_completed(futures):
-            handled.add(id(future))
-            finished(future.result())
+            rows = future.result()
+            with deferred():  # a chunk is handed over and marked as one step
+                finished(rows)
+                handled.add(id(future))
     except KeyboardInterrupt:
         for future in futures:
             future.cancel()
@@ -191,9 +199,12 @@ def run_pool(jobs: int, tasks: Sequence[ChunkTask], finished: Finished) -> None:
             if id(future) in handled or future.cancelled():
                 continue
             try:
-                finished(future.result())
+                rows = future.result()
             except cf.CancelledError:
-                pass
+                continue
+            with deferred():
+                finished(rows)
+                handled.add(id(future))
         raise
     except cf.process.BrokenProcessPool as error:
         raise TwoLinkPinError(
@@ -260,7 +271,8 @@ def run_dask(client: Any, tasks: Sequence[ChunkTask], finished: Finished, identi
                     failed_row(r, kinds[r.controller], task.metric_names, "failed", reason)
                     for r in task.rows
                 ]
-            finished(rows)
+            with deferred():
+                finished(rows)
     except KeyboardInterrupt:
         client.cancel(futures)
         raise
