@@ -18,6 +18,9 @@ What is timed:
   torques held, end effector recorded;
 - **ours_plain**: the same call with every fast path off
   (``fast_paths.disabled()``: one ``integrate_interval`` call a period);
+- **ours_python_held**: the same call with the held loop's periods in Python
+  (the compiled periods of ``simulation/held_kernel.py`` off; ``compiled_periods``
+  says whether the case has them: a plant with friction has not);
 - **baseline**: the zero-order-hold loop a user writes: per period, the law on
   plain numpy (``v = k1 (q_d - q) - k2 qd``, or the PID with its integral,
   clipping and clamping), ``tau = rnea(q, qd, v)`` (the same Pinocchio calls),
@@ -51,6 +54,8 @@ from twolink_pin.controllers import (
 )
 
 from twolink_pin import PAPER_GRAVITY, SimulationOptions, fast_paths, load_two_link, simulate
+from twolink_pin.simulation import intervals
+from twolink_pin.simulation.held_kernel import held_kernel
 from twolink_pin.simulation.plant import Friction, Plant
 
 Q0 = np.array([-np.pi / 2, np.pi / 2])
@@ -68,6 +73,16 @@ def run_ours(robot, controller, duration: float, rate: float):
 def run_plain(robot, controller, duration: float, rate: float):
     with fast_paths.disabled():
         return run_ours(robot, controller, duration, rate)
+
+
+def run_python_held(robot, controller, duration: float, rate: float):
+    """The held loop with every period in Python (the compiled periods off)."""
+    compiled = intervals.held_kernel
+    intervals.held_kernel = lambda plant: None
+    try:
+        return run_ours(robot, controller, duration, rate)
+    finally:
+        intervals.held_kernel = compiled
 
 
 def run_baseline(robot, k1: float, k2: float, duration: float, rate: float):
@@ -188,9 +203,10 @@ def case_runs(case: str, duration: float, rate: float):
         def baseline():
             return run_pid_baseline(robot, forward, gains, duration, rate)
 
-    return {
+    return plant, {
         "ours": lambda: run_ours(plant, controller, duration, rate),
         "ours_plain": lambda: run_plain(plant, controller, duration, rate),
+        "ours_python_held": lambda: run_python_held(plant, controller, duration, rate),
         "baseline": baseline,
     }
 
@@ -211,7 +227,9 @@ def main() -> None:
     if abs(rate * 1e-3 - round(rate * 1e-3)) > 1e-9 and abs(1e3 / rate - round(1e3 / rate)) > 1e-9:
         parser.error(f"--control-rate {rate:g}: expected a multiple or divisor of 1000 Hz")
 
-    runs = case_runs(args.case, duration, rate)
+    case_plant, runs = case_runs(args.case, duration, rate)
+    if not isinstance(case_plant, Plant):
+        case_plant = Plant(case_plant)
     results = {name: run() for name, run in runs.items()}  # warm-up
     times: dict[str, list[float]] = {name: [] for name in runs}
     for _ in range(repeats):
@@ -231,6 +249,7 @@ def main() -> None:
     med = {name: statistics.median(t) for name, t in times.items()}
     ratios = [b / o for b, o in zip(times["baseline"], times["ours"])]
     ratios_plain = [p / o for p, o in zip(times["ours_plain"], times["ours"])]
+    ratios_python = [p / o for p, o in zip(times["ours_python_held"], times["ours"])]
     periods = int(round(duration * rate))
     print(
         f"scenario: {args.case}, {duration:g} s, control at {rate:g} Hz "
@@ -239,11 +258,17 @@ def main() -> None:
     print(f"periods: {periods}")
     print(f"ours_ms: {med['ours'] * 1e3:.2f}")
     print(f"ours_plain_ms: {med['ours_plain'] * 1e3:.2f}")
+    print(f"ours_python_held_ms: {med['ours_python_held'] * 1e3:.2f}")
+    print(f"compiled_periods: {held_kernel(case_plant) is not None}")
     print(f"baseline_ms: {med['baseline'] * 1e3:.2f}")
     print(f"ours_us_per_period: {med['ours'] / periods * 1e6:.2f}")
     print(f"baseline_us_per_period: {med['baseline'] / periods * 1e6:.2f}")
     print(f"max_state_difference_vs_baseline: {state_diff:.3e}")
     print(f"max_difference_vs_plain: {plain_diff:.3e}")
+    print(
+        f"speedup_vs_python_held: {statistics.median(ratios_python):.2f} "
+        f"[{min(ratios_python):.2f} .. {max(ratios_python):.2f}]"
+    )
     print(
         f"speedup_vs_plain: {statistics.median(ratios_plain):.2f} "
         f"[{min(ratios_plain):.2f} .. {max(ratios_plain):.2f}]"

@@ -15,6 +15,8 @@ import pytest
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 # The largest metric difference allowed between ours and the reference (rad, s, N m).
 METRIC_TARGET = 0.01
+#: The held periods in compiled C against the plain path [rad, N m]: rounding only.
+KERNEL_TAU_ATOL = 1e-8
 
 
 def run_script(name: str, *args: str) -> dict[str, str]:
@@ -57,7 +59,7 @@ def test_sampled_benchmark_quick_mode_prints_its_figures():
     for key in ("ours_ms", "ours_plain_ms", "baseline_ms", "speedup_vs_plain", "speedup"):
         assert number(values[key]) > 0
     # The fast path takes the plain path's steps: the same numbers.
-    assert float(values["max_difference_vs_plain"]) == 0.0
+    assert float(values["max_difference_vs_plain"]) < KERNEL_TAU_ATOL
     # DP5 at 1e-6 against RK4 at the control period: the same held-torque closed loop.
     assert float(values["max_state_difference_vs_baseline"]) < 1e-6
 

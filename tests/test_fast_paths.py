@@ -213,9 +213,12 @@ def test_sampled_run_without_fast_paths(case):
 
 
 @pytest.mark.parametrize("case", list(sampled_cases()))
-def test_sampled_run_is_bit_identical_to_the_plain_run(case):
-    """Same steps, same arithmetic: states and held torques equal to the bit, and the
-    integrator does the same work (the synthetic control may differ in the sign of a zero)."""
+def test_sampled_run_is_bit_identical_to_the_plain_run(case, monkeypatch):
+    """The held loop in Python (its compiled periods, which agree to rounding, are
+    tests/test_held_kernel.py's): same steps, same arithmetic, states and held torques
+    equal to the bit, and the integrator does the same work (the synthetic control may
+    differ in the sign of a zero)."""
+    monkeypatch.setattr(intervals, "held_kernel", lambda plant: None)
     counters_fast, counters_plain = IntegrationCounters(), IntegrationCounters()
     fast = run_sampled(case, counters_fast)
     with fast_paths.disabled():

@@ -5,7 +5,10 @@ calls. They are:
 
 - the fused closed loop of a linear computed-torque law, its law in plain floats
   for a constant reference, and the held-torque loop of sampled control
-  (:mod:`twolink_pin.simulation.closed_loop`, :mod:`~twolink_pin.simulation.intervals`);
+  (:mod:`twolink_pin.simulation.closed_loop`, :mod:`~twolink_pin.simulation.intervals`),
+  whose periods run in C compiled for the plant's model where a compiler is found
+  (:mod:`~twolink_pin.simulation.held_kernel`, :mod:`twolink_pin.native`; the numbers
+  to rounding, not to the bit);
 - the traced RNEA over a batch of states (:mod:`twolink_pin.models.batch_forms`);
 - the lock-step batch of a sweep (:mod:`twolink_pin.simulation.batch`,
   :mod:`~twolink_pin.simulation.batch_support`);

@@ -282,7 +282,14 @@ class BatchInverseDynamics:
             R, p = matmul(R, R_k), vadd(p, rot(R, p_k))
         return vadd(p, rot(R, offset))
 
-    def _recursion(self, q: list, v: list, a: list) -> tuple[list, list]:
+    def traced_torques(self, q: list, v: list, a: list, gravity: bool = True) -> list:
+        """The recursion on scalars (floats, or symbols of one :class:`~.tracing.Tape`):
+        ``tau`` by degree of freedom, ``M(q) a + C(q, v) + G(q)``, or without
+        ``gravity`` ``M(q) a + C(q, v)`` (the base does not accelerate)."""
+        base = self._base_acceleration if gravity else ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        return self._recursion(q, v, a, base)[0]
+
+    def _recursion(self, q: list, v: list, a: list, base=None) -> tuple[list, list]:
         """The RNEA of the module docstring on scalars (constants or symbols).
 
         Returns ``tau`` by degree of freedom and the joint placements ``(R, p)``
@@ -293,7 +300,7 @@ class BatchInverseDynamics:
         acc: list = [None] * (count + 1)
         force: list = [None] * (count + 1)
         vel[0] = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-        acc[0] = self._base_acceleration
+        acc[0] = self._base_acceleration if base is None else base
         placements: list = [None] * (count + 1)
         for k, joint in enumerate(self._joints, start=1):
             R, p = _joint_placement(joint, q)

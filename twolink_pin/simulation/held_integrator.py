@@ -24,6 +24,10 @@ step control and arithmetic (so the same numbers), but:
 The step size carries over from one period to the next, so that when the
 tolerance allows, each period is one step spanning it (first stage at the
 period's start with the new torque, six more evaluations).
+
+Given the plant's compiled period (:mod:`.held_kernel`), a period with no output
+sample after its start (every period, when the outputs are at the control rate,
+but the last) is one call of it: the same steps in C, the numbers to rounding.
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from numpy.typing import NDArray
 
 from ..exceptions import SimulationDiverged
 from . import dormand_prince as dp
+from .held_kernel import HeldKernel
 from .integrator import (
     IntegrationCounters,
     IntegratorSettings,
@@ -65,6 +70,7 @@ def integrate_held(
     euclidean: bool,
     integrate_many: Callable[[Matrix, Matrix], Matrix] | None = None,
     progress: Callable[[float], None] | None = None,
+    kernel: HeldKernel | None = None,
 ) -> tuple[Matrix, Matrix]:
     """``(Q, V)`` at ``t_out`` for the input held over each period of ``period`` [s].
 
@@ -81,6 +87,9 @@ def integrate_held(
         euclidean: True when ``integrate(q, dq)`` is ``q + dq``.
         integrate_many: row-wise ``integrate`` for the dense output.
         progress: told each period's start time ``t_k`` [s], or ``None``.
+        kernel: the plant's compiled period (:mod:`.held_kernel`), which integrates
+            every period that has no output sample after its start; ``None``: every
+            period in Python.
 
     Raises:
         SimulationDiverged: as :func:`~.integrator.integrate_interval`.
@@ -135,6 +144,9 @@ def integrate_held(
     x0 = np.concatenate([q if euclidean else zeros_dq, v])
     K_dq[0][...] = v
     K7[...] = x0
+    if kernel is not None:
+        kernel.start(rtol, atol, bound, max_step)
+    compiled_last = False  # the previous period ran in the kernel: x0 and K are stale
     try:
         for k in range(n_intervals):
             t0 = k * period
@@ -147,6 +159,15 @@ def integrate_held(
                 Q[k_out], V[k_out] = q, v
                 k_out += 1
             keep = k_out < j
+            if kernel is not None and not keep:
+                q, v, h = kernel.period(q, v, u, t0, t1, h)
+                compiled_last = True
+                continue
+            if compiled_last:
+                x0 = np.concatenate([q, v])
+                K_dq[0][...] = v
+                K7[...] = x0
+                compiled_last = False
             if keep:
                 starts: list[float] = []
                 sizes: list[float] = []
@@ -230,6 +251,10 @@ def integrate_held(
                 k_out = j
             v = x0[nv:]  # q and x0 are arrays of the last step, never written again
     finally:
+        if kernel is not None:
+            steps, rejected, evaluations = (
+                x + int(c) for x, c in zip((steps, rejected, evaluations), kernel.counts)
+            )
         counters.steps += steps
         counters.rejected += rejected
         counters.evaluations += evaluations

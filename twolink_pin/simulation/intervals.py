@@ -41,6 +41,7 @@ from .closed_loop import (
     measured_acceleration,
 )
 from .held_integrator import integrate_held
+from .held_kernel import held_kernel
 from .integrator import IntegrationCounters, IntegratorSettings, integrate_interval
 from .plant import Plant
 
@@ -189,7 +190,8 @@ def sampled(run: RunInputs, control_rate: float) -> RunSamples:
     With noise, the controller sees the noise held at the period's start ``t0``.
     While :func:`twolink_pin.fast_paths.enabled`, the periods are integrated in one
     loop (:func:`~.held_integrator.integrate_held`, the same steps and numbers) under
-    the law of :func:`~.closed_loop.held_law`; otherwise one
+    the law of :func:`~.closed_loop.held_law`, its periods in compiled C where the
+    plant has one (:func:`~.held_kernel.held_kernel`: the numbers to rounding); otherwise one
     :func:`~.integrator.integrate_interval` call a period, under a closure made there.
     """
     plant, controller, reference = run.plant, run.controller, run.reference
@@ -244,6 +246,7 @@ def sampled(run: RunInputs, control_rate: float) -> RunSamples:
         Q, V = integrate_held(
             hold, forward, model.integrate, run.q0, run.v0, run.duration, period, run.t_out,
             settings, run.counters, model.is_euclidean, model.integrate_batch, run.progress,
+            held_kernel(plant),
         )  # fmt: skip
     else:
         Q, V = integrate_intervals(run, period, settings, loop, run.progress)

@@ -4,7 +4,7 @@ Written by ``python -m twolink_pin.studies.min_time --write-solutions``; do not 
 """
 
 SOLUTIONS_JSON = """{
- "6a4f786e6763ec5557998bf21a003ba5e155335ba11a975cfc8cbbfd9651b79f": {
+ "2796c5766939cf168ec2ec5469d10a39df414b978539c7c1ba73351943a5bc06": {
   "iterations": 201,
   "starts": [
    {

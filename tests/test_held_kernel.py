@@ -1,0 +1,211 @@
+"""The compiled held period: its forward dynamics against ``pin.aba``, whole sampled runs
+against the plain path, the build cache, and the Python path where no compiler works."""
+
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from twolink_pin.controllers import PD, AnalyticMPC, ComputedTorque
+
+from twolink_pin import (
+    PAPER_GRAVITY,
+    SimulationDiverged,
+    SimulationOptions,
+    fast_paths,
+    load_robot,
+    load_two_link,
+    native,
+    simulate,
+)
+from twolink_pin.models.forward_dynamics_c import forward_dynamics_c, supports
+from twolink_pin.simulation import held_kernel as kernel_module
+from twolink_pin.simulation import intervals
+from twolink_pin.simulation.held_kernel import held_kernel
+from twolink_pin.simulation.integrator import IntegrationCounters
+from twolink_pin.simulation.plant import Friction, Plant
+
+#: The compiled forward dynamics against ``pin.aba``, relative to the largest
+#: acceleration: the same dynamics by another factorisation (Cholesky of ``M``).
+FD_RTOL = 1e-12
+#: Whole 1.5-s runs, compiled periods against the plain path [rad, rad/s, N m]:
+#: rounding, carried through the closed loop.
+STATE_ATOL = 1e-10
+TORQUE_ATOL = 1e-8
+
+Q0 = np.array([-np.pi / 2, np.pi / 2])
+Q_REF = np.array([np.pi / 2, -np.pi / 2])
+needs_compiler = pytest.mark.skipif(native.compiler() is None, reason="no C compiler here")
+
+
+def compiled_fd(model: pin.Model):
+    source = forward_dynamics_c(model) + (
+        "\nvoid fd_of(const double *x, const double *u, double *a) { fd(x, u, a); }\n"
+    )
+    library = native.load(source)
+    assert library is not None
+    function = library.fd_of
+    function.argtypes = (ctypes.c_void_p,) * 3
+
+    def fd(q, v, u):
+        x, u, a = np.concatenate([q, v]), np.array(u, dtype=float), np.empty(model.nv)
+        function(x.ctypes.data, u.ctypes.data, a.ctypes.data)
+        return a
+
+    return fd
+
+
+def prismatic_tree() -> pin.Model:
+    """Unaligned revolute and prismatic joints, two branches, armature, angular gravity."""
+    model = pin.Model()
+    rng = np.random.default_rng(4)
+    axis = rng.standard_normal(3)
+    joints = [
+        (0, pin.JointModelRevoluteUnaligned(axis / np.linalg.norm(axis))),
+        (1, pin.JointModelPrismaticUnaligned(np.array([0.0, 0.6, 0.8]))),
+        (1, pin.JointModelPZ()),
+        (3, pin.JointModelRX()),
+    ]
+    for k, (parent, joint) in enumerate(joints):
+        j = model.addJoint(parent, joint, pin.SE3.Random(), f"j{k}")
+        model.appendBodyToJoint(j, pin.Inertia.Random(), pin.SE3.Identity())
+    model.gravity = pin.Motion(rng.standard_normal(6))
+    model.armature = rng.random(model.nv)
+    return model
+
+
+@needs_compiler
+@pytest.mark.parametrize("name", ["two_link", "ur5", "double_pendulum", "prismatic_tree"])
+def test_compiled_forward_dynamics_is_pinocchio_aba(name):
+    if name == "two_link":
+        model = load_two_link(gravity=PAPER_GRAVITY).model
+    elif name == "prismatic_tree":
+        model = prismatic_tree()
+    else:
+        model = load_robot(name).model
+    assert supports(model)
+    fd, data = compiled_fd(model), model.createData()
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        q = rng.uniform(-np.pi, np.pi, model.nq)
+        v, u = 3.0 * rng.standard_normal(model.nv), 20.0 * rng.standard_normal(model.nv)
+        expected = pin.aba(model, data, q, v, u)
+        scale = max(1.0, float(np.abs(expected).max()))
+        np.testing.assert_allclose(fd(q, v, u), expected, rtol=0, atol=FD_RTOL * scale)
+
+
+def test_continuous_joints_and_friction_take_the_python_path():
+    pendulum = load_robot("double_pendulum_continuous")
+    assert not supports(pendulum.model)  # nq != nv: not a vector to add to
+    assert held_kernel(Plant(pendulum)) is None
+    arm = load_two_link(gravity=PAPER_GRAVITY)
+    assert held_kernel(Plant(arm, Friction(viscous=0.5, coulomb=0.5))) is None
+
+
+def sampled_run(robot, controller, rate, counters=None, duration=1.5, **options):
+    q0 = Q0 if robot.nv == 2 else robot.neutral()
+    target = Q_REF if robot.nv == 2 else robot.neutral() + 0.5
+    run_options = SimulationOptions(duration=duration, control_rate=rate, **options)
+    return simulate(robot, controller, target, q0, options=run_options, counters=counters)
+
+
+def cases():
+    mpc = AnalyticMPC.from_damping(0.9, 3.5)
+    arm = load_two_link(gravity=PAPER_GRAVITY)
+    ur5 = load_robot("ur5")
+    return {
+        "two-link 1 kHz": (arm, ComputedTorque(arm, mpc), 1000.0, {}),
+        "two-link 100 Hz, limits": (arm, ComputedTorque(arm, mpc), 100.0, {"torque_limits": 30.0}),
+        "ur5 500 Hz": (ur5, ComputedTorque(ur5, mpc), 500.0, {}),
+        # a sample inside every other period: those periods run in Python, the others compiled
+        "outputs inside some periods": (
+            arm,
+            ComputedTorque(arm, mpc),
+            1000.0,
+            {"output_dt": 2.5e-3},
+        ),
+    }
+
+
+@needs_compiler
+@pytest.mark.parametrize("case", list(cases()))
+def test_compiled_periods_agree_with_the_plain_path(case):
+    robot, controller, rate, options = cases()[case]
+    assert held_kernel(Plant(robot)) is not None
+    counted, counted_plain = IntegrationCounters(), IntegrationCounters()
+    fast = sampled_run(robot, controller, rate, counted, **options)
+    with fast_paths.disabled():
+        plain = sampled_run(robot, controller, rate, counted_plain, **options)
+    for name, atol in (("q", STATE_ATOL), ("v", STATE_ATOL), ("tau", TORQUE_ATOL)):
+        np.testing.assert_allclose(getattr(fast, name), getattr(plain, name), rtol=0, atol=atol)
+    assert counted == counted_plain  # the same steps, accepted and rejected
+
+
+@needs_compiler
+def test_a_diverging_run_stops_where_the_plain_one_does():
+    arm = load_two_link(gravity=PAPER_GRAVITY)
+    controller = ComputedTorque(arm, PD(kp=3600.0, kd=120.0))
+    with pytest.raises(SimulationDiverged) as fast:
+        sampled_run(arm, controller, 10.0, duration=2.0)
+    with fast_paths.disabled(), pytest.raises(SimulationDiverged) as plain:
+        sampled_run(arm, controller, 10.0, duration=2.0)
+    assert fast.value.reason.split()[:2] == plain.value.reason.split()[:2]
+    assert fast.value.time == pytest.approx(plain.value.time, rel=1e-9)
+
+
+def test_without_a_compiler_the_run_is_the_python_paths(monkeypatch, tmp_path):
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
+    monkeypatch.setenv(native.CACHE_ENVIRONMENT_VARIABLE, str(tmp_path / "cache"))
+    arm = load_two_link(gravity=PAPER_GRAVITY)  # a new model: nothing built for it yet
+    assert held_kernel(Plant(arm)) is None
+    assert not (tmp_path / "cache").exists()
+    controller = ComputedTorque(arm, AnalyticMPC.from_damping(0.9, 3.5))
+    ours = sampled_run(arm, controller, 1000.0, duration=0.3)
+    monkeypatch.setattr(intervals, "held_kernel", lambda plant: None)
+    python = sampled_run(arm, controller, 1000.0, duration=0.3)
+    np.testing.assert_array_equal(ours.q, python.q)
+
+
+@needs_compiler
+def test_a_built_library_is_cached_and_loaded_without_compiling(monkeypatch, tmp_path):
+    monkeypatch.setenv(native.CACHE_ENVIRONMENT_VARIABLE, str(tmp_path))
+    source = "int twice(int x) { return 2 * x; }\n/* " + str(tmp_path) + " */\n"
+    library = native.load(source)
+    assert library is not None and library.twice(21) == 42
+    built = list((tmp_path / "native").glob("*.so"))
+    assert len(built) == 1
+    assert not list((tmp_path / "native").glob(".build-*"))  # the work folder is gone
+
+    def no_compiling(*args, **kwargs):
+        raise AssertionError("compiled again")
+
+    monkeypatch.setattr(native, "_loaded", {})  # as a new process
+    monkeypatch.setattr(native, "_build", no_compiling)
+    again = native.load(source)
+    assert again is not None and again.twice(4) == 8
+
+
+def test_a_source_that_does_not_compile_gives_none(monkeypatch, tmp_path):
+    monkeypatch.setenv(native.CACHE_ENVIRONMENT_VARIABLE, str(tmp_path))
+    assert native.load("this is not C " + str(tmp_path)) is None
+    assert not list((tmp_path / "native").glob("*.so"))
+
+
+def test_the_kernel_is_a_fast_path(monkeypatch):
+    def refuse(plant):
+        raise AssertionError("the compiled periods asked for with fast paths off")
+
+    monkeypatch.setattr(intervals, "held_kernel", refuse)
+    arm = load_two_link(gravity=PAPER_GRAVITY)
+    controller = ComputedTorque(arm, AnalyticMPC.from_damping(0.9, 3.5))
+    with fast_paths.disabled():
+        sampled_run(arm, controller, 1000.0, duration=0.05)
+    assert kernel_module.period_source(arm.model).count("int held_period(") == 1
+
+
+def test_the_environment_variable_turns_compiled_code_off(monkeypatch):
+    monkeypatch.setenv(native.ENVIRONMENT_VARIABLE, "0")
+    assert native.load("int one(void) { return 1; }") is None
+    assert held_kernel(Plant(load_two_link(gravity=PAPER_GRAVITY))) is None

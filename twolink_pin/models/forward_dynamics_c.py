@@ -1,0 +1,104 @@
+"""A model's forward dynamics as straight-line C, traced from its RNEA with the constants folded.
+
+``qdd = FD(q, qd, tau) = M(q)^-1 (tau - C(q, qd) - G(q))`` (the dynamics of Guechi
+et al., Eq. 1, for any fixed-base tree of one-degree-of-freedom joints) is written
+as a C function ``fd(x, u, qdd)`` of the state ``x = (q, qd)`` and the torque ``u``:
+
+- the bias ``b = C(q, qd) + G(q)`` is the RNEA at ``qdd = 0``;
+- column ``j`` of ``M(q)`` is the RNEA at ``qd = 0``, ``qdd = e_j``, without gravity
+  (only the lower triangle is kept: ``M`` is symmetric);
+- ``M qdd = u - b`` is solved by Cholesky (``M`` is positive definite).
+
+The recursions are :class:`~.batch_dynamics.BatchInverseDynamics`' own, run once on
+symbols of one :class:`~.tracing.Tape` with the model's numbers folded in (a zero
+entry of a placement removes its products; the sines and cosines of ``q`` are
+shared by all of them), so the C function makes only the operations left. Its
+result is Pinocchio's ``aba`` to rounding: the same dynamics by another
+factorisation (``tests/test_held_kernel.py`` compares them on random states of
+several robots). Constants are written with Python's ``repr`` (the shortest text
+that reads back as the same double).
+"""
+
+from __future__ import annotations
+
+import pinocchio as pin
+
+from .batch_dynamics import BatchInverseDynamics
+from .tracing import Tape
+
+
+def supports(model: pin.Model) -> bool:
+    """True when the model's joints are revolute or prismatic (``nq == nv``: the
+    configuration is a vector, what the compiled integrator adds to)."""
+    return BatchInverseDynamics.supports(model) and model.nq == model.nv
+
+
+def forward_dynamics_c(model: pin.Model) -> str:
+    """C source of ``static void fd(const double *x, const double *u, double *qdd)``
+    for ``model`` (``x`` holds ``q`` then ``qd``; :func:`supports` must hold), with
+    ``#define NV`` its number of joints."""
+    rnea = BatchInverseDynamics(model)
+    nv = model.nv
+    tape = Tape()
+    q = [tape.input(f"q{i}") for i in range(nv)]
+    v = [tape.input(f"v{i}") for i in range(nv)]
+    zeros = [0.0] * nv
+    bias = [tape.value(x) for x in rnea.traced_torques(q, v, zeros)]
+    mass: list[list[str]] = []
+    for j in range(nv):
+        unit = [1.0 if i == j else 0.0 for i in range(nv)]
+        column = rnea.traced_torques(q, zeros, unit, gravity=False)
+        mass.append([tape.value(column[i]) for i in range(j, nv)])  # M[i][j], i >= j
+    outputs = bias + [name for column in mass for name in column]
+    body, _ = tape.lines(outputs)
+    lines = [
+        "#include <math.h>",
+        f"#define NV {nv}",
+        *(f"static const double {name} = {value!r};" for name, value in tape.constants.items()),
+        CHOLESKY,
+        "static void fd(const double *x, const double *u, double *qdd) {",
+        *(f"    const double q{i} = x[{i}];" for i in range(nv)),
+        *(f"    const double v{i} = x[{nv + i}];" for i in range(nv)),
+        "    double M[NV][NV], r[NV];",
+    ]
+    for line in body:
+        if line.lstrip().startswith("del "):
+            continue
+        name, expression = line.strip().split(" = ", 1)
+        lines.append(f"    const double {name} = {expression};")
+    lines += [f"    r[{i}] = u[{i}] - {b};" for i, b in enumerate(bias)]
+    for j, column in enumerate(mass):
+        lines += [f"    M[{j + k}][{j}] = {m};" for k, m in enumerate(column)]
+    lines += ["    cholesky_solve(M, r, qdd);", "}"]
+    return "\n".join(lines) + "\n"
+
+
+#: ``M x = r`` for a symmetric positive-definite ``M`` given by its lower triangle
+#: (Cholesky ``M = L L^T`` in place, then the two triangular solves).
+CHOLESKY = """\
+static void cholesky_solve(double M[NV][NV], const double *r, double *x) {
+    double y[NV];
+    for (int j = 0; j < NV; ++j) {
+        double d = M[j][j];
+        for (int k = 0; k < j; ++k) d -= M[j][k] * M[j][k];
+        d = sqrt(d);
+        M[j][j] = d;
+        for (int i = j + 1; i < NV; ++i) {
+            double s = M[i][j];
+            for (int k = 0; k < j; ++k) s -= M[i][k] * M[j][k];
+            M[i][j] = s / d;
+        }
+    }
+    for (int i = 0; i < NV; ++i) {
+        double s = r[i];
+        for (int k = 0; k < i; ++k) s -= M[i][k] * y[k];
+        y[i] = s / M[i][i];
+    }
+    for (int i = NV - 1; i >= 0; --i) {
+        double s = y[i];
+        for (int k = i + 1; k < NV; ++k) s -= M[k][i] * x[k];
+        x[i] = s / M[i][i];
+    }
+}"""
+
+__all__ = ["forward_dynamics_c", "supports"]
