@@ -16,7 +16,7 @@ from twolink_pin.controllers import (
     SineReference,
 )
 
-from twolink_pin import SimulationOptions, load_robot, load_two_link, simulate
+from twolink_pin import SimulationOptions, load_robot, load_two_link, native, simulate
 from twolink_pin.simulation.closed_loop import _fused_computed_torque, closed_loop_acceleration
 from twolink_pin.simulation.plant import Friction, Plant
 
@@ -175,7 +175,10 @@ def test_a_fused_simulation_equals_the_layered_one():
     check_fused_run(exact=False)
 
 
-def test_fused_run_is_bit_identical_to_the_layered_run():
+def test_fused_run_is_bit_identical_to_the_layered_run(monkeypatch):
+    """The fused loop in Python (the compiled loop, which agrees to rounding, is
+    tests/test_loop_kernel.py's)."""
+    monkeypatch.setenv(native.ENVIRONMENT_VARIABLE, "0")
     check_fused_run(exact=True)
 
 
@@ -208,7 +211,8 @@ def test_a_mismatched_model_and_no_end_effector_take_the_general_samples(record_
 
 
 @pytest.mark.parametrize("record_ee", [True, False])
-def test_general_samples_are_bit_identical_to_the_layered_run(record_ee):
+def test_general_samples_are_bit_identical_to_the_layered_run(record_ee, monkeypatch):
+    monkeypatch.setenv(native.ENVIRONMENT_VARIABLE, "0")  # the fused loop in Python
     check_general_samples(record_ee, exact=True)
 
 

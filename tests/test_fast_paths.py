@@ -292,6 +292,7 @@ def test_paper_arm_uses_the_law_in_floats_only_with_fast_paths(monkeypatch):
         return original(*args)
 
     monkeypatch.setattr(closed_loop, "constant_law_in_floats", counted)
+    monkeypatch.setenv("TWOLINK_PIN_NATIVE", "0")  # the fused loop in Python, not compiled
     arm = load_two_link(gravity=PAPER_GRAVITY)
     controller = ComputedTorque(arm, AnalyticMPC.from_damping(0.9, 3.5))
     options = SimulationOptions(duration=0.5)

@@ -156,7 +156,10 @@ def test_a_diverging_run_stops_where_the_plain_one_does():
 
 
 def test_without_a_compiler_the_run_is_the_python_paths(monkeypatch, tmp_path):
+    """A new machine without a compiler: nothing built, nothing cached."""
     monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    monkeypatch.setattr(native, "_loaded", {})  # as a new process
     monkeypatch.setenv(native.CACHE_ENVIRONMENT_VARIABLE, str(tmp_path / "cache"))
     arm = load_two_link(gravity=PAPER_GRAVITY)  # a new model: nothing built for it yet
     assert held_kernel(Plant(arm)) is None
@@ -209,3 +212,20 @@ def test_the_environment_variable_turns_compiled_code_off(monkeypatch):
     monkeypatch.setenv(native.ENVIRONMENT_VARIABLE, "0")
     assert native.load("int one(void) { return 1; }") is None
     assert held_kernel(Plant(load_two_link(gravity=PAPER_GRAVITY))) is None
+
+
+@needs_compiler
+def test_a_cached_library_of_another_source_is_rebuilt_not_loaded(monkeypatch, tmp_path):
+    """Two sources with one checksum: the library kept is the other source's, so it is rebuilt."""
+    monkeypatch.setenv(native.CACHE_ENVIRONMENT_VARIABLE, str(tmp_path))
+    source = "int three(void) { return 3; }\n/* " + str(tmp_path) + " */\n"
+    assert native.load(source).three() == 3
+    (c_file,) = (tmp_path / "native").glob("*.c")
+    c_file.write_text("another source")
+    monkeypatch.setattr(native, "_loaded", {})
+    built = []
+    real_build = native._build
+    monkeypatch.setattr(native, "_build", lambda *args: built.append(1) or real_build(*args))
+    assert native.load(source).three() == 3
+    assert built == [1]
+    assert c_file.read_text().endswith(source)

@@ -1,11 +1,14 @@
 """C compiled at run time for a fast path: built once per source text, cached on disk.
 
 :func:`load` compiles a C source into a shared library with the system's C
-compiler (``$CC``, else ``cc``), keeps it in a cache folder under the SHA-256 of
-the source and the flags, and loads it with :mod:`ctypes`. A second process, or
-a second run, with the same source loads the cached file without compiling.
-The file is written under a temporary name and renamed into place, so that
-processes that build the same library at once never read a half-written one.
+compiler (``$CC``, else ``cc``), keeps it in a cache folder, and loads it with
+:mod:`ctypes`. A library is kept beside the source it was built from (named by a
+checksum of the source and the flags); it is loaded only where that source
+equals the one asked for, character for character, so a second process or run
+with the same source loads it without compiling, and a checksum that two
+sources share costs a rebuild, never a wrong library. Files are written under
+temporary names and renamed into place, so that processes that build the same
+library at once never read a half-written one.
 
 Where no compiler is found, or it fails, :func:`load` returns ``None`` (once per
 source and process: a failed build is not retried) and the caller takes its
@@ -13,6 +16,10 @@ plain path; nothing is printed. The flags keep IEEE arithmetic as written
 (``-O2``, no ``-ffast-math``, no contraction of a product and a sum into a
 fused multiply-add), so a library computes the same numbers on every machine
 where it builds.
+
+Loading a cached library imports nothing beyond :mod:`zlib` (the command line's
+start-up); a build starts the compiler with ``os.posix_spawnp`` and waits for it
+with ``os.waitpid`` (at most :data:`BUILD_TIMEOUT` seconds; a stop signal kills it).
 
 ``TWOLINK_PIN_NATIVE=0`` in the environment turns compiled code off (every
 caller then takes its Python path), as ``TWOLINK_PIN_FAST_PATHS=0`` does with
@@ -27,7 +34,9 @@ directory is used.
 from __future__ import annotations
 
 import ctypes
+import itertools
 import os
+import time
 from pathlib import Path
 
 #: The environment variable that turns compiled code off (``0``, ``false``, ``no``, ``off``).
@@ -41,7 +50,8 @@ FLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-
 BUILD_TIMEOUT: float = 120.0
 
 _OFF_WORDS = frozenset({"0", "false", "no", "off"})
-_loaded: dict[str, ctypes.CDLL | None] = {}  # by the source's key: None for a failed build
+_loaded: dict[str, ctypes.CDLL | None] = {}  # by source: None for a failed build
+_names = itertools.count()  # temporary names of this process
 
 
 def enabled() -> bool:
@@ -59,54 +69,98 @@ def cache_folder() -> Path:
 
 
 def compiler() -> str | None:
-    """The C compiler's path (``$CC``, else ``cc``), or ``None`` when there is none."""
-    import shutil
-
+    """The C compiler's path (``$CC``, else ``cc`` on ``PATH``), or ``None`` when there is none."""
     name = os.environ.get("CC") or "cc"
-    return shutil.which(name)
+    if os.sep in name:
+        return name if os.access(name, os.X_OK) and os.path.isfile(name) else None
+    for folder in os.environ.get("PATH", os.defpath).split(os.pathsep):
+        path = os.path.join(folder or ".", name)
+        if os.access(path, os.X_OK) and os.path.isfile(path):
+            return path
+    return None
 
 
 def load(source: str) -> ctypes.CDLL | None:
     """The library built from ``source`` (C), or ``None`` when it cannot be built here."""
     if not enabled():
         return None
-    import hashlib
-    import subprocess
-    import tempfile
+    if source in _loaded:
+        return _loaded[source]
+    import zlib
 
-    cc = compiler()
-    key = hashlib.sha256("\0".join((source, str(cc), *FLAGS)).encode()).hexdigest()[:24]
-    if key in _loaded:
-        return _loaded[key]
+    text = "\0".join((*FLAGS, source))
+    key = f"{zlib.crc32(text.encode()):08x}{zlib.adler32(text.encode()):08x}{len(text):x}"
     library = None
-    if cc is not None:
-        for folder in (cache_folder(), Path(tempfile.gettempdir()) / f"twolink-pin-{os.getuid()}"):
-            path = folder / f"{key}.so"
-            try:
-                if not path.is_file():
-                    _build(cc, source, folder, path)
-                library = ctypes.CDLL(str(path))
-                break
-            except (OSError, subprocess.SubprocessError):
-                continue
-    _loaded[key] = library
+    spare = Path(os.environ.get("TMPDIR") or "/tmp") / f"twolink-pin-{os.getuid()}" / "native"
+    for folder in (cache_folder(), spare):
+        so_file, c_file = folder / f"{key}.so", folder / f"{key}.c"
+        try:
+            if not (so_file.is_file() and _reads(c_file) == text):
+                cc = compiler()
+                if cc is None or not hasattr(os, "posix_spawnp"):
+                    break
+                _build(cc, text, source, folder, so_file, c_file)
+            library = ctypes.CDLL(str(so_file))
+            break
+        except OSError:
+            continue
+    _loaded[source] = library
     return library
 
 
-def _build(cc: str, source: str, folder: Path, path: Path) -> None:
-    import subprocess
-    import tempfile
+def _reads(path: Path) -> str | None:
+    try:
+        return path.read_text()
+    except (OSError, UnicodeDecodeError):
+        return None
 
+
+def _build(cc: str, text: str, source: str, folder: Path, so_file: Path, c_file: Path) -> None:
+    """Compile ``source`` into ``so_file`` and keep ``text`` (flags and source) as ``c_file``.
+
+    Raises:
+        OSError: the folder cannot be written, or the compiler failed or timed out.
+    """
     folder.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as work:
-        c_file = Path(work) / "kernel.c"
-        c_file.write_text(source)
-        built = Path(work) / "kernel.so"
-        subprocess.run(
-            [cc, *FLAGS, "-o", str(built), str(c_file), "-lm"],
-            check=True, capture_output=True, timeout=BUILD_TIMEOUT, stdin=subprocess.DEVNULL,
-        )  # fmt: skip
-        os.replace(built, path)
+    work = folder / f".build-{os.getpid()}-{next(_names)}"
+    work.mkdir()
+    built, kept = work / "kernel.so", work / "kernel.txt"
+    code = work / "kernel.c"
+    try:
+        code.write_text(source)
+        _run([cc, *FLAGS, "-o", str(built), str(code), "-lm"])
+        kept.write_text(text)
+        os.replace(built, so_file)  # the library first: its source marks it complete
+        os.replace(kept, c_file)
+    finally:
+        for path in (built, kept, code):
+            try:
+                path.unlink()
+            except FileNotFoundError:
+                pass
+        work.rmdir()
+
+
+def _run(argv: list[str]) -> None:
+    """Run the compiler, its output discarded; OSError unless it exits with status 0."""
+    quiet = [(os.POSIX_SPAWN_OPEN, fd, os.devnull, os.O_RDWR, 0) for fd in (0, 1, 2)]
+    pid = os.posix_spawnp(argv[0], argv, os.environ, file_actions=quiet)
+    deadline = time.monotonic() + BUILD_TIMEOUT
+    try:
+        while True:
+            done, status = os.waitpid(pid, os.WNOHANG)
+            if done:
+                break
+            if time.monotonic() > deadline:
+                raise OSError(f"{argv[0]} took more than {BUILD_TIMEOUT:g} s")
+            time.sleep(0.005)
+        pid = 0
+    finally:
+        if pid:  # timed out, or a stop signal while waiting
+            os.kill(pid, 9)
+            os.waitpid(pid, 0)
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise OSError(f"{argv[0]} failed")
 
 
 __all__ = [

@@ -21,6 +21,8 @@ that reads back as the same double).
 
 from __future__ import annotations
 
+import re
+
 import pinocchio as pin
 
 from .batch_dynamics import BatchInverseDynamics
@@ -33,10 +35,11 @@ def supports(model: pin.Model) -> bool:
     return BatchInverseDynamics.supports(model) and model.nq == model.nv
 
 
-def forward_dynamics_c(model: pin.Model) -> str:
-    """C source of ``static void fd(const double *x, const double *u, double *qdd)``
+def forward_dynamics_c(model: pin.Model, prefix: str = "") -> str:
+    """C source of ``static void {prefix}fd(const double *x, const double *u, double *qdd)``
     for ``model`` (``x`` holds ``q`` then ``qd``; :func:`supports` must hold), with
-    ``#define NV`` its number of joints."""
+    ``#define NV`` its number of joints; ``prefix`` names the function and its
+    constants (two models in one source)."""
     rnea = BatchInverseDynamics(model)
     nv = model.nv
     tape = Tape()
@@ -49,33 +52,80 @@ def forward_dynamics_c(model: pin.Model) -> str:
         unit = [1.0 if i == j else 0.0 for i in range(nv)]
         column = rnea.traced_torques(q, zeros, unit, gravity=False)
         mass.append([tape.value(column[i]) for i in range(j, nv)])  # M[i][j], i >= j
-    outputs = bias + [name for column in mass for name in column]
-    body, _ = tape.lines(outputs)
+    body = _c_lines(tape, bias + [name for column in mass for name in column], prefix)
     lines = [
-        "#include <math.h>",
-        f"#define NV {nv}",
-        *(f"static const double {name} = {value!r};" for name, value in tape.constants.items()),
-        CHOLESKY,
-        "static void fd(const double *x, const double *u, double *qdd) {",
+        *_c_header(tape, nv, prefix),
+        f"static void {prefix}fd(const double *x, const double *u, double *qdd) {{",
         *(f"    const double q{i} = x[{i}];" for i in range(nv)),
         *(f"    const double v{i} = x[{nv + i}];" for i in range(nv)),
         "    double M[NV][NV], r[NV];",
+        *body,
+        *(f"    r[{i}] = u[{i}] - {_name(b, tape, prefix)};" for i, b in enumerate(bias)),
     ]
+    for j, column in enumerate(mass):
+        lines += [f"    M[{j + k}][{j}] = {_name(m, tape, prefix)};" for k, m in enumerate(column)]
+    lines += ["    cholesky_solve(M, r, qdd);", "}"]
+    return "\n".join(lines) + "\n"
+
+
+def inverse_dynamics_c(model: pin.Model, prefix: str = "") -> str:
+    """C source of ``static void {prefix}rnea(const double *x, const double *a, double *tau)``:
+    ``tau = M(q) a + C(q, qd) + G(q)`` (the RNEA traced, ``x`` holds ``q`` then ``qd``)."""
+    rnea = BatchInverseDynamics(model)
+    nv = model.nv
+    tape = Tape()
+    q = [tape.input(f"q{i}") for i in range(nv)]
+    v = [tape.input(f"v{i}") for i in range(nv)]
+    a = [tape.input(f"a{i}") for i in range(nv)]
+    tau = [tape.value(x) for x in rnea.traced_torques(q, v, a)]
+    lines = [
+        *_c_header(tape, nv, prefix),
+        f"static void {prefix}rnea(const double *x, const double *acc, double *tau) {{",
+        *(f"    const double q{i} = x[{i}];" for i in range(nv)),
+        *(f"    const double v{i} = x[{nv + i}];" for i in range(nv)),
+        *(f"    const double a{i} = acc[{i}];" for i in range(nv)),
+        *_c_lines(tape, tau, prefix),
+        *(f"    tau[{i}] = {_name(t, tape, prefix)};" for i, t in enumerate(tau)),
+        "}",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def _name(name: str, tape: Tape, prefix: str) -> str:
+    """A tape's name in C: its constants carry the prefix (they are file-level)."""
+    return prefix + name if name in tape.constants else name
+
+
+def _c_header(tape: Tape, nv: int, prefix: str) -> list[str]:
+    return [
+        "#include <math.h>",
+        f"#define NV {nv}",
+        *(f"static const double {prefix}{k} = {x!r};" for k, x in tape.constants.items()),
+        CHOLESKY,
+    ]
+
+
+def _c_lines(tape: Tape, outputs: list[str], prefix: str) -> list[str]:
+    """The tape's operations that ``outputs`` need, one C declaration each."""
+    body, _ = tape.lines(outputs)
+    constants = {name: prefix + name for name in tape.constants}
+    lines = []
     for line in body:
         if line.lstrip().startswith("del "):
             continue
         name, expression = line.strip().split(" = ", 1)
+        if prefix:
+            expression = re.sub(r"\bk\d+\b", lambda m: constants.get(m.group(0), m.group(0)),
+                                expression)  # fmt: skip
         lines.append(f"    const double {name} = {expression};")
-    lines += [f"    r[{i}] = u[{i}] - {b};" for i, b in enumerate(bias)]
-    for j, column in enumerate(mass):
-        lines += [f"    M[{j + k}][{j}] = {m};" for k, m in enumerate(column)]
-    lines += ["    cholesky_solve(M, r, qdd);", "}"]
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 #: ``M x = r`` for a symmetric positive-definite ``M`` given by its lower triangle
 #: (Cholesky ``M = L L^T`` in place, then the two triangular solves).
 CHOLESKY = """\
+#ifndef CHOLESKY_SOLVE
+#define CHOLESKY_SOLVE
 static void cholesky_solve(double M[NV][NV], const double *r, double *x) {
     double y[NV];
     for (int j = 0; j < NV; ++j) {
@@ -99,6 +149,7 @@ static void cholesky_solve(double M[NV][NV], const double *r, double *x) {
         for (int k = i + 1; k < NV; ++k) s -= M[k][i] * x[k];
         x[i] = s / M[i][i];
     }
-}"""
+}
+#endif"""
 
-__all__ = ["forward_dynamics_c", "supports"]
+__all__ = ["forward_dynamics_c", "inverse_dynamics_c", "supports"]

@@ -41,20 +41,25 @@ def _c_array(name: str, values) -> str:
     return f"static const double {name}[{len(values)}] = {{{', '.join(map(repr, values))}}};"
 
 
-def period_source(model) -> str:
-    """The C source of ``int held_period(double *io, long *counts)`` for a Pinocchio model."""
+def tableau_c() -> str:
+    """The Dormand-Prince 5(4) tableau (:mod:`.dormand_prince`) and step control in C:
+    ``A1`` .. ``A5`` (stage rows, also as ``A_ROWS``), ``B``, ``E`` and the step factors."""
     a_rows = [_c_array(f"A{s}", [float(x) for x in dp.A[s - 1, :s]]) for s in range(1, 6)]
     return "\n".join([
-        forward_dynamics_c(model),
         *a_rows,
+        "static const double *const A_ROWS[5] = {A1, A2, A3, A4, A5};",
         _c_array("B", [float(x) for x in dp.B]),
         _c_array("E", [float(x) for x in dp.E]),
         f"#define SAFETY {dp.SAFETY!r}",
         f"#define ERROR_EXPONENT {dp.ERROR_EXPONENT!r}",
         f"#define MAX_FACTOR {dp.MAX_FACTOR!r}",
         f"#define MIN_FACTOR {dp.MIN_FACTOR!r}",
-        PERIOD,
     ])  # fmt: skip
+
+
+def period_source(model) -> str:
+    """The C source of ``int held_period(double *io, long *counts)`` for a Pinocchio model."""
+    return "\n".join([forward_dynamics_c(model), tableau_c(), PERIOD])
 
 
 #: One period (the inner loop of :func:`~.held_integrator.integrate_held`).
@@ -64,7 +69,6 @@ def period_source(model) -> str:
 #: state left the bound) or 2 (the step size fell below its minimum).
 PERIOD = """
 #define N2 (2 * NV)
-static const double *const A_ROWS[5] = {A1, A2, A3, A4, A5};
 int held_period(double *io, long *counts) {
     double K[7][N2], x0[N2], xs[N2], x1[N2];
     const double *u = io + 2 * NV;
@@ -219,4 +223,4 @@ def held_kernel(plant) -> HeldKernel | None:
     return None if library is None else HeldKernel(library, robot.nv)
 
 
-__all__ = ["HeldKernel", "held_kernel", "period_source"]
+__all__ = ["HeldKernel", "held_kernel", "period_source", "tableau_c"]

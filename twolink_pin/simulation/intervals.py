@@ -43,6 +43,7 @@ from .closed_loop import (
 from .held_integrator import integrate_held
 from .held_kernel import held_kernel
 from .integrator import IntegrationCounters, IntegratorSettings, integrate_interval
+from .loop_kernel import compiled_run
 from .plant import Plant
 
 Vector = NDArray[np.float64]
@@ -148,11 +149,17 @@ def continuous(run: RunInputs) -> RunSamples:
     noise = plant.noise
     # The reference at the samples is made after the integration: the integrator's dense
     # output is the run's memory peak, and these (N, nq + 2 nv) arrays need not be alive then.
+    compiled = compiled_run(plant, controller, reference, run.limits) if noise is None else None
+    if compiled is not None:
+        kernel, k1, k2, q_d = compiled
+        Q, V = kernel.integrate(k1, k2, q_d, run.q0, run.v0, run.duration, t_out, run.settings,
+                                run.counters, run.progress)  # fmt: skip
     if noise is None:
-        accel = _reporting(
-            closed_loop_acceleration(plant, controller, reference, run.limits), run.progress
-        )
-        Q, V = integrate_intervals(run, run.duration, run.settings, lambda *_: accel)
+        if compiled is None:
+            accel = _reporting(
+                closed_loop_acceleration(plant, controller, reference, run.limits), run.progress
+            )
+            Q, V = integrate_intervals(run, run.duration, run.settings, lambda *_: accel)
         q_ref, v_ref, a_ref = reference.sample_batch(t_out)
         tau, v_cmd, ee, error = law_at_samples(
             plant, controller, t_out, Q, V, q_ref, v_ref, a_ref, run.record_ee

@@ -1,0 +1,310 @@
+"""A continuous run of linear computed torque in compiled C: the closed loop and its integrator.
+
+For a controller declared linear computed torque
+(:class:`~twolink_pin.controllers.computed_torque.LinearComputedTorque`: MPC, LQ or
+PD around ``tau = M(q) v + C(q, qd) + G(q)``, Guechi et al., Eqs. 8 and 11) with a
+constant reference, no torque limit and a rigid plant, the closed loop is the
+autonomous ODE
+
+.. math::
+
+    \\ddot q = \\mathrm{FD}_{plant}\\big(q, \\dot q,
+        \\mathrm{RNEA}_{model}(q, \\dot q, k_1 (q_d - q) - k_2 \\dot q)\\big),
+
+and :class:`LoopKernel` integrates it in C: the Dormand-Prince 5(4) steps of
+:func:`~.integrator.integrate_interval` (the same stages, error norm, step control
+and divergence tests), with the controller model's RNEA and the plant's forward
+dynamics traced into C (:mod:`twolink_pin.models.forward_dynamics_c`). The
+accepted steps (start, size, state and stages) come back to Python, whose dense
+output (:func:`~.integrator._dense_output`) samples them, so the samples are the
+Python path's to rounding (the forward dynamics by Cholesky instead of ``aba``).
+The C loop hands its steps over every :data:`STEPS_PER_CALL` steps, or every
+step where the run's progress is reported (:data:`STEPS_PER_REPORT`); the step
+sequence does not depend on it.
+
+A fast path (:mod:`twolink_pin.fast_paths`), taken where a C compiler is found
+(:mod:`twolink_pin.native`); ``tests/test_loop_kernel.py`` compares whole runs
+with the plain path.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import weakref
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..exceptions import SimulationDiverged
+from ..models.forward_dynamics_c import forward_dynamics_c, inverse_dynamics_c, supports
+from .held_kernel import tableau_c
+from .integrator import IntegrationCounters, IntegratorSettings, _dense_output, divergence_reason
+
+Vector = NDArray[np.float64]
+Matrix = NDArray[np.float64]
+
+#: Accepted steps the C loop keeps before it hands them over.
+STEPS_PER_CALL: int = 256
+#: The same with a progress callback, which is told the time after each hand-over.
+STEPS_PER_REPORT: int = 1
+
+#: controller model -> plant model -> the library, or None where it does not apply
+_libraries: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def loop_source(model, plant_model) -> str:
+    """C source of ``int closed_loop(double *io, double *steps, long capacity, long *counts)``
+    for the controller's Pinocchio model and the plant's."""
+    return "\n".join([
+        inverse_dynamics_c(model, "ctrl_"),
+        forward_dynamics_c(plant_model, "plant_"),
+        tableau_c(),
+        LOOP,
+    ])  # fmt: skip
+
+
+#: ``io``: x0 (2 NV), K0 (2 NV), t, t1, h, rtol, atol, bound, max_step, K0 given
+#: (1.0) or to evaluate (0.0), k1, k2, q_d (NV each), then the results: steps kept,
+#: failure time, failure state (2 NV). Each kept step is ``t, h, x0 (2 NV), K1..K7
+#: (7 x 2 NV)``. Returns 0 (at t1), 1 (state out of bound), 2 (step size too small)
+#: or 3 (``capacity`` steps kept: call again, K0 given).
+LOOP = """
+#define N2 (2 * NV)
+#define REC (2 + 8 * N2)
+static void closed_loop_accel(const double *x, const double *gains, double *a) {
+    double v_cmd[NV], tau[NV];
+    const double *k1 = gains, *k2 = gains + NV, *q_ref = gains + 2 * NV;
+    for (int j = 0; j < NV; ++j) v_cmd[j] = k1[j] * (q_ref[j] - x[j]) - k2[j] * x[NV + j];
+    ctrl_rnea(x, v_cmd, tau);
+    plant_fd(x, tau, a);
+}
+int closed_loop(double *io, double *steps, long capacity, long *counts) {
+    double K[7][N2], x1[N2], xs[N2];
+    double *x0 = io, *K0_io = io + N2;
+    double *p = io + 2 * N2;
+    double t = p[0];
+    const double t1 = p[1];
+    double h = p[2];
+    const double rtol = p[3], atol = p[4], bound = p[5], max_step = p[6];
+    const double *gains = p + 8;
+    double *result = p + 8 + 3 * NV;
+    long kept = 0, n_steps = 0, rejected = 0, evaluations = 0;
+    int status = 0;
+    if (p[7] != 0.0) {
+        for (int i = 0; i < N2; ++i) K[0][i] = K0_io[i];
+    } else {
+        for (int i = 0; i < NV; ++i) K[0][i] = x0[NV + i];
+        closed_loop_accel(x0, gains, K[0] + NV);
+        evaluations += 1;
+    }
+    const double eps = 1e-12 * (fabs(t1) > 1.0 ? fabs(t1) : 1.0);
+    while (t1 - t > eps) {
+        if (kept == capacity) { status = 3; break; }
+        if (t + h > t1 - eps) h = t1 - t;
+        for (int s = 1; s < 6; ++s) {
+            const double *a = A_ROWS[s - 1];
+            for (int i = 0; i < N2; ++i) {
+                double acc = 0.0;
+                for (int j = 0; j < s; ++j) acc += (h * a[j]) * K[j][i];
+                xs[i] = acc + x0[i];
+            }
+            for (int i = 0; i < NV; ++i) K[s][i] = xs[NV + i];
+            closed_loop_accel(xs, gains, K[s] + NV);
+        }
+        for (int i = 0; i < N2; ++i) {
+            double acc = 0.0;
+            for (int j = 0; j < 6; ++j) acc += (h * B[j]) * K[j][i];
+            x1[i] = acc + x0[i];
+        }
+        for (int i = 0; i < NV; ++i) K[6][i] = x1[NV + i];
+        closed_loop_accel(x1, gains, K[6] + NV);
+        evaluations += 6;
+        double total = 0.0;
+        for (int i = 0; i < N2; ++i) {
+            double est = 0.0;
+            for (int j = 0; j < 7; ++j) est += E[j] * K[j][i];
+            double mag = fabs(x0[i]) > fabs(x1[i]) ? fabs(x0[i]) : fabs(x1[i]);
+            double r = est * h / (atol + rtol * mag);
+            total += r * r;
+        }
+        double err = isfinite(total) ? sqrt(total / N2) : INFINITY;
+        if (err <= 1.0) {
+            double sum = 0.0;
+            int inside = 1;
+            for (int i = 0; i < N2; ++i) {
+                sum += fabs(x1[i]);
+                if (!(fabs(x1[i]) <= bound)) inside = 0;
+            }
+            if (!(sum <= bound || inside)) {
+                result[1] = t + h;
+                for (int i = 0; i < N2; ++i) result[2 + i] = x1[i];
+                status = 1;
+                break;
+            }
+            double *rec = steps + kept * REC;
+            rec[0] = t;
+            rec[1] = h;
+            for (int i = 0; i < N2; ++i) rec[2 + i] = x0[i];
+            for (int j = 0; j < 7; ++j)
+                for (int i = 0; i < N2; ++i) rec[2 + N2 + j * N2 + i] = K[j][i];
+            kept += 1;
+            t = t + h;
+            for (int i = 0; i < N2; ++i) { x0[i] = x1[i]; K[0][i] = K[6][i]; }
+            n_steps += 1;
+            double factor = err == 0.0 ? MAX_FACTOR : SAFETY * pow(err, ERROR_EXPONENT);
+            if (factor > MAX_FACTOR) factor = MAX_FACTOR;
+            h = h * factor < max_step ? h * factor : max_step;
+        } else {
+            rejected += 1;
+            if (!isfinite(err)) {
+                h = h * MIN_FACTOR;
+            } else {
+                double factor = SAFETY * pow(err, ERROR_EXPONENT);
+                h = h * (factor > MIN_FACTOR ? factor : MIN_FACTOR);
+            }
+            if (h < eps) {
+                result[1] = t;
+                status = 2;
+                break;
+            }
+        }
+    }
+    for (int i = 0; i < N2; ++i) K0_io[i] = K[0][i];
+    p[0] = t;
+    p[2] = h;
+    p[7] = 1.0;
+    result[0] = (double)kept;
+    counts[0] += n_steps;
+    counts[1] += rejected;
+    counts[2] += evaluations;
+    return status;
+}
+"""
+
+
+class LoopKernel:
+    """The compiled closed loop of one controller model on one plant model."""
+
+    def __init__(self, library: ctypes.CDLL, nv: int) -> None:
+        self.nv = nv
+        self._function = library.closed_loop
+        self._function.argtypes = (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p)
+        self._function.restype = ctypes.c_int
+
+    def integrate(
+        self,
+        k1: Vector,
+        k2: Vector,
+        q_ref: Vector,
+        q0: Vector,
+        v0: Vector,
+        duration: float,
+        t_out: Vector,
+        settings: IntegratorSettings,
+        counters: IntegrationCounters,
+        progress=None,
+    ) -> tuple[Matrix, Matrix]:
+        """``(Q, V)`` at ``t_out`` of the run from ``(q0, v0)`` over ``[0, duration]`` [s]
+        (what :func:`~.integrator.integrate_interval` returns as its samples).
+
+        Raises:
+            SimulationDiverged: as :func:`~.integrator.integrate_interval`.
+        """
+        nv, n2 = self.nv, 2 * self.nv
+        io = np.zeros(4 * n2 + 8 + 3 * nv + 2 + n2)
+        io[:nv], io[nv:n2] = q0, v0
+        p = 2 * n2
+        h = min(settings.first_step, settings.max_step, duration)
+        io[p : p + 8] = (0.0, duration, h, settings.rtol, settings.atol, settings.bound,
+                         settings.max_step, 0.0)  # fmt: skip
+        io[p + 8 : p + 8 + 3 * nv] = np.concatenate([k1, k2, q_ref])
+        result = p + 8 + 3 * nv
+        record = 2 + 8 * n2
+        capacity = STEPS_PER_CALL if progress is None else STEPS_PER_REPORT
+        buffer = np.empty((capacity, record))
+        counts = np.zeros(3, dtype=np.int64)
+        kept: list[Matrix] = []
+        try:
+            while True:
+                status = self._function(
+                    io.ctypes.data, buffer.ctypes.data, capacity, counts.ctypes.data
+                )
+                kept.append(buffer[: int(io[result])].copy())
+                if status == 1:
+                    x = io[result + 2 : result + 2 + n2].copy()
+                    reason = divergence_reason(x, nv, settings.bound, True)
+                    raise SimulationDiverged(float(io[result + 1]), reason)
+                if status == 2:
+                    reason = f"the step size fell below {1e-12 * max(1.0, duration):.1e} s"
+                    raise SimulationDiverged(float(io[result + 1]), reason)
+                if status == 0:
+                    break
+                if progress is not None:
+                    progress(float(io[p]))
+        finally:
+            counters.steps += int(counts[0])
+            counters.rejected += int(counts[1])
+            counters.evaluations += int(counts[2])
+        steps = np.concatenate(kept)
+        states = steps[:, 2 : 2 + n2]
+        stages = steps[:, 2 + n2 :].reshape(-1, 7, n2)
+        x_end = io[:n2].copy()
+        Q, V = _dense_output(
+            np.asarray(t_out, dtype=float), steps[:, 0].tolist(), steps[:, 1], states[:, :nv],
+            states, stages, x_end[:nv], x_end, None, True,
+        )  # fmt: skip
+        return Q, V
+
+
+def compiled_run(plant, controller, reference, limits) -> tuple | None:
+    """``(kernel, k1, k2, q_d)`` for a run the compiled closed loop computes (the module
+    docstring's conditions, with the fast paths on), or ``None``."""
+    from twolink_pin.controllers import ConstantReference
+    from twolink_pin.controllers.computed_torque import LinearComputedTorque
+
+    from .. import fast_paths
+    from ..models.robot_model import RobotModel
+
+    if not (fast_paths.enabled() and isinstance(controller, LinearComputedTorque)):
+        return None
+    model = controller.model
+    if type(model) is not RobotModel or type(reference) is not ConstantReference:
+        return None
+    if limits is not None or not plant.has_pinocchio_dynamics or not model.is_euclidean:
+        return None
+    gains = controller.linear_gains(model.nv)
+    if gains is None:
+        return None
+    kernel = loop_kernel(model, plant.model)
+    if kernel is None:
+        return None
+    k1, k2 = (np.asarray(k, dtype=float) for k in gains)
+    return kernel, k1, k2, np.asarray(reference.q, dtype=float)
+
+
+def loop_kernel(model, plant_model) -> LoopKernel | None:
+    """The compiled closed loop of a controller's :class:`~twolink_pin.models.RobotModel`
+    on the plant's, or ``None`` where it does not apply (a joint that is not revolute or
+    prismatic, different joint counts, compiled code off or no C compiler)."""
+    from .. import native
+
+    if not native.enabled() or model.nv != plant_model.nv:
+        return None
+    on_plant = _libraries.setdefault(model, weakref.WeakKeyDictionary())
+    try:
+        library = on_plant[plant_model]
+    except KeyError:
+        ok = supports(model.model) and supports(plant_model.model)
+        library = native.load(loop_source(model.model, plant_model.model)) if ok else None
+        on_plant[plant_model] = library
+    return None if library is None else LoopKernel(library, model.nv)
+
+
+__all__ = [
+    "STEPS_PER_CALL",
+    "STEPS_PER_REPORT",
+    "LoopKernel",
+    "compiled_run",
+    "loop_kernel",
+    "loop_source",
+]
