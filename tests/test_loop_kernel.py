@@ -74,9 +74,24 @@ def test_compiled_loop_agrees_with_the_plain_path(case):
     fast = run(plant, controller, target, q0, counters=counted)
     with fast_paths.disabled():
         plain = run(plant, controller, target, q0, counters=counted_plain)
-    for name, atol in (("q", STATE_ATOL), ("v", STATE_ATOL), ("tau", TORQUE_ATOL)):
+    fields = {"q": STATE_ATOL, "v": STATE_ATOL, "error": STATE_ATOL, "ee": STATE_ATOL,
+              "tau": TORQUE_ATOL, "v_cmd": TORQUE_ATOL}  # fmt: skip
+    for name, atol in fields.items():
         np.testing.assert_allclose(getattr(fast, name), getattr(plain, name), rtol=0, atol=atol)
     assert counted == counted_plain  # the same steps, accepted and rejected
+
+
+@needs_compiler
+def test_without_the_end_effector_the_rest_is_the_same():
+    arm = load_two_link(gravity=PAPER_GRAVITY)
+    controller = ComputedTorque(arm, AnalyticMPC.from_damping(0.9, 3.5))
+    options = SimulationOptions(duration=2.0, record_ee=False)
+    fast = simulate(arm, controller, Q_REF, Q0, options=options)
+    with fast_paths.disabled():
+        plain = simulate(arm, controller, Q_REF, Q0, options=options)
+    assert np.all(np.isnan(fast.ee)) and np.all(np.isnan(plain.ee))
+    for name in ("q", "v", "tau", "v_cmd", "error"):
+        np.testing.assert_allclose(getattr(fast, name), getattr(plain, name), atol=TORQUE_ATOL)
 
 
 @needs_compiler

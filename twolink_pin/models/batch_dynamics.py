@@ -282,6 +282,11 @@ class BatchInverseDynamics:
             R, p = matmul(R, R_k), vadd(p, rot(R, p_k))
         return vadd(p, rot(R, offset))
 
+    def traced_torques_and_position(self, q: list, v: list, a: list, frame_id: int) -> tuple:
+        """:meth:`traced_torques` and the world position of frame ``frame_id`` (three scalars)."""
+        tau, placements = self._recursion(q, v, a)
+        return tau, self._world(placements, self._frames[frame_id])
+
     def traced_torques(self, q: list, v: list, a: list, gravity: bool = True) -> list:
         """The recursion on scalars (floats, or symbols of one :class:`~.tracing.Tape`):
         ``tau`` by degree of freedom, ``M(q) a + C(q, v) + G(q)``, or without

@@ -91,6 +91,35 @@ def inverse_dynamics_c(model: pin.Model, prefix: str = "") -> str:
     return "\n".join(lines) + "\n"
 
 
+def samples_c(model: pin.Model, frame_id: int, prefix: str = "") -> str:
+    """C source of ``static void {prefix}torques_and_position(const double *x,
+    const double *acc, double *tau, double *position)``: the RNEA's torques and the
+    world position [m] of frame ``frame_id`` in one traced pass (they share the joint
+    placements, as :meth:`~.batch_dynamics.BatchInverseDynamics.torques_and_position`)."""
+    rnea = BatchInverseDynamics(model)
+    nv = model.nv
+    tape = Tape()
+    q = [tape.input(f"q{i}") for i in range(nv)]
+    v = [tape.input(f"v{i}") for i in range(nv)]
+    a = [tape.input(f"a{i}") for i in range(nv)]
+    tau, position = rnea.traced_torques_and_position(q, v, a, frame_id)
+    tau = [tape.value(x) for x in tau]
+    position = [tape.value(x) for x in position]
+    lines = [
+        *_c_header(tape, nv, prefix),
+        f"static void {prefix}torques_and_position(const double *x, const double *acc,",
+        "                                        double *tau, double *position) {",
+        *(f"    const double q{i} = x[{i}];" for i in range(nv)),
+        *(f"    const double v{i} = x[{nv + i}];" for i in range(nv)),
+        *(f"    const double a{i} = acc[{i}];" for i in range(nv)),
+        *_c_lines(tape, tau + position, prefix),
+        *(f"    tau[{i}] = {_name(t, tape, prefix)};" for i, t in enumerate(tau)),
+        *(f"    position[{i}] = {_name(x, tape, prefix)};" for i, x in enumerate(position)),
+        "}",
+    ]
+    return "\n".join(lines) + "\n"
+
+
 def _name(name: str, tape: Tape, prefix: str) -> str:
     """A tape's name in C: its constants carry the prefix (they are file-level)."""
     return prefix + name if name in tape.constants else name
@@ -152,4 +181,4 @@ static void cholesky_solve(double M[NV][NV], const double *r, double *x) {
 }
 #endif"""
 
-__all__ = ["forward_dynamics_c", "inverse_dynamics_c", "supports"]
+__all__ = ["forward_dynamics_c", "inverse_dynamics_c", "samples_c", "supports"]

@@ -161,9 +161,14 @@ def continuous(run: RunInputs) -> RunSamples:
             )
             Q, V = integrate_intervals(run, run.duration, run.settings, lambda *_: accel)
         q_ref, v_ref, a_ref = reference.sample_batch(t_out)
-        tau, v_cmd, ee, error = law_at_samples(
-            plant, controller, t_out, Q, V, q_ref, v_ref, a_ref, run.record_ee
-        )
+        if compiled is not None and controller.model is plant.model:
+            tau, v_cmd, ee, error = kernel.law_samples(Q, V, k1, k2, q_d)
+            if not run.record_ee:
+                ee = None
+        else:
+            tau, v_cmd, ee, error = law_at_samples(
+                plant, controller, t_out, Q, V, q_ref, v_ref, a_ref, run.record_ee
+            )
     else:
         noise_q, noise_v = noise.samples(run.duration, plant.nv)
         forward = plant.forward_dynamics_function()

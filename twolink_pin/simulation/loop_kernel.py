@@ -36,7 +36,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import SimulationDiverged
-from ..models.forward_dynamics_c import forward_dynamics_c, inverse_dynamics_c, supports
+from ..models.forward_dynamics_c import (
+    forward_dynamics_c,
+    inverse_dynamics_c,
+    samples_c,
+    supports,
+)
 from .held_kernel import tableau_c
 from .integrator import IntegrationCounters, IntegratorSettings, _dense_output, divergence_reason
 
@@ -52,15 +57,39 @@ STEPS_PER_REPORT: int = 1
 _libraries: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def loop_source(model, plant_model) -> str:
+def loop_source(model, plant_model, frame_id: int) -> str:
     """C source of ``int closed_loop(double *io, double *steps, long capacity, long *counts)``
-    for the controller's Pinocchio model and the plant's."""
+    and of ``law_samples`` for the controller's Pinocchio model (its end effector
+    ``frame_id``) and the plant's."""
     return "\n".join([
         inverse_dynamics_c(model, "ctrl_"),
         forward_dynamics_c(plant_model, "plant_"),
+        samples_c(model, frame_id, "samples_"),
         tableau_c(),
         LOOP,
+        SAMPLES,
     ])  # fmt: skip
+
+
+#: The law at ``n`` output samples ``(q, qd)`` (rows of ``Q`` and ``V``): ``e = q_d - q``,
+#: ``v = k1 e - k2 qd``, ``tau = RNEA(q, qd, v)`` and the end effector's position.
+SAMPLES = """
+void law_samples(const double *Q, const double *V, long n, const double *gains,
+                 double *tau, double *v_cmd, double *position, double *error) {
+    const double *k1 = gains, *k2 = gains + NV, *q_ref = gains + 2 * NV;
+    double x[N2];
+    for (long k = 0; k < n; ++k) {
+        for (int j = 0; j < NV; ++j) {
+            x[j] = Q[k * NV + j];
+            x[NV + j] = V[k * NV + j];
+            double e = q_ref[j] - x[j];
+            error[k * NV + j] = e;
+            v_cmd[k * NV + j] = k1[j] * e - k2[j] * x[NV + j];
+        }
+        samples_torques_and_position(x, v_cmd + k * NV, tau + k * NV, position + 3 * k);
+    }
+}
+"""
 
 
 #: ``io``: x0 (2 NV), K0 (2 NV), t, t1, h, rtol, atol, bound, max_step, K0 given
@@ -190,6 +219,26 @@ class LoopKernel:
         self._function = library.closed_loop
         self._function.argtypes = (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p)
         self._function.restype = ctypes.c_int
+        self._samples = library.law_samples
+        self._samples.argtypes = (
+            ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p,
+            ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+        )  # fmt: skip
+        self._samples.restype = None
+
+    def law_samples(
+        self, Q: Matrix, V: Matrix, k1: Vector, k2: Vector, q_ref: Vector
+    ) -> tuple[Matrix, Matrix, Matrix, Matrix]:
+        """``(tau, v_cmd, ee, error)`` at the samples (rows of ``Q``, ``V``): the law of
+        :func:`~.closed_loop.law_at_samples` for a constant reference, in C."""
+        Q, V = np.ascontiguousarray(Q, dtype=float), np.ascontiguousarray(V, dtype=float)
+        n = len(Q)
+        tau, v_cmd, error = (np.empty((n, self.nv)) for _ in range(3))
+        ee = np.empty((n, 3))
+        gains = np.concatenate([k1, k2, q_ref])
+        self._samples(Q.ctypes.data, V.ctypes.data, n, gains.ctypes.data, tau.ctypes.data,
+                      v_cmd.ctypes.data, ee.ctypes.data, error.ctypes.data)  # fmt: skip
+        return tau, v_cmd, ee, error
 
     def integrate(
         self,
@@ -295,7 +344,8 @@ def loop_kernel(model, plant_model) -> LoopKernel | None:
         library = on_plant[plant_model]
     except KeyError:
         ok = supports(model.model) and supports(plant_model.model)
-        library = native.load(loop_source(model.model, plant_model.model)) if ok else None
+        source = loop_source(model.model, plant_model.model, model.ee_frame_id) if ok else None
+        library = native.load(source) if ok else None
         on_plant[plant_model] = library
     return None if library is None else LoopKernel(library, model.nv)
 
