@@ -41,15 +41,22 @@ def _run(robot, duration, output_dt=1e-3, **kw):
 
 
 # ------------------------------------------------------------------ samples
+@pytest.mark.parametrize("compiled", [False, True], ids=["python", "compiled"])
 @pytest.mark.parametrize("name", ["two_link", "double_pendulum_continuous", "ur5"])
-def test_sample_estimate_covers_the_measured_peak(name):
-    """The estimate is an upper bound of tracemalloc's peak of simulate(), and a tight one."""
+def test_sample_estimate_covers_the_measured_peak(name, compiled, monkeypatch):
+    """The estimate is an upper bound of tracemalloc's peak of simulate(), and a tight one
+    for the Python path; the compiled loop (which has no numpy pass over the samples'
+    torques) stays under it."""
+    if not compiled:
+        monkeypatch.setenv("TWOLINK_PIN_NATIVE", "0")
     robot = load_two_link() if name == "two_link" else load_robot(name)
-    _run(robot, 0.5)  # warm caches (pool, layouts) outside the measurement
+    _run(robot, 0.5)  # warm caches (pool, layouts, the compiled library) outside the measurement
     with peak_traced_bytes() as peak:
         traj = _run(robot, 8.0)
     estimate = limits.sample_bytes(traj.n_samples, robot.nq, robot.nv)
-    assert peak() <= estimate <= ESTIMATE_SLACK * peak(), (peak(), estimate)
+    assert peak() <= estimate, (peak(), estimate)
+    if not compiled:
+        assert estimate <= ESTIMATE_SLACK * peak(), (peak(), estimate)
 
 
 def test_csv_estimate_covers_the_measured_peak():

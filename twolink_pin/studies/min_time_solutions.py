@@ -4,7 +4,7 @@ Written by ``python -m twolink_pin.studies.min_time --write-solutions``; do not 
 """
 
 SOLUTIONS_JSON = """{
- "2796c5766939cf168ec2ec5469d10a39df414b978539c7c1ba73351943a5bc06": {
+ "b65fae09caa3346eb9cee837687580084441692884b61c4e10d992633c86be8e": {
   "iterations": 201,
   "starts": [
    {
