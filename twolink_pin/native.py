@@ -14,8 +14,9 @@ Where no compiler is found, or it fails, :func:`load` returns ``None`` (once per
 source and process: a failed build is not retried) and the caller takes its
 plain path; nothing is printed. The flags keep IEEE arithmetic as written
 (``-O2``, no ``-ffast-math``, no contraction of a product and a sum into a
-fused multiply-add), so a library computes the same numbers on every machine
-where it builds.
+fused multiply-add; ``-fno-math-errno`` only lets the compiler take a sine and
+a cosine of one angle in one call), so a library computes the same numbers on
+every machine where it builds.
 
 Loading a cached library imports nothing beyond :mod:`zlib` (the command line's
 start-up); a build starts the compiler with ``os.posix_spawnp`` and waits for it
@@ -44,8 +45,10 @@ ENVIRONMENT_VARIABLE: str = "TWOLINK_PIN_NATIVE"
 #: The environment variable naming the cache folder.
 CACHE_ENVIRONMENT_VARIABLE: str = "TWOLINK_PIN_CACHE"
 #: The compiler's flags: optimised, position-independent, a shared library, IEEE
-#: arithmetic as written (no fused multiply-add).
-FLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
+#: arithmetic as written (no fused multiply-add), no errno from math functions.
+FLAGS: tuple[str, ...] = (
+    "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno",
+)  # fmt: skip
 #: Seconds a build may take before it is taken as failed.
 BUILD_TIMEOUT: float = 120.0
 

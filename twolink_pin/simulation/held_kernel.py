@@ -43,13 +43,17 @@ def _c_array(name: str, values) -> str:
 
 def tableau_c() -> str:
     """The Dormand-Prince 5(4) tableau (:mod:`.dormand_prince`) and step control in C:
-    ``A1`` .. ``A5`` (stage rows, also as ``A_ROWS``), ``B``, ``E`` and the step factors."""
+    ``A1`` .. ``A5`` (stage rows, also as ``A_ROWS``), ``B``, ``E``, the continuous
+    extension ``P`` and the step factors."""
     a_rows = [_c_array(f"A{s}", [float(x) for x in dp.A[s - 1, :s]]) for s in range(1, 6)]
     return "\n".join([
         *a_rows,
         "static const double *const A_ROWS[5] = {A1, A2, A3, A4, A5};",
         _c_array("B", [float(x) for x in dp.B]),
         _c_array("E", [float(x) for x in dp.E]),
+        "static const double P[7][4] = {"
+        + ", ".join("{" + ", ".join(repr(float(x)) for x in row) + "}" for row in dp.P)
+        + "};",
         f"#define SAFETY {dp.SAFETY!r}",
         f"#define ERROR_EXPONENT {dp.ERROR_EXPONENT!r}",
         f"#define MAX_FACTOR {dp.MAX_FACTOR!r}",

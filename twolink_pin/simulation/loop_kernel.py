@@ -14,12 +14,12 @@ autonomous ODE
 and :class:`LoopKernel` integrates it in C: the Dormand-Prince 5(4) steps of
 :func:`~.integrator.integrate_interval` (the same stages, error norm, step control
 and divergence tests), with the controller model's RNEA and the plant's forward
-dynamics traced into C (:mod:`twolink_pin.models.forward_dynamics_c`). The
-accepted steps (start, size, state and stages) come back to Python, whose dense
-output (:func:`~.integrator._dense_output`) samples them, so the samples are the
-Python path's to rounding (the forward dynamics by Cholesky instead of ``aba``).
-The C loop hands its steps over every :data:`STEPS_PER_CALL` steps, or every
-step where the run's progress is reported (:data:`STEPS_PER_REPORT`); the step
+dynamics traced into C (:mod:`twolink_pin.models.forward_dynamics_c`). Each
+accepted step is sampled where it lies (the continuous extension of
+:func:`~.integrator._dense_output`), so the samples are the Python path's to
+rounding (the forward dynamics by Cholesky instead of ``aba``).
+The C loop returns to Python every :data:`STEPS_PER_CALL` steps, or every step
+where the run's progress is reported (:data:`STEPS_PER_REPORT`); the step
 sequence does not depend on it.
 
 A fast path (:mod:`twolink_pin.fast_paths`), taken where a C compiler is found
@@ -43,7 +43,7 @@ from ..models.forward_dynamics_c import (
     supports,
 )
 from .held_kernel import tableau_c
-from .integrator import IntegrationCounters, IntegratorSettings, _dense_output, divergence_reason
+from .integrator import IntegrationCounters, IntegratorSettings, divergence_reason
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
@@ -93,13 +93,12 @@ void law_samples(const double *Q, const double *V, long n, const double *gains,
 
 
 #: ``io``: x0 (2 NV), K0 (2 NV), t, t1, h, rtol, atol, bound, max_step, K0 given
-#: (1.0) or to evaluate (0.0), k1, k2, q_d (NV each), then the results: steps kept,
-#: failure time, failure state (2 NV). Each kept step is ``t, h, x0 (2 NV), K1..K7
-#: (7 x 2 NV)``. Returns 0 (at t1), 1 (state out of bound), 2 (step size too small)
-#: or 3 (``capacity`` steps kept: call again, K0 given).
+#: (1.0) or to evaluate (0.0), k1, k2, q_d (NV each), then the samples written so
+#: far, the failure time and state (2 NV). The samples at ``t_out`` go to the rows
+#: of ``Q`` and ``V``. Returns 0 (at t1), 1 (state out of bound), 2 (step size too
+#: small) or 3 (``capacity`` steps taken: call again, K0 given).
 LOOP = """
 #define N2 (2 * NV)
-#define REC (2 + 8 * N2)
 static void closed_loop_accel(const double *x, const double *gains, double *a) {
     double v_cmd[NV], tau[NV];
     const double *k1 = gains, *k2 = gains + NV, *q_ref = gains + 2 * NV;
@@ -107,8 +106,9 @@ static void closed_loop_accel(const double *x, const double *gains, double *a) {
     ctrl_rnea(x, v_cmd, tau);
     plant_fd(x, tau, a);
 }
-int closed_loop(double *io, double *steps, long capacity, long *counts) {
-    double K[7][N2], x1[N2], xs[N2];
+int closed_loop(double *io, const double *t_out, long n_out, double *Q, double *V,
+                long capacity, long *counts) {
+    double K[7][N2], x1[N2], xs[N2], c[4][N2];
     double *x0 = io, *K0_io = io + N2;
     double *p = io + 2 * N2;
     double t = p[0];
@@ -117,6 +117,7 @@ int closed_loop(double *io, double *steps, long capacity, long *counts) {
     const double rtol = p[3], atol = p[4], bound = p[5], max_step = p[6];
     const double *gains = p + 8;
     double *result = p + 8 + 3 * NV;
+    long k_out = (long)result[0];
     long kept = 0, n_steps = 0, rejected = 0, evaluations = 0;
     int status = 0;
     if (p[7] != 0.0) {
@@ -170,12 +171,30 @@ int closed_loop(double *io, double *steps, long capacity, long *counts) {
                 status = 1;
                 break;
             }
-            double *rec = steps + kept * REC;
-            rec[0] = t;
-            rec[1] = h;
-            for (int i = 0; i < N2; ++i) rec[2 + i] = x0[i];
-            for (int j = 0; j < 7; ++j)
-                for (int i = 0; i < N2; ++i) rec[2 + N2 + j * N2 + i] = K[j][i];
+            /* The dense output of this step at its samples: those before the next
+               step's start, every one left for the last step (integrate.py's
+               _dense_output: x(t + s h) = x0 + h K^T P [s, s^2, s^3, s^4], s in [0, 1]). */
+            const double t_next = t + h;
+            const int last = !(t1 - t_next > eps);
+            if (k_out < n_out && (last || t_out[k_out] < t_next)) {
+                for (int m = 0; m < 4; ++m)
+                    for (int i = 0; i < N2; ++i) {
+                        double acc = 0.0;
+                        for (int j = 0; j < 7; ++j) acc += P[j][m] * K[j][i];
+                        c[m][i] = acc * h;
+                    }
+                while (k_out < n_out && (last || t_out[k_out] < t_next)) {
+                    double s = (t_out[k_out] - t) / h;
+                    s = s > 0.0 ? s : 0.0;
+                    s = s < 1.0 ? s : 1.0;
+                    const double s2 = s * s, s3 = s2 * s, s4 = s2 * s2;
+                    for (int i = 0; i < N2; ++i) {
+                        double x = x0[i] + s * c[0][i] + s2 * c[1][i] + s3 * c[2][i] + s4 * c[3][i];
+                        if (i < NV) Q[k_out * NV + i] = x; else V[k_out * NV + i - NV] = x;
+                    }
+                    k_out += 1;
+                }
+            }
             kept += 1;
             t = t + h;
             for (int i = 0; i < N2; ++i) { x0[i] = x1[i]; K[0][i] = K[6][i]; }
@@ -202,7 +221,7 @@ int closed_loop(double *io, double *steps, long capacity, long *counts) {
     p[0] = t;
     p[2] = h;
     p[7] = 1.0;
-    result[0] = (double)kept;
+    result[0] = (double)k_out;
     counts[0] += n_steps;
     counts[1] += rejected;
     counts[2] += evaluations;
@@ -217,7 +236,10 @@ class LoopKernel:
     def __init__(self, library: ctypes.CDLL, nv: int) -> None:
         self.nv = nv
         self._function = library.closed_loop
-        self._function.argtypes = (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p)
+        self._function.argtypes = (
+            ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p,
+            ctypes.c_long, ctypes.c_void_p,
+        )  # fmt: skip
         self._function.restype = ctypes.c_int
         self._samples = library.law_samples
         self._samples.argtypes = (
@@ -268,17 +290,15 @@ class LoopKernel:
                          settings.max_step, 0.0)  # fmt: skip
         io[p + 8 : p + 8 + 3 * nv] = np.concatenate([k1, k2, q_ref])
         result = p + 8 + 3 * nv
-        record = 2 + 8 * n2
+        t_out = np.ascontiguousarray(t_out, dtype=float)
+        n = len(t_out)
+        Q, V = np.empty((n, nv)), np.empty((n, nv))
         capacity = STEPS_PER_CALL if progress is None else STEPS_PER_REPORT
-        buffer = np.empty((capacity, record))
         counts = np.zeros(3, dtype=np.int64)
-        kept: list[Matrix] = []
+        pointers = (io.ctypes.data, t_out.ctypes.data, n, Q.ctypes.data, V.ctypes.data)
         try:
             while True:
-                status = self._function(
-                    io.ctypes.data, buffer.ctypes.data, capacity, counts.ctypes.data
-                )
-                kept.append(buffer[: int(io[result])].copy())
+                status = self._function(*pointers, capacity, counts.ctypes.data)
                 if status == 1:
                     x = io[result + 2 : result + 2 + n2].copy()
                     reason = divergence_reason(x, nv, settings.bound, True)
@@ -294,14 +314,8 @@ class LoopKernel:
             counters.steps += int(counts[0])
             counters.rejected += int(counts[1])
             counters.evaluations += int(counts[2])
-        steps = np.concatenate(kept)
-        states = steps[:, 2 : 2 + n2]
-        stages = steps[:, 2 + n2 :].reshape(-1, 7, n2)
-        x_end = io[:n2].copy()
-        Q, V = _dense_output(
-            np.asarray(t_out, dtype=float), steps[:, 0].tolist(), steps[:, 1], states[:, :nv],
-            states, stages, x_end[:nv], x_end, None, True,
-        )  # fmt: skip
+        if counts[0] == 0:  # no step (a run within rounding of zero): the start state
+            Q[:], V[:] = io[:nv], io[nv:n2]
         return Q, V
 
 
