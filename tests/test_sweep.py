@@ -56,8 +56,12 @@ def paper_scenario(duration: float, *controllers) -> Scenario:
     )
 
 
-def test_rows_equal_single_runs_of_the_runner():
-    """A mixed grid: MPC, LQ, PD, two plants, sampled control, two diverging rows."""
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "batched"])
+def test_rows_equal_single_runs_of_the_runner(compiled, monkeypatch):
+    """A mixed grid: MPC, LQ, PD, two plants, sampled control, two diverging rows; its
+    continuous rows run alone in C, or (compiled code off) in lock-step batches."""
+    if not compiled:
+        monkeypatch.setenv("TWOLINK_PIN_NATIVE", "0")
     scenario = paper_scenario(
         2.0,
         MPCSpec(label="MPC", w0=3.5, zeta=0.9),
