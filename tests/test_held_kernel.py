@@ -23,7 +23,7 @@ from twolink_pin import (
 from twolink_pin.models.forward_dynamics_c import forward_dynamics_c, supports
 from twolink_pin.simulation import held_kernel as kernel_module
 from twolink_pin.simulation import intervals
-from twolink_pin.simulation.held_kernel import held_kernel
+from twolink_pin.simulation.held_kernel import held_kernel, period_source
 from twolink_pin.simulation.integrator import IntegrationCounters
 from twolink_pin.simulation.plant import Friction, Plant
 
@@ -41,17 +41,18 @@ needs_compiler = pytest.mark.skipif(native.compiler() is None, reason="no C comp
 
 
 def compiled_fd(model: pin.Model):
-    source = forward_dynamics_c(model) + (
-        "\nvoid fd_of(const double *x, const double *u, double *a) { fd(x, u, a); }\n"
-    )
+    source, params = forward_dynamics_c(model)
+    source += "\nvoid fd_of(const double *p, const double *x, const double *u, double *a)"
+    source += " { fd(p, x, u, a); }\n"
     library = native.load(source)
     assert library is not None
     function = library.fd_of
-    function.argtypes = (ctypes.c_void_p,) * 3
+    function.argtypes = (ctypes.c_void_p,) * 4
+    prm = np.array(params + [0.0])
 
     def fd(q, v, u):
         x, u, a = np.concatenate([q, v]), np.array(u, dtype=float), np.empty(model.nv)
-        function(x.ctypes.data, u.ctypes.data, a.ctypes.data)
+        function(prm.ctypes.data, x.ctypes.data, u.ctypes.data, a.ctypes.data)
         return a
 
     return fd
@@ -205,7 +206,7 @@ def test_the_kernel_is_a_fast_path(monkeypatch):
     controller = ComputedTorque(arm, AnalyticMPC.from_damping(0.9, 3.5))
     with fast_paths.disabled():
         sampled_run(arm, controller, 1000.0, duration=0.05)
-    assert kernel_module.period_source(arm.model).count("int held_period(") == 1
+    assert kernel_module.period_source(arm.model)[0].count("int held_period(") == 1
 
 
 def test_the_environment_variable_turns_compiled_code_off(monkeypatch):
@@ -229,3 +230,19 @@ def test_a_cached_library_of_another_source_is_rebuilt_not_loaded(monkeypatch, t
     assert native.load(source).three() == 3
     assert built == [1]
     assert c_file.read_text().endswith(source)
+
+
+def test_models_that_differ_only_in_their_masses_share_one_source():
+    """A payload, a mismatched link or every row of a payload sweep: one library, built once
+    (the masses, levers and inertias are its inputs)."""
+    from pathlib import Path
+
+    from twolink_pin import RobotModel
+
+    heavier = Path(__file__).resolve().parent.parent / "examples/scenarios/two_link_m2_1.5.urdf"
+    light = load_two_link(gravity=PAPER_GRAVITY).model
+    heavy = RobotModel.from_urdf(heavier, gravity=PAPER_GRAVITY, validate=False).model
+    (source, params), (other, other_params) = period_source(light), period_source(heavy)
+    assert source == other
+    assert params != other_params and len(params) == len(other_params)
+    assert float(np.asarray(heavy.inertias[2].mass)) in other_params

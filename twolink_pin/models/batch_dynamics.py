@@ -282,6 +282,24 @@ class BatchInverseDynamics:
             R, p = matmul(R, R_k), vadd(p, rot(R, p_k))
         return vadd(p, rot(R, offset))
 
+    def with_inertias(self, inertial) -> BatchInverseDynamics:
+        """A copy whose bodies' mass, lever and rotational inertia are ``inertial(x)`` of each
+        number ``x`` (every joint's, in order; an inertia's entry ``(i, j)``, ``i <= j``, once
+        for both), e.g. a symbol of a tape, for a pass whose inertias are inputs."""
+        import copy
+        from dataclasses import replace
+
+        other = copy.copy(self)
+        joints = []
+        for joint in self._joints:
+            mass = inertial(joint.mass)
+            lever = tuple(inertial(x) for x in joint.lever)
+            upper = {(i, j): inertial(joint.inertia[i][j]) for i in range(3) for j in range(i, 3)}
+            inertia = tuple(tuple(upper[min(i, j), max(i, j)] for j in range(3)) for i in range(3))
+            joints.append(replace(joint, mass=mass, lever=lever, inertia=inertia))
+        other._joints = tuple(joints)
+        return other
+
     def traced_torques_and_position(self, q: list, v: list, a: list, frame_id: int) -> tuple:
         """:meth:`traced_torques` and the world position of frame ``frame_id`` (three scalars)."""
         tau, placements = self._recursion(q, v, a)

@@ -10,9 +10,13 @@ as a C function ``fd(x, u, qdd)`` of the state ``x = (q, qd)`` and the torque ``
 - ``M qdd = u - b`` is solved by Cholesky (``M`` is positive definite).
 
 The recursions are :class:`~.batch_dynamics.BatchInverseDynamics`' own, run once on
-symbols of one :class:`~.tracing.Tape` with the model's numbers folded in (a zero
-entry of a placement removes its products; the sines and cosines of ``q`` are
-shared by all of them), so the C function makes only the operations left. Its
+symbols of one :class:`~.tracing.Tape` with the model's kinematic numbers folded in
+(a zero entry of a placement removes its products; the sines and cosines of ``q``
+are shared by all of them), so the C function makes only the operations left.
+The bodies' nonzero masses, levers and inertias are inputs (``prm``, in the order
+:class:`InertialInputs` gives them; a zero stays folded): models that differ only
+in them (a payload, a mismatched mass, every row of a payload sweep) share one
+source, so one compiled library. Its
 result is Pinocchio's ``aba`` to rounding: the same dynamics by another
 factorisation (``tests/test_held_kernel.py`` compares them on random states of
 several robots). Constants are written with Python's ``repr`` (the shortest text
@@ -29,20 +33,45 @@ from .batch_dynamics import BatchInverseDynamics
 from .tracing import Tape
 
 
+class InertialInputs:
+    """The nonzero inertial numbers of a model as inputs ``p0, p1, ...`` of a tape, and
+    their values (``values``, in that order); a zero stays the constant 0."""
+
+    def __init__(self, tape: Tape) -> None:
+        self.tape = tape
+        self.values: list[float] = []
+
+    def __call__(self, x: float):
+        if x == 0.0:
+            return 0.0
+        self.values.append(float(x))
+        return self.tape.input(f"p{len(self.values) - 1}")
+
+    def declarations(self) -> list[str]:
+        """The C declarations that read the inputs from ``prm``."""
+        return [f"    const double p{k} = prm[{k}];" for k in range(len(self.values))]
+
+
+def _recursion(model: pin.Model) -> tuple[BatchInverseDynamics, Tape, InertialInputs]:
+    tape = Tape()
+    inputs = InertialInputs(tape)
+    return BatchInverseDynamics(model).with_inertias(inputs), tape, inputs
+
+
 def supports(model: pin.Model) -> bool:
     """True when the model's joints are revolute or prismatic (``nq == nv``: the
     configuration is a vector, what the compiled integrator adds to)."""
     return BatchInverseDynamics.supports(model) and model.nq == model.nv
 
 
-def forward_dynamics_c(model: pin.Model, prefix: str = "") -> str:
-    """C source of ``static void {prefix}fd(const double *x, const double *u, double *qdd)``
-    for ``model`` (``x`` holds ``q`` then ``qd``; :func:`supports` must hold), with
-    ``#define NV`` its number of joints; ``prefix`` names the function and its
-    constants (two models in one source)."""
-    rnea = BatchInverseDynamics(model)
+def forward_dynamics_c(model: pin.Model, prefix: str = "") -> tuple[str, list[float]]:
+    """C source of ``static void {prefix}fd(const double *prm, const double *x,
+    const double *u, double *qdd)`` for ``model`` (``x`` holds ``q`` then ``qd``;
+    :func:`supports` must hold), with ``#define NV`` its number of joints, and the
+    values of its ``prm``; ``prefix`` names the function and its constants (two
+    models in one source)."""
+    rnea, tape, inputs = _recursion(model)
     nv = model.nv
-    tape = Tape()
     q = [tape.input(f"q{i}") for i in range(nv)]
     v = [tape.input(f"v{i}") for i in range(nv)]
     zeros = [0.0] * nv
@@ -55,7 +84,9 @@ def forward_dynamics_c(model: pin.Model, prefix: str = "") -> str:
     body = _c_lines(tape, bias + [name for column in mass for name in column], prefix)
     lines = [
         *_c_header(tape, nv, prefix),
-        f"static void {prefix}fd(const double *x, const double *u, double *qdd) {{",
+        f"static void {prefix}fd(const double *prm, const double *x, const double *u,",
+        "                        double *qdd) {",
+        *inputs.declarations(),
         *(f"    const double q{i} = x[{i}];" for i in range(nv)),
         *(f"    const double v{i} = x[{nv + i}];" for i in range(nv)),
         "    double M[NV][NV], r[NV];",
@@ -65,22 +96,24 @@ def forward_dynamics_c(model: pin.Model, prefix: str = "") -> str:
     for j, column in enumerate(mass):
         lines += [f"    M[{j + k}][{j}] = {_name(m, tape, prefix)};" for k, m in enumerate(column)]
     lines += ["    cholesky_solve(M, r, qdd);", "}"]
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n", inputs.values
 
 
-def inverse_dynamics_c(model: pin.Model, prefix: str = "") -> str:
-    """C source of ``static void {prefix}rnea(const double *x, const double *a, double *tau)``:
-    ``tau = M(q) a + C(q, qd) + G(q)`` (the RNEA traced, ``x`` holds ``q`` then ``qd``)."""
-    rnea = BatchInverseDynamics(model)
+def inverse_dynamics_c(model: pin.Model, prefix: str = "") -> tuple[str, list[float]]:
+    """C source of ``static void {prefix}rnea(const double *prm, const double *x,
+    const double *a, double *tau)``: ``tau = M(q) a + C(q, qd) + G(q)`` (the RNEA traced,
+    ``x`` holds ``q`` then ``qd``), and the values of its ``prm``."""
+    rnea, tape, inputs = _recursion(model)
     nv = model.nv
-    tape = Tape()
     q = [tape.input(f"q{i}") for i in range(nv)]
     v = [tape.input(f"v{i}") for i in range(nv)]
     a = [tape.input(f"a{i}") for i in range(nv)]
     tau = [tape.value(x) for x in rnea.traced_torques(q, v, a)]
     lines = [
         *_c_header(tape, nv, prefix),
-        f"static void {prefix}rnea(const double *x, const double *acc, double *tau) {{",
+        f"static void {prefix}rnea(const double *prm, const double *x, const double *acc,",
+        "                          double *tau) {",
+        *inputs.declarations(),
         *(f"    const double q{i} = x[{i}];" for i in range(nv)),
         *(f"    const double v{i} = x[{nv + i}];" for i in range(nv)),
         *(f"    const double a{i} = acc[{i}];" for i in range(nv)),
@@ -88,17 +121,17 @@ def inverse_dynamics_c(model: pin.Model, prefix: str = "") -> str:
         *(f"    tau[{i}] = {_name(t, tape, prefix)};" for i, t in enumerate(tau)),
         "}",
     ]
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n", inputs.values
 
 
-def samples_c(model: pin.Model, frame_id: int, prefix: str = "") -> str:
-    """C source of ``static void {prefix}torques_and_position(const double *x,
-    const double *acc, double *tau, double *position)``: the RNEA's torques and the
+def samples_c(model: pin.Model, frame_id: int, prefix: str = "") -> tuple[str, list[float]]:
+    """C source of ``static void {prefix}torques_and_position(const double *prm,
+    const double *x, const double *acc, double *tau, double *position)`` (and the values
+    of its ``prm``): the RNEA's torques and the
     world position [m] of frame ``frame_id`` in one traced pass (they share the joint
     placements, as :meth:`~.batch_dynamics.BatchInverseDynamics.torques_and_position`)."""
-    rnea = BatchInverseDynamics(model)
+    rnea, tape, inputs = _recursion(model)
     nv = model.nv
-    tape = Tape()
     q = [tape.input(f"q{i}") for i in range(nv)]
     v = [tape.input(f"v{i}") for i in range(nv)]
     a = [tape.input(f"a{i}") for i in range(nv)]
@@ -107,8 +140,9 @@ def samples_c(model: pin.Model, frame_id: int, prefix: str = "") -> str:
     position = [tape.value(x) for x in position]
     lines = [
         *_c_header(tape, nv, prefix),
-        f"static void {prefix}torques_and_position(const double *x, const double *acc,",
-        "                                        double *tau, double *position) {",
+        f"static void {prefix}torques_and_position(const double *prm, const double *x,",
+        "        const double *acc, double *tau, double *position) {",
+        *inputs.declarations(),
         *(f"    const double q{i} = x[{i}];" for i in range(nv)),
         *(f"    const double v{i} = x[{nv + i}];" for i in range(nv)),
         *(f"    const double a{i} = acc[{i}];" for i in range(nv)),
@@ -117,7 +151,7 @@ def samples_c(model: pin.Model, frame_id: int, prefix: str = "") -> str:
         *(f"    position[{i}] = {_name(x, tape, prefix)};" for i, x in enumerate(position)),
         "}",
     ]
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n", inputs.values
 
 
 def _name(name: str, tape: Tape, prefix: str) -> str:
@@ -181,4 +215,4 @@ static void cholesky_solve(double M[NV][NV], const double *r, double *x) {
 }
 #endif"""
 
-__all__ = ["forward_dynamics_c", "inverse_dynamics_c", "samples_c", "supports"]
+__all__ = ["InertialInputs", "forward_dynamics_c", "inverse_dynamics_c", "samples_c", "supports"]

@@ -34,7 +34,8 @@ from ..models.forward_dynamics_c import forward_dynamics_c, supports
 from . import dormand_prince as dp
 from .integrator import divergence_reason
 
-_libraries: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # RobotModel -> CDLL or None
+#: RobotModel -> (its library or None, its inertial inputs)
+_libraries: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _c_array(name: str, values) -> str:
@@ -61,19 +62,22 @@ def tableau_c() -> str:
     ])  # fmt: skip
 
 
-def period_source(model) -> str:
-    """The C source of ``int held_period(double *io, long *counts)`` for a Pinocchio model."""
-    return "\n".join([forward_dynamics_c(model), tableau_c(), PERIOD])
+def period_source(model) -> tuple[str, list[float]]:
+    """The C source of ``int held_period(const double *prm, double *io, long *counts)`` for
+    a Pinocchio model, and the model's inertial inputs ``prm``."""
+    dynamics, params = forward_dynamics_c(model)
+    return "\n".join([dynamics, tableau_c(), PERIOD]), params
 
 
-#: One period (the inner loop of :func:`~.held_integrator.integrate_held`).
+#: One period (the inner loop of :func:`~.held_integrator.integrate_held`); ``prm``: the
+#: plant's inertial inputs.
 #: ``io``: ``q``, ``qd``, ``u`` (``NV`` each), ``t0``, ``t1``, ``h`` (in and out), rtol,
 #: atol, bound, max_step, then what a failure leaves: its time and state (``2 NV``).
 #: ``counts``: steps, rejected steps, evaluations (added to). Returns 0, 1 (the
 #: state left the bound) or 2 (the step size fell below its minimum).
 PERIOD = """
 #define N2 (2 * NV)
-int held_period(double *io, long *counts) {
+int held_period(const double *prm, double *io, long *counts) {
     double K[7][N2], x0[N2], xs[N2], x1[N2];
     const double *u = io + 2 * NV;
     const double t0 = io[3 * NV], t1 = io[3 * NV + 1];
@@ -87,7 +91,7 @@ int held_period(double *io, long *counts) {
     if (t1 - t0 < h) h = t1 - t0;
     double t = t0;
     for (int i = 0; i < NV; ++i) K[0][i] = x0[NV + i];
-    fd(x0, u, K[0] + NV);
+    fd(prm, x0, u, K[0] + NV);
     const double eps = 1e-12 * (fabs(t1) > 1.0 ? fabs(t1) : 1.0);
     while (t1 - t > eps) {
         if (t + h > t1 - eps) h = t1 - t;
@@ -99,7 +103,7 @@ int held_period(double *io, long *counts) {
                 xs[i] = acc + x0[i];
             }
             for (int i = 0; i < NV; ++i) K[s][i] = xs[NV + i];
-            fd(xs, u, K[s] + NV);
+            fd(prm, xs, u, K[s] + NV);
         }
         for (int i = 0; i < N2; ++i) {
             double acc = 0.0;
@@ -107,7 +111,7 @@ int held_period(double *io, long *counts) {
             x1[i] = acc + x0[i];
         }
         for (int i = 0; i < NV; ++i) K[6][i] = x1[NV + i];
-        fd(x1, u, K[6] + NV);
+        fd(prm, x1, u, K[6] + NV);
         evaluations += 6;
         double total = 0.0;
         for (int i = 0; i < N2; ++i) {
@@ -169,14 +173,15 @@ class HeldKernel:
         nv: the number of joints.
     """
 
-    def __init__(self, library: ctypes.CDLL, nv: int) -> None:
+    def __init__(self, library: ctypes.CDLL, params: list[float], nv: int) -> None:
         self.nv = nv
         self._function = library.held_period
-        self._function.argtypes = (ctypes.c_void_p, ctypes.c_void_p)
+        self._function.argtypes = (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p)
         self._function.restype = ctypes.c_int
         self.io = np.zeros(5 * nv + 8)
         self.counts = np.zeros(3, dtype=np.int64)
-        self._pointers = (self.io.ctypes.data, self.counts.ctypes.data)
+        self.params = np.array(params + [0.0])  # never empty: a valid pointer
+        self._pointers = (self.params.ctypes.data, self.io.ctypes.data, self.counts.ctypes.data)
 
     def start(self, rtol: float, atol: float, bound: float, max_step: float) -> None:
         """The tolerances of a run; the counts start at zero."""
@@ -220,11 +225,14 @@ def held_kernel(plant) -> HeldKernel | None:
         return None
     robot = plant.model
     try:
-        library = _libraries[robot]
+        library, params = _libraries[robot]
     except KeyError:
-        library = native.load(period_source(robot.model)) if supports(robot.model) else None
-        _libraries[robot] = library
-    return None if library is None else HeldKernel(library, robot.nv)
+        library, params = None, []
+        if supports(robot.model):
+            source, params = period_source(robot.model)
+            library = native.load(source)
+        _libraries[robot] = library, params
+    return None if library is None else HeldKernel(library, params, robot.nv)
 
 
 __all__ = ["HeldKernel", "held_kernel", "period_source", "tableau_c"]

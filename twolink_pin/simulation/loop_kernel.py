@@ -53,28 +53,26 @@ STEPS_PER_CALL: int = 256
 #: The same with a progress callback, which is told the time after each hand-over.
 STEPS_PER_REPORT: int = 1
 
-#: controller model -> plant model -> the library, or None where it does not apply
+#: controller model -> plant model -> (the library or None, the inertial inputs)
 _libraries: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def loop_source(model, plant_model, frame_id: int) -> str:
+def loop_source(model, plant_model, frame_id: int) -> tuple[str, tuple]:
     """C source of ``int closed_loop(double *io, double *steps, long capacity, long *counts)``
     and of ``law_samples`` for the controller's Pinocchio model (its end effector
-    ``frame_id``) and the plant's."""
-    return "\n".join([
-        inverse_dynamics_c(model, "ctrl_"),
-        forward_dynamics_c(plant_model, "plant_"),
-        samples_c(model, frame_id, "samples_"),
-        tableau_c(),
-        LOOP,
-        SAMPLES,
-    ])  # fmt: skip
+    ``frame_id``) and the plant's, and the inertial inputs of its three traced passes."""
+    ctrl, ctrl_params = inverse_dynamics_c(model, "ctrl_")
+    plant, plant_params = forward_dynamics_c(plant_model, "plant_")
+    samples, samples_params = samples_c(model, frame_id, "samples_")
+    source = "\n".join([ctrl, plant, samples, tableau_c(), LOOP, SAMPLES])
+    return source, (ctrl_params, plant_params, samples_params)
 
 
 #: The law at ``n`` output samples ``(q, qd)`` (rows of ``Q`` and ``V``): ``e = q_d - q``,
 #: ``v = k1 e - k2 qd``, ``tau = RNEA(q, qd, v)`` and the end effector's position.
 SAMPLES = """
-void law_samples(const double *Q, const double *V, long n, const double *gains,
+void law_samples(const double *prm, const double *Q, const double *V, long n,
+                 const double *gains,
                  double *tau, double *v_cmd, double *position, double *error) {
     const double *k1 = gains, *k2 = gains + NV, *q_ref = gains + 2 * NV;
     double x[N2];
@@ -86,7 +84,7 @@ void law_samples(const double *Q, const double *V, long n, const double *gains,
             error[k * NV + j] = e;
             v_cmd[k * NV + j] = k1[j] * e - k2[j] * x[NV + j];
         }
-        samples_torques_and_position(x, v_cmd + k * NV, tau + k * NV, position + 3 * k);
+        samples_torques_and_position(prm, x, v_cmd + k * NV, tau + k * NV, position + 3 * k);
     }
 }
 """
@@ -99,15 +97,16 @@ void law_samples(const double *Q, const double *V, long n, const double *gains,
 #: small) or 3 (``capacity`` steps taken: call again, K0 given).
 LOOP = """
 #define N2 (2 * NV)
-static void closed_loop_accel(const double *x, const double *gains, double *a) {
+static void closed_loop_accel(const double *const *prm, const double *x, const double *gains,
+                              double *a) {
     double v_cmd[NV], tau[NV];
     const double *k1 = gains, *k2 = gains + NV, *q_ref = gains + 2 * NV;
     for (int j = 0; j < NV; ++j) v_cmd[j] = k1[j] * (q_ref[j] - x[j]) - k2[j] * x[NV + j];
-    ctrl_rnea(x, v_cmd, tau);
-    plant_fd(x, tau, a);
+    ctrl_rnea(prm[0], x, v_cmd, tau);
+    plant_fd(prm[1], x, tau, a);
 }
-int closed_loop(double *io, const double *t_out, long n_out, double *Q, double *V,
-                long capacity, long *counts) {
+int closed_loop(const double *const *prm, double *io, const double *t_out, long n_out,
+                double *Q, double *V, long capacity, long *counts) {
     double K[7][N2], x1[N2], xs[N2], c[4][N2];
     double *x0 = io, *K0_io = io + N2;
     double *p = io + 2 * N2;
@@ -124,7 +123,7 @@ int closed_loop(double *io, const double *t_out, long n_out, double *Q, double *
         for (int i = 0; i < N2; ++i) K[0][i] = K0_io[i];
     } else {
         for (int i = 0; i < NV; ++i) K[0][i] = x0[NV + i];
-        closed_loop_accel(x0, gains, K[0] + NV);
+        closed_loop_accel(prm, x0, gains, K[0] + NV);
         evaluations += 1;
     }
     const double eps = 1e-12 * (fabs(t1) > 1.0 ? fabs(t1) : 1.0);
@@ -139,7 +138,7 @@ int closed_loop(double *io, const double *t_out, long n_out, double *Q, double *
                 xs[i] = acc + x0[i];
             }
             for (int i = 0; i < NV; ++i) K[s][i] = xs[NV + i];
-            closed_loop_accel(xs, gains, K[s] + NV);
+            closed_loop_accel(prm, xs, gains, K[s] + NV);
         }
         for (int i = 0; i < N2; ++i) {
             double acc = 0.0;
@@ -147,7 +146,7 @@ int closed_loop(double *io, const double *t_out, long n_out, double *Q, double *
             x1[i] = acc + x0[i];
         }
         for (int i = 0; i < NV; ++i) K[6][i] = x1[NV + i];
-        closed_loop_accel(x1, gains, K[6] + NV);
+        closed_loop_accel(prm, x1, gains, K[6] + NV);
         evaluations += 6;
         double total = 0.0;
         for (int i = 0; i < N2; ++i) {
@@ -233,17 +232,21 @@ int closed_loop(double *io, const double *t_out, long n_out, double *Q, double *
 class LoopKernel:
     """The compiled closed loop of one controller model on one plant model."""
 
-    def __init__(self, library: ctypes.CDLL, nv: int) -> None:
+    def __init__(self, library: ctypes.CDLL, params: tuple, nv: int) -> None:
         self.nv = nv
+        # The inertial inputs of the controller's RNEA, the plant's FD and the samples'
+        # pass (never empty: each is a valid pointer), and the pair the loop reads.
+        self._params = [np.array(list(p) + [0.0]) for p in params]
+        self._pair = (ctypes.c_void_p * 2)(*(p.ctypes.data for p in self._params[:2]))
         self._function = library.closed_loop
         self._function.argtypes = (
-            ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p,
-            ctypes.c_long, ctypes.c_void_p,
+            ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p,
+            ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p,
         )  # fmt: skip
         self._function.restype = ctypes.c_int
         self._samples = library.law_samples
         self._samples.argtypes = (
-            ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p,
+            ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p,
             ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
         )  # fmt: skip
         self._samples.restype = None
@@ -258,8 +261,9 @@ class LoopKernel:
         tau, v_cmd, error = (np.empty((n, self.nv)) for _ in range(3))
         ee = np.empty((n, 3))
         gains = np.concatenate([k1, k2, q_ref])
-        self._samples(Q.ctypes.data, V.ctypes.data, n, gains.ctypes.data, tau.ctypes.data,
-                      v_cmd.ctypes.data, ee.ctypes.data, error.ctypes.data)  # fmt: skip
+        self._samples(self._params[2].ctypes.data, Q.ctypes.data, V.ctypes.data, n,
+                      gains.ctypes.data, tau.ctypes.data, v_cmd.ctypes.data, ee.ctypes.data,
+                      error.ctypes.data)  # fmt: skip
         return tau, v_cmd, ee, error
 
     def integrate(
@@ -295,7 +299,8 @@ class LoopKernel:
         Q, V = np.empty((n, nv)), np.empty((n, nv))
         capacity = STEPS_PER_CALL if progress is None else STEPS_PER_REPORT
         counts = np.zeros(3, dtype=np.int64)
-        pointers = (io.ctypes.data, t_out.ctypes.data, n, Q.ctypes.data, V.ctypes.data)
+        pointers = (ctypes.addressof(self._pair), io.ctypes.data, t_out.ctypes.data, n,
+                    Q.ctypes.data, V.ctypes.data)  # fmt: skip
         try:
             while True:
                 status = self._function(*pointers, capacity, counts.ctypes.data)
@@ -355,13 +360,14 @@ def loop_kernel(model, plant_model) -> LoopKernel | None:
         return None
     on_plant = _libraries.setdefault(model, weakref.WeakKeyDictionary())
     try:
-        library = on_plant[plant_model]
+        library, params = on_plant[plant_model]
     except KeyError:
-        ok = supports(model.model) and supports(plant_model.model)
-        source = loop_source(model.model, plant_model.model, model.ee_frame_id) if ok else None
-        library = native.load(source) if ok else None
-        on_plant[plant_model] = library
-    return None if library is None else LoopKernel(library, model.nv)
+        library, params = None, ()
+        if supports(model.model) and supports(plant_model.model):
+            source, params = loop_source(model.model, plant_model.model, model.ee_frame_id)
+            library = native.load(source)
+        on_plant[plant_model] = library, params
+    return None if library is None else LoopKernel(library, params, model.nv)
 
 
 __all__ = [

@@ -4,7 +4,7 @@ Written by ``python -m twolink_pin.studies.min_time --write-solutions``; do not 
 """
 
 SOLUTIONS_JSON = """{
- "b65fae09caa3346eb9cee837687580084441692884b61c4e10d992633c86be8e": {
+ "b4269e9cf7e1a900e5c8e31db146ffb9094f52ed735a53095aa1b7ffc91b67c4": {
   "iterations": 201,
   "starts": [
    {
