@@ -246,3 +246,21 @@ def test_models_that_differ_only_in_their_masses_share_one_source():
     assert source == other
     assert params != other_params and len(params) == len(other_params)
     assert float(np.asarray(heavy.inertias[2].mass)) in other_params
+
+
+@pytest.mark.parametrize("name", ["two_link", "ur5", "prismatic_tree"])
+def test_the_inputs_read_without_tracing_are_the_traced_sources(name):
+    """The kernels keep one source per structure and read a new model's inputs without
+    tracing it: in the order the traced sources take them."""
+    from twolink_pin.models.forward_dynamics_c import structure_and_inputs
+    from twolink_pin.simulation.loop_kernel import loop_source
+
+    if name == "two_link":
+        model = load_two_link(gravity=PAPER_GRAVITY).model
+    elif name == "prismatic_tree":
+        model = prismatic_tree()
+    else:
+        model = load_robot(name).model
+    _, inputs = structure_and_inputs(model)
+    assert period_source(model)[1] == inputs
+    assert loop_source(model, model, model.nframes - 1)[1] == (inputs, inputs, inputs)

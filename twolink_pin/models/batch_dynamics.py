@@ -116,13 +116,15 @@ class BatchInverseDynamics:
     Args:
         model: the Pinocchio model; every joint revolute, continuous or
             prismatic (see :meth:`supports`).
+        compile_pass: compile the numpy pass (``False``: an object for the
+            ``traced_*``, ``structure`` and ``with_inertias`` methods only).
 
     Raises:
         ParameterError: a joint of another kind (spherical, free-flyer,
             planar...), or no joint at all.
     """
 
-    def __init__(self, model: pin.Model) -> None:
+    def __init__(self, model: pin.Model, *, compile_pass: bool = True) -> None:
         if not self.supports(model):
             kinds = [model.joints[i].shortname() for i in range(1, model.njoints)]
             raise ParameterError(
@@ -164,7 +166,8 @@ class BatchInverseDynamics:
         self.chunk: int
         self.source: str
         self.array_ops: int
-        self._pass, self.chunk, self.source, self.array_ops = self._compile()
+        if compile_pass:  # else only the traced_* methods serve (the C sources' tracing)
+            self._pass, self.chunk, self.source, self.array_ops = self._compile()
 
     def pays_off(self, n: int) -> bool:
         """True when a pass over ``n`` states is expected to beat Pinocchio's batched RNEA.
@@ -281,6 +284,27 @@ class BatchInverseDynamics:
             R_k, p_k = placements[k]
             R, p = matmul(R, R_k), vadd(p, rot(R, p_k))
         return vadd(p, rot(R, offset))
+
+    def inertial_numbers(self) -> list[float]:
+        """Every joint's mass, lever and rotational inertia (entries ``(i, j)``, ``i <= j``),
+        in the order :meth:`with_inertias` maps them."""
+        numbers = []
+        for joint in self._joints:
+            numbers.append(joint.mass)
+            numbers.extend(joint.lever)
+            numbers.extend(joint.inertia[i][j] for i in range(3) for j in range(i, 3))
+        return numbers
+
+    def structure(self) -> tuple:
+        """Everything of the model but its nonzero inertial numbers (which are replaced by
+        whether they are zero): two models with the same structure give the same pass
+        with inputs for those numbers (:meth:`with_inertias`)."""
+        joints = tuple(
+            (j.kind, j.axis, j.parent, j.idx_q, j.idx_v, j.rotation, j.translation, j.armature)
+            for j in self._joints
+        )
+        zeros = tuple(x == 0.0 for x in self.inertial_numbers())
+        return joints, zeros, self._base_acceleration, self._frames
 
     def with_inertias(self, inertial) -> BatchInverseDynamics:
         """A copy whose bodies' mass, lever and rotational inertia are ``inertial(x)`` of each

@@ -55,7 +55,15 @@ class InertialInputs:
 def _recursion(model: pin.Model) -> tuple[BatchInverseDynamics, Tape, InertialInputs]:
     tape = Tape()
     inputs = InertialInputs(tape)
-    return BatchInverseDynamics(model).with_inertias(inputs), tape, inputs
+    return BatchInverseDynamics(model, compile_pass=False).with_inertias(inputs), tape, inputs
+
+
+def structure_and_inputs(model: pin.Model) -> tuple[tuple, list[float]]:
+    """``(structure, inputs)``: what the generated sources depend on (models with the same
+    structure get the same sources) and the values of their inertial inputs ``prm``,
+    without tracing (a fraction of a millisecond against ~10 ms to trace the two-link arm)."""
+    rnea = BatchInverseDynamics(model, compile_pass=False)
+    return rnea.structure(), [float(x) for x in rnea.inertial_numbers() if x != 0.0]
 
 
 def supports(model: pin.Model) -> bool:
@@ -215,4 +223,11 @@ static void cholesky_solve(double M[NV][NV], const double *r, double *x) {
 }
 #endif"""
 
-__all__ = ["InertialInputs", "forward_dynamics_c", "inverse_dynamics_c", "samples_c", "supports"]
+__all__ = [
+    "InertialInputs",
+    "forward_dynamics_c",
+    "structure_and_inputs",
+    "inverse_dynamics_c",
+    "samples_c",
+    "supports",
+]

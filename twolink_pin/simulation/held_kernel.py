@@ -30,12 +30,15 @@ import weakref
 import numpy as np
 
 from ..exceptions import SimulationDiverged
-from ..models.forward_dynamics_c import forward_dynamics_c, supports
+from ..models.forward_dynamics_c import forward_dynamics_c, structure_and_inputs, supports
 from . import dormand_prince as dp
 from .integrator import divergence_reason
 
 #: RobotModel -> (its library or None, its inertial inputs)
 _libraries: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+#: A model's structure -> its period's source (models that differ only in their masses
+#: share it: traced once, not once per payload)
+_sources: dict[tuple, str] = {}
 
 
 def _c_array(name: str, values) -> str:
@@ -229,7 +232,10 @@ def held_kernel(plant) -> HeldKernel | None:
     except KeyError:
         library, params = None, []
         if supports(robot.model):
-            source, params = period_source(robot.model)
+            structure, params = structure_and_inputs(robot.model)
+            source = _sources.get(structure)
+            if source is None:
+                source = _sources[structure] = period_source(robot.model)[0]
             library = native.load(source)
         _libraries[robot] = library, params
     return None if library is None else HeldKernel(library, params, robot.nv)

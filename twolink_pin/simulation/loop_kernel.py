@@ -40,6 +40,7 @@ from ..models.forward_dynamics_c import (
     forward_dynamics_c,
     inverse_dynamics_c,
     samples_c,
+    structure_and_inputs,
     supports,
 )
 from .held_kernel import tableau_c
@@ -55,6 +56,8 @@ STEPS_PER_REPORT: int = 1
 
 #: controller model -> plant model -> (the library or None, the inertial inputs)
 _libraries: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+#: (the controller model's structure, the plant's, the end-effector frame) -> the source
+_sources: dict[tuple, str] = {}
 
 
 def loop_source(model, plant_model, frame_id: int) -> tuple[str, tuple]:
@@ -364,7 +367,14 @@ def loop_kernel(model, plant_model) -> LoopKernel | None:
     except KeyError:
         library, params = None, ()
         if supports(model.model) and supports(plant_model.model):
-            source, params = loop_source(model.model, plant_model.model, model.ee_frame_id)
+            ctrl, ctrl_params = structure_and_inputs(model.model)
+            plant, plant_params = structure_and_inputs(plant_model.model)
+            key = (ctrl, plant, model.ee_frame_id)
+            params = (ctrl_params, plant_params, ctrl_params)
+            source = _sources.get(key)
+            if source is None:
+                source = loop_source(model.model, plant_model.model, model.ee_frame_id)[0]
+                _sources[key] = source
             library = native.load(source)
         on_plant[plant_model] = library, params
     return None if library is None else LoopKernel(library, params, model.nv)

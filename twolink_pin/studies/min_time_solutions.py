@@ -4,7 +4,7 @@ Written by ``python -m twolink_pin.studies.min_time --write-solutions``; do not 
 """
 
 SOLUTIONS_JSON = """{
- "b4269e9cf7e1a900e5c8e31db146ffb9094f52ed735a53095aa1b7ffc91b67c4": {
+ "7dc4831fccf3e9cfef2c6cdec4de1259e2d973da0b3e652067f4e41aee185097": {
   "iterations": 201,
   "starts": [
    {
