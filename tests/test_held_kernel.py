@@ -8,7 +8,14 @@ import ctypes
 import numpy as np
 import pinocchio as pin
 import pytest
-from twolink_pin.controllers import PD, AnalyticMPC, ComputedTorque
+from twolink_pin.controllers import (
+    PD,
+    PID,
+    AnalyticMPC,
+    ComputedTorque,
+    IntegralActionSettings,
+    IntegralComputedTorque,
+)
 
 from twolink_pin import (
     PAPER_GRAVITY,
@@ -97,17 +104,24 @@ def test_compiled_forward_dynamics_is_pinocchio_aba(name):
         np.testing.assert_allclose(fd(q, v, u), expected, rtol=0, atol=FD_RTOL * scale)
 
 
-def test_continuous_joints_and_friction_take_the_python_path():
+def test_continuous_joints_and_plant_subclasses_take_the_python_path():
     pendulum = load_robot("double_pendulum_continuous")
     assert not supports(pendulum.model)  # nq != nv: not a vector to add to
     assert held_kernel(Plant(pendulum)) is None
+
+    class OwnDynamics(Plant):  # a subclass may change the dynamics
+        pass
+
     arm = load_two_link(gravity=PAPER_GRAVITY)
-    assert held_kernel(Plant(arm, Friction(viscous=0.5, coulomb=0.5))) is None
+    assert held_kernel(OwnDynamics(arm, Friction(viscous=0.5, coulomb=0.5))) is None
+    if native.compiler() is not None:
+        assert held_kernel(Plant(arm, Friction(viscous=0.5, coulomb=0.5))) is not None
 
 
 def sampled_run(robot, controller, rate, counters=None, duration=1.5, **options):
-    q0 = Q0 if robot.nv == 2 else robot.neutral()
-    target = Q_REF if robot.nv == 2 else robot.neutral() + 0.5
+    model = robot.model if isinstance(robot, Plant) else robot
+    q0 = Q0 if model.nv == 2 else model.neutral()
+    target = Q_REF if model.nv == 2 else model.neutral() + 0.5
     run_options = SimulationOptions(duration=duration, control_rate=rate, **options)
     return simulate(robot, controller, target, q0, options=run_options, counters=counters)
 
@@ -116,7 +130,26 @@ def cases():
     mpc = AnalyticMPC.from_damping(0.9, 3.5)
     arm = load_two_link(gravity=PAPER_GRAVITY)
     ur5 = load_robot("ur5")
+    pid = IntegralComputedTorque(
+        arm, PID.from_natural_frequency(3.5), IntegralActionSettings(tau_max=100.0)
+    )
+    sticky = Friction(viscous=0.5, coulomb=0.5)  # robust_friction.toml's plant
+    # Coulomb friction on three of six joints: blocks of free joints solved together.
+    ur5_sticky = Friction(viscous=0.2, coulomb=(3.0, 0.0, 3.0, 0.0, 0.5, 0.0))
     return {
+        "two-link PID, Karnopp friction": (Plant(arm, sticky), pid, 1000.0, {}),
+        "two-link MPC, viscous friction": (
+            Plant(arm, Friction(viscous=0.5)),
+            ComputedTorque(arm, mpc),
+            1000.0,
+            {},
+        ),
+        "ur5 MPC, Karnopp friction on 3 joints": (
+            Plant(ur5, ur5_sticky),
+            ComputedTorque(ur5, mpc),
+            500.0,
+            {},
+        ),
         "two-link 1 kHz": (arm, ComputedTorque(arm, mpc), 1000.0, {}),
         "two-link 100 Hz, limits": (arm, ComputedTorque(arm, mpc), 100.0, {"torque_limits": 30.0}),
         "ur5 500 Hz": (ur5, ComputedTorque(ur5, mpc), 500.0, {}),
@@ -133,12 +166,13 @@ def cases():
 @needs_compiler
 @pytest.mark.parametrize("case", list(cases()))
 def test_compiled_periods_agree_with_the_plain_path(case):
-    robot, controller, rate, options = cases()[case]
-    assert held_kernel(Plant(robot)) is not None
+    plant, controller, rate, options = cases()[case]
+    plant = plant if isinstance(plant, Plant) else Plant(plant)
+    assert held_kernel(plant) is not None
     counted, counted_plain = IntegrationCounters(), IntegrationCounters()
-    fast = sampled_run(robot, controller, rate, counted, **options)
+    fast = sampled_run(plant, controller, rate, counted, **options)
     with fast_paths.disabled():
-        plain = sampled_run(robot, controller, rate, counted_plain, **options)
+        plain = sampled_run(plant, controller, rate, counted_plain, **options)
     for name, atol in (("q", STATE_ATOL), ("v", STATE_ATOL), ("tau", TORQUE_ATOL)):
         np.testing.assert_allclose(getattr(fast, name), getattr(plain, name), rtol=0, atol=atol)
     assert counted == counted_plain  # the same steps, accepted and rejected

@@ -107,6 +107,32 @@ def forward_dynamics_c(model: pin.Model, prefix: str = "") -> tuple[str, list[fl
     return "\n".join(lines) + "\n", inputs.values
 
 
+def mass_matrix_c(model: pin.Model, prefix: str = "") -> tuple[str, list[float]]:
+    """C source of ``static void {prefix}mass(const double *prm, const double *x,
+    double M[NV][NV])``: the lower triangle of ``M(q)`` (the RNEA at ``qd = 0``,
+    ``qdd = e_j``, no gravity), and the values of its ``prm``."""
+    rnea, tape, inputs = _recursion(model)
+    nv = model.nv
+    q = [tape.input(f"q{i}") for i in range(nv)]
+    zeros = [0.0] * nv
+    mass: list[list[str]] = []
+    for j in range(nv):
+        unit = [1.0 if i == j else 0.0 for i in range(nv)]
+        column = rnea.traced_torques(q, zeros, unit, gravity=False)
+        mass.append([tape.value(column[i]) for i in range(j, nv)])
+    lines = [
+        *_c_header(tape, nv, prefix),
+        f"static void {prefix}mass(const double *prm, const double *x, double M[NV][NV]) {{",
+        *inputs.declarations(),
+        *(f"    const double q{i} = x[{i}];" for i in range(nv)),
+        *_c_lines(tape, [name for column in mass for name in column], prefix),
+    ]
+    for j, column in enumerate(mass):
+        lines += [f"    M[{j + k}][{j}] = {_name(m, tape, prefix)};" for k, m in enumerate(column)]
+    lines.append("}")
+    return "\n".join(lines) + "\n", inputs.values
+
+
 def inverse_dynamics_c(model: pin.Model, prefix: str = "") -> tuple[str, list[float]]:
     """C source of ``static void {prefix}rnea(const double *prm, const double *x,
     const double *a, double *tau)``: ``tau = M(q) a + C(q, qd) + G(q)`` (the RNEA traced,
@@ -228,6 +254,7 @@ __all__ = [
     "forward_dynamics_c",
     "structure_and_inputs",
     "inverse_dynamics_c",
+    "mass_matrix_c",
     "samples_c",
     "supports",
 ]

@@ -36,8 +36,10 @@ from .integrator import divergence_reason
 
 #: RobotModel -> (its library or None, its inertial inputs)
 _libraries: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-#: A model's structure -> its period's source (models that differ only in their masses
-#: share it: traced once, not once per payload)
+#: RobotModel -> the same, for its plants with Karnopp friction
+_friction_libraries: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+#: (friction or not, a model's structure) -> its period's source (models that differ
+#: only in their masses share it: traced once, not once per payload)
 _sources: dict[tuple, str] = {}
 
 
@@ -65,10 +67,16 @@ def tableau_c() -> str:
     ])  # fmt: skip
 
 
-def period_source(model) -> tuple[str, list[float]]:
+def period_source(model, friction: bool = False) -> tuple[str, list[float]]:
     """The C source of ``int held_period(const double *prm, double *io, long *counts)`` for
-    a Pinocchio model, and the model's inertial inputs ``prm``."""
-    dynamics, params = forward_dynamics_c(model)
+    a Pinocchio model, rigid or with the Karnopp friction law (whose coefficients then
+    follow the inertial inputs in ``prm``), and the model's inertial inputs."""
+    if friction:
+        from .friction_kernel import friction_dynamics_source
+
+        dynamics, params = friction_dynamics_source(model)
+    else:
+        dynamics, params = forward_dynamics_c(model)
     return "\n".join([dynamics, tableau_c(), PERIOD]), params
 
 
@@ -217,28 +225,43 @@ class HeldKernel:
 
 
 def held_kernel(plant) -> HeldKernel | None:
-    """The compiled period of ``plant`` (a :class:`~.plant.Plant`), or ``None`` where it
-    does not apply: a plant with dynamics of its own (friction), a joint that is not
-    revolute or prismatic, or no working C compiler."""
-    if not plant.has_pinocchio_dynamics:
-        return None
+    """The compiled period of ``plant`` (a :class:`~.plant.Plant`): a rigid plant, or one
+    with the Karnopp friction law (:mod:`.friction_kernel`); ``None`` where it does not
+    apply: a plant subclass, a joint that is not revolute or prismatic, or no working C
+    compiler."""
     from .. import native
+    from ..models.robot_model import RobotModel
+    from .plant import Plant
 
     if not native.enabled():
         return None
+    if plant.has_pinocchio_dynamics:
+        friction = None
+    elif type(plant) is Plant and type(plant.model) is RobotModel and plant.has_friction:
+        friction = plant.friction
+    else:
+        return None
     robot = plant.model
+    cache = _libraries if friction is None else _friction_libraries
     try:
-        library, params = _libraries[robot]
+        library, params = cache[robot]
     except KeyError:
         library, params = None, []
         if supports(robot.model):
             structure, params = structure_and_inputs(robot.model)
-            source = _sources.get(structure)
+            key = (friction is not None, structure)
+            source = _sources.get(key)
             if source is None:
-                source = _sources[structure] = period_source(robot.model)[0]
+                source = _sources[key] = period_source(robot.model, friction is not None)[0]
             library = native.load(source)
-        _libraries[robot] = library, params
-    return None if library is None else HeldKernel(library, params, robot.nv)
+        cache[robot] = library, params
+    if library is None:
+        return None
+    if friction is not None:
+        from .friction_kernel import friction_inputs
+
+        params = params + friction_inputs(friction, robot.nv)
+    return HeldKernel(library, params, robot.nv)
 
 
 __all__ = ["HeldKernel", "held_kernel", "period_source", "tableau_c"]
