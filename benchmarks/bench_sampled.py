@@ -20,7 +20,7 @@ What is timed:
   (``fast_paths.disabled()``: one ``integrate_interval`` call a period);
 - **ours_python_held**: the same call with the held loop's periods in Python
   (the compiled periods of ``simulation/held_kernel.py`` off; ``compiled_periods``
-  says whether the case has them: a plant with friction has not);
+  says whether the case has them);
 - **baseline**: the zero-order-hold loop a user writes: per period, the law on
   plain numpy (``v = k1 (q_d - q) - k2 qd``, or the PID with its integral,
   clipping and clamping), ``tau = rnea(q, qd, v)`` (the same Pinocchio calls),

@@ -7,8 +7,11 @@ calls. They are:
   for a constant reference, and the held-torque loop of sampled control
   (:mod:`twolink_pin.simulation.closed_loop`, :mod:`~twolink_pin.simulation.intervals`),
   whose periods run in C compiled for the plant's model where a compiler is found
-  (:mod:`~twolink_pin.simulation.held_kernel`, :mod:`twolink_pin.native`; the numbers
-  to rounding, not to the bit);
+  (:mod:`~twolink_pin.simulation.held_kernel`, with the Karnopp friction law of
+  :mod:`~twolink_pin.simulation.friction_kernel`; :mod:`twolink_pin.native`; the
+  numbers to rounding, not to the bit), and a continuous run of a linear
+  computed-torque law with a constant reference, compiled whole
+  (:mod:`~twolink_pin.simulation.loop_kernel`);
 - the traced RNEA over a batch of states (:mod:`twolink_pin.models.batch_forms`);
 - the lock-step batch of a sweep (:mod:`twolink_pin.simulation.batch`,
   :mod:`~twolink_pin.simulation.batch_support`);

@@ -13,9 +13,10 @@ tests), with the forward dynamics of
 The numbers are the Python path's to rounding (another factorisation of the
 same ``M``, sums in another order); ``tests/test_held_kernel.py`` compares the
 two on whole runs at the integrator's tolerance. It is a fast path
-(:mod:`twolink_pin.fast_paths`), taken for a rigid plant (no friction) whose
-joints are revolute or prismatic, where a C compiler is found
-(:mod:`twolink_pin.native`); otherwise the Python path runs.
+(:mod:`twolink_pin.fast_paths`), taken for a rigid plant or one with the
+Karnopp friction law (:mod:`.friction_kernel`) whose joints are revolute or
+prismatic, where a C compiler is found (:mod:`twolink_pin.native`); otherwise
+the Python path runs.
 
 :func:`held_kernel` builds the C source of a model once (its forward dynamics
 traced, the tableau written out) and keeps its library for that
