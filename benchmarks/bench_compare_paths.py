@@ -3,7 +3,8 @@
 The offset-free constrained MPC (``robust_mismatch.toml``: its disturbance
 observer's RK4 prediction, 40 solves of ``M a = tau - C - G`` a control period)
 and the adaptive laws (``adaptive_payload.toml``, ``adaptive_ur5.toml``: the
-regressor and the projection of the estimate every period) are the costs of
+regressor and the projection of the estimate every period) and the PID and LQI
+at 1 kHz on the Karnopp friction plant (``robust_friction.toml``) are the costs of
 these commands. Each is run as a fresh process with this checkout and with
 ``--baseline-tree DIR`` (another checkout, e.g. ``git worktree add DIR HEAD``
 before a change, with links ``DIR/twolink_pin/controllers -> ../controllers``
@@ -31,7 +32,7 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-SCENARIOS = ("robust_mismatch", "adaptive_payload", "adaptive_ur5")
+SCENARIOS = ("robust_mismatch", "robust_friction", "adaptive_payload", "adaptive_ur5")
 
 
 def _run(tree: Path, scenario: Path, cwd: str) -> tuple[float, bytes]:
