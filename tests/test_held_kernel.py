@@ -84,15 +84,19 @@ def prismatic_tree() -> pin.Model:
     return model
 
 
+def pinocchio_model(name: str) -> pin.Model:
+    """The paper's arm, a registry robot, or :func:`prismatic_tree`."""
+    if name == "two_link":
+        return load_two_link(gravity=PAPER_GRAVITY).model
+    if name == "prismatic_tree":
+        return prismatic_tree()
+    return load_robot(name).model
+
+
 @needs_compiler
 @pytest.mark.parametrize("name", ["two_link", "ur5", "double_pendulum", "prismatic_tree"])
 def test_compiled_forward_dynamics_is_pinocchio_aba(name):
-    if name == "two_link":
-        model = load_two_link(gravity=PAPER_GRAVITY).model
-    elif name == "prismatic_tree":
-        model = prismatic_tree()
-    else:
-        model = load_robot(name).model
+    model = pinocchio_model(name)
     assert supports(model)
     fd, data = compiled_fd(model), model.createData()
     rng = np.random.default_rng(1)
@@ -289,12 +293,7 @@ def test_the_inputs_read_without_tracing_are_the_traced_sources(name):
     from twolink_pin.models.forward_dynamics_c import structure_and_inputs
     from twolink_pin.simulation.loop_kernel import loop_source
 
-    if name == "two_link":
-        model = load_two_link(gravity=PAPER_GRAVITY).model
-    elif name == "prismatic_tree":
-        model = prismatic_tree()
-    else:
-        model = load_robot(name).model
+    model = pinocchio_model(name)
     _, inputs = structure_and_inputs(model)
     assert period_source(model)[1] == inputs
     assert loop_source(model, model, model.nframes - 1)[1] == (inputs, inputs, inputs)

@@ -218,34 +218,42 @@ def _c_lines(tape: Tape, outputs: list[str], prefix: str) -> list[str]:
     return lines
 
 
-#: ``M x = r`` for a symmetric positive-definite ``M`` given by its lower triangle
-#: (Cholesky ``M = L L^T`` in place, then the two triangular solves).
+#: ``M x = r`` for a symmetric positive-definite ``M`` given by its lower triangle, or
+#: for a block of it (Cholesky ``L L^T``, then the two triangular solves).
 CHOLESKY = """\
 #ifndef CHOLESKY_SOLVE
 #define CHOLESKY_SOLVE
-static void cholesky_solve(double M[NV][NV], const double *r, double *x) {
-    double y[NV];
-    for (int j = 0; j < NV; ++j) {
-        double d = M[j][j];
-        for (int k = 0; k < j; ++k) d -= M[j][k] * M[j][k];
+/* M x = r on the rows and columns `rows` (n of them, increasing) of M's lower triangle:
+   Cholesky L L^T of that block, then the two triangular solves. */
+static void cholesky_solve_rows(double M[NV][NV], const int *rows, int n, const double *r,
+                                double *x) {
+    double L[NV][NV], y[NV];
+    for (int j = 0; j < n; ++j) {
+        double d = M[rows[j]][rows[j]];
+        for (int k = 0; k < j; ++k) d -= L[j][k] * L[j][k];
         d = sqrt(d);
-        M[j][j] = d;
-        for (int i = j + 1; i < NV; ++i) {
-            double s = M[i][j];
-            for (int k = 0; k < j; ++k) s -= M[i][k] * M[j][k];
-            M[i][j] = s / d;
+        L[j][j] = d;
+        for (int i = j + 1; i < n; ++i) {
+            double s = M[rows[i]][rows[j]];
+            for (int k = 0; k < j; ++k) s -= L[i][k] * L[j][k];
+            L[i][j] = s / d;
         }
     }
-    for (int i = 0; i < NV; ++i) {
+    for (int i = 0; i < n; ++i) {
         double s = r[i];
-        for (int k = 0; k < i; ++k) s -= M[i][k] * y[k];
-        y[i] = s / M[i][i];
+        for (int k = 0; k < i; ++k) s -= L[i][k] * y[k];
+        y[i] = s / L[i][i];
     }
-    for (int i = NV - 1; i >= 0; --i) {
+    for (int i = n - 1; i >= 0; --i) {
         double s = y[i];
-        for (int k = i + 1; k < NV; ++k) s -= M[k][i] * x[k];
-        x[i] = s / M[i][i];
+        for (int k = i + 1; k < n; ++k) s -= L[k][i] * x[k];
+        x[i] = s / L[i][i];
     }
+}
+static void cholesky_solve(double M[NV][NV], const double *r, double *x) {
+    int rows[NV];
+    for (int i = 0; i < NV; ++i) rows[i] = i;
+    cholesky_solve_rows(M, rows, NV, r, x);
 }
 #endif"""
 

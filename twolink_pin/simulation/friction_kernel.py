@@ -28,31 +28,6 @@ KARNOPP = """
 static double karnopp_sign(double x) {  /* numpy.sign: 1, -1, 0 (also for -0) or NaN */
     return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : (x == 0.0 ? 0.0 : x));
 }
-static void karnopp_block_solve(double M[NV][NV], const int *free, int nf, const double *rhs,
-                                double *out) {
-    double L[NV][NV], y[NV];
-    for (int j = 0; j < nf; ++j) {
-        double d = M[free[j]][free[j]];
-        for (int k = 0; k < j; ++k) d -= L[j][k] * L[j][k];
-        d = sqrt(d);
-        L[j][j] = d;
-        for (int i = j + 1; i < nf; ++i) {
-            double s = M[free[i]][free[j]];
-            for (int k = 0; k < j; ++k) s -= L[i][k] * L[j][k];
-            L[i][j] = s / d;
-        }
-    }
-    for (int i = 0; i < nf; ++i) {
-        double s = rhs[i];
-        for (int k = 0; k < i; ++k) s -= L[i][k] * y[k];
-        y[i] = s / L[i][i];
-    }
-    for (int i = nf - 1; i >= 0; --i) {
-        double s = y[i];
-        for (int k = i + 1; k < nf; ++k) s -= L[k][i] * out[k];
-        out[i] = s / L[i][i];
-    }
-}
 static void fd(const double *prm, const double *x, const double *u, double *qdd) {
     const double *b = prm + NP, *c = prm + NP + NV;
     const double band = prm[NP + 2 * NV], rate = prm[NP + 2 * NV + 1];
@@ -86,7 +61,7 @@ static void fd(const double *prm, const double *x, const double *u, double *qdd)
             if (nf == 1) {
                 a[free[0]] = rhs[0] / M[free[0]][free[0]];
             } else {
-                karnopp_block_solve(M, free, nf, rhs, sol);
+                cholesky_solve_rows(M, free, nf, rhs, sol);
                 for (int k = 0; k < nf; ++k) a[free[k]] = sol[k];
             }
         }

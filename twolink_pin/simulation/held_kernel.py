@@ -65,7 +65,70 @@ def tableau_c() -> str:
         f"#define ERROR_EXPONENT {dp.ERROR_EXPONENT!r}",
         f"#define MAX_FACTOR {dp.MAX_FACTOR!r}",
         f"#define MIN_FACTOR {dp.MIN_FACTOR!r}",
+        DP_STEP,
     ])  # fmt: skip
+
+
+#: One Dormand-Prince attempt and its step control, shared by the compiled period and
+#: the compiled continuous loop (the arithmetic of :func:`~.integrator.integrate_interval`).
+DP_STEP = """
+#define N2 (2 * NV)
+typedef void (*dp_rhs)(const void *context, const double *x, double *acceleration);
+/* Stages 2-7 of a step of size h from x0 (K[0] given; the rows of K are (qd, qdd)):
+   the solution x1 and K[1..6]; returns the scaled RMS error (infinite if not finite). */
+static double dp_attempt(dp_rhs f, const void *context, double h, const double *x0,
+                         double K[7][N2], double *x1, double rtol, double atol) {
+    double xs[N2];
+    for (int s = 1; s < 6; ++s) {
+        const double *a = A_ROWS[s - 1];
+        for (int i = 0; i < N2; ++i) {
+            double acc = 0.0;
+            for (int j = 0; j < s; ++j) acc += (h * a[j]) * K[j][i];
+            xs[i] = acc + x0[i];
+        }
+        for (int i = 0; i < NV; ++i) K[s][i] = xs[NV + i];
+        f(context, xs, K[s] + NV);
+    }
+    for (int i = 0; i < N2; ++i) {
+        double acc = 0.0;
+        for (int j = 0; j < 6; ++j) acc += (h * B[j]) * K[j][i];
+        x1[i] = acc + x0[i];
+    }
+    for (int i = 0; i < NV; ++i) K[6][i] = x1[NV + i];
+    f(context, x1, K[6] + NV);
+    double total = 0.0;
+    for (int i = 0; i < N2; ++i) {
+        double est = 0.0;
+        for (int j = 0; j < 7; ++j) est += E[j] * K[j][i];
+        double mag = fabs(x0[i]) > fabs(x1[i]) ? fabs(x0[i]) : fabs(x1[i]);
+        double r = est * h / (atol + rtol * mag);
+        total += r * r;
+    }
+    return isfinite(total) ? sqrt(total / N2) : INFINITY;
+}
+/* The state within the bound (a rounded sum of magnitudes first; NaN fails both). */
+static int dp_inside(const double *x, double bound) {
+    double sum = 0.0;
+    int inside = 1;
+    for (int i = 0; i < N2; ++i) {
+        sum += fabs(x[i]);
+        if (!(fabs(x[i]) <= bound)) inside = 0;
+    }
+    return sum <= bound || inside;
+}
+/* The step after an accepted one (dormand_prince.grown_step), after a rejected one
+   (dormand_prince.shrunk_step). */
+static double dp_grown(double h, double err, double max_step) {
+    double factor = err == 0.0 ? MAX_FACTOR : SAFETY * pow(err, ERROR_EXPONENT);
+    if (factor > MAX_FACTOR) factor = MAX_FACTOR;
+    return h * factor < max_step ? h * factor : max_step;
+}
+static double dp_shrunk(double h, double err) {
+    if (!isfinite(err)) return h * MIN_FACTOR;
+    double factor = SAFETY * pow(err, ERROR_EXPONENT);
+    return h * (factor > MIN_FACTOR ? factor : MIN_FACTOR);
+}
+"""
 
 
 def period_source(model, friction: bool = False) -> tuple[str, list[float]]:
@@ -88,10 +151,14 @@ def period_source(model, friction: bool = False) -> tuple[str, list[float]]:
 #: ``counts``: steps, rejected steps, evaluations (added to). Returns 0, 1 (the
 #: state left the bound) or 2 (the step size fell below its minimum).
 PERIOD = """
-#define N2 (2 * NV)
+struct held_context { const double *prm, *u; };
+static void held_rhs(const void *context, const double *x, double *acceleration) {
+    const struct held_context *c = context;
+    fd(c->prm, x, c->u, acceleration);
+}
 int held_period(const double *prm, double *io, long *counts) {
-    double K[7][N2], x0[N2], xs[N2], x1[N2];
-    const double *u = io + 2 * NV;
+    double K[7][N2], x0[N2], x1[N2];
+    const struct held_context context = {prm, io + 2 * NV};
     const double t0 = io[3 * NV], t1 = io[3 * NV + 1];
     const double rtol = io[3 * NV + 3], atol = io[3 * NV + 4];
     const double bound = io[3 * NV + 5], max_step = io[3 * NV + 6];
@@ -103,45 +170,14 @@ int held_period(const double *prm, double *io, long *counts) {
     if (t1 - t0 < h) h = t1 - t0;
     double t = t0;
     for (int i = 0; i < NV; ++i) K[0][i] = x0[NV + i];
-    fd(prm, x0, u, K[0] + NV);
+    held_rhs(&context, x0, K[0] + NV);
     const double eps = 1e-12 * (fabs(t1) > 1.0 ? fabs(t1) : 1.0);
     while (t1 - t > eps) {
         if (t + h > t1 - eps) h = t1 - t;
-        for (int s = 1; s < 6; ++s) {
-            const double *a = A_ROWS[s - 1];
-            for (int i = 0; i < N2; ++i) {
-                double acc = 0.0;
-                for (int j = 0; j < s; ++j) acc += (h * a[j]) * K[j][i];
-                xs[i] = acc + x0[i];
-            }
-            for (int i = 0; i < NV; ++i) K[s][i] = xs[NV + i];
-            fd(prm, xs, u, K[s] + NV);
-        }
-        for (int i = 0; i < N2; ++i) {
-            double acc = 0.0;
-            for (int j = 0; j < 6; ++j) acc += (h * B[j]) * K[j][i];
-            x1[i] = acc + x0[i];
-        }
-        for (int i = 0; i < NV; ++i) K[6][i] = x1[NV + i];
-        fd(prm, x1, u, K[6] + NV);
+        const double err = dp_attempt(held_rhs, &context, h, x0, K, x1, rtol, atol);
         evaluations += 6;
-        double total = 0.0;
-        for (int i = 0; i < N2; ++i) {
-            double est = 0.0;
-            for (int j = 0; j < 7; ++j) est += E[j] * K[j][i];
-            double mag = fabs(x0[i]) > fabs(x1[i]) ? fabs(x0[i]) : fabs(x1[i]);
-            double r = est * h / (atol + rtol * mag);
-            total += r * r;
-        }
-        double err = isfinite(total) ? sqrt(total / N2) : INFINITY;
         if (err <= 1.0) {
-            double sum = 0.0;
-            int inside = 1;
-            for (int i = 0; i < N2; ++i) {
-                sum += fabs(x1[i]);
-                if (!(fabs(x1[i]) <= bound)) inside = 0;
-            }
-            if (!(sum <= bound || inside)) {
+            if (!dp_inside(x1, bound)) {
                 io[3 * NV + 7] = t + h;
                 for (int i = 0; i < N2; ++i) io[3 * NV + 8 + i] = x1[i];
                 status = 1;
@@ -150,17 +186,10 @@ int held_period(const double *prm, double *io, long *counts) {
             t = t + h;
             for (int i = 0; i < N2; ++i) { x0[i] = x1[i]; K[0][i] = K[6][i]; }
             steps += 1;
-            double factor = err == 0.0 ? MAX_FACTOR : SAFETY * pow(err, ERROR_EXPONENT);
-            if (factor > MAX_FACTOR) factor = MAX_FACTOR;
-            h = h * factor < max_step ? h * factor : max_step;
+            h = dp_grown(h, err, max_step);
         } else {
             rejected += 1;
-            if (!isfinite(err)) {
-                h = h * MIN_FACTOR;
-            } else {
-                double factor = SAFETY * pow(err, ERROR_EXPONENT);
-                h = h * (factor > MIN_FACTOR ? factor : MIN_FACTOR);
-            }
+            h = dp_shrunk(h, err);
             if (h < eps) {
                 io[3 * NV + 7] = t;
                 status = 2;
@@ -265,4 +294,4 @@ def held_kernel(plant) -> HeldKernel | None:
     return HeldKernel(library, params, robot.nv)
 
 
-__all__ = ["HeldKernel", "held_kernel", "period_source", "tableau_c"]
+__all__ = ["HeldKernel", "held_kernel", "period_source", "tableau_c", "DP_STEP"]

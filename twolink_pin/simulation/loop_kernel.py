@@ -99,25 +99,25 @@ void law_samples(const double *prm, const double *Q, const double *V, long n,
 #: of ``Q`` and ``V``. Returns 0 (at t1), 1 (state out of bound), 2 (step size too
 #: small) or 3 (``capacity`` steps taken: call again, K0 given).
 LOOP = """
-#define N2 (2 * NV)
-static void closed_loop_accel(const double *const *prm, const double *x, const double *gains,
-                              double *a) {
+struct loop_context { const double *const *prm; const double *gains; };
+static void closed_loop_accel(const void *context, const double *x, double *a) {
+    const struct loop_context *c = context;
     double v_cmd[NV], tau[NV];
-    const double *k1 = gains, *k2 = gains + NV, *q_ref = gains + 2 * NV;
+    const double *k1 = c->gains, *k2 = c->gains + NV, *q_ref = c->gains + 2 * NV;
     for (int j = 0; j < NV; ++j) v_cmd[j] = k1[j] * (q_ref[j] - x[j]) - k2[j] * x[NV + j];
-    ctrl_rnea(prm[0], x, v_cmd, tau);
-    plant_fd(prm[1], x, tau, a);
+    ctrl_rnea(c->prm[0], x, v_cmd, tau);
+    plant_fd(c->prm[1], x, tau, a);
 }
 int closed_loop(const double *const *prm, double *io, const double *t_out, long n_out,
                 double *Q, double *V, long capacity, long *counts) {
-    double K[7][N2], x1[N2], xs[N2], c[4][N2];
+    double K[7][N2], x1[N2], c[4][N2];
     double *x0 = io, *K0_io = io + N2;
     double *p = io + 2 * N2;
     double t = p[0];
     const double t1 = p[1];
     double h = p[2];
     const double rtol = p[3], atol = p[4], bound = p[5], max_step = p[6];
-    const double *gains = p + 8;
+    const struct loop_context context = {prm, p + 8};
     double *result = p + 8 + 3 * NV;
     long k_out = (long)result[0];
     long kept = 0, n_steps = 0, rejected = 0, evaluations = 0;
@@ -126,48 +126,17 @@ int closed_loop(const double *const *prm, double *io, const double *t_out, long 
         for (int i = 0; i < N2; ++i) K[0][i] = K0_io[i];
     } else {
         for (int i = 0; i < NV; ++i) K[0][i] = x0[NV + i];
-        closed_loop_accel(prm, x0, gains, K[0] + NV);
+        closed_loop_accel(&context, x0, K[0] + NV);
         evaluations += 1;
     }
     const double eps = 1e-12 * (fabs(t1) > 1.0 ? fabs(t1) : 1.0);
     while (t1 - t > eps) {
         if (kept == capacity) { status = 3; break; }
         if (t + h > t1 - eps) h = t1 - t;
-        for (int s = 1; s < 6; ++s) {
-            const double *a = A_ROWS[s - 1];
-            for (int i = 0; i < N2; ++i) {
-                double acc = 0.0;
-                for (int j = 0; j < s; ++j) acc += (h * a[j]) * K[j][i];
-                xs[i] = acc + x0[i];
-            }
-            for (int i = 0; i < NV; ++i) K[s][i] = xs[NV + i];
-            closed_loop_accel(prm, xs, gains, K[s] + NV);
-        }
-        for (int i = 0; i < N2; ++i) {
-            double acc = 0.0;
-            for (int j = 0; j < 6; ++j) acc += (h * B[j]) * K[j][i];
-            x1[i] = acc + x0[i];
-        }
-        for (int i = 0; i < NV; ++i) K[6][i] = x1[NV + i];
-        closed_loop_accel(prm, x1, gains, K[6] + NV);
+        const double err = dp_attempt(closed_loop_accel, &context, h, x0, K, x1, rtol, atol);
         evaluations += 6;
-        double total = 0.0;
-        for (int i = 0; i < N2; ++i) {
-            double est = 0.0;
-            for (int j = 0; j < 7; ++j) est += E[j] * K[j][i];
-            double mag = fabs(x0[i]) > fabs(x1[i]) ? fabs(x0[i]) : fabs(x1[i]);
-            double r = est * h / (atol + rtol * mag);
-            total += r * r;
-        }
-        double err = isfinite(total) ? sqrt(total / N2) : INFINITY;
         if (err <= 1.0) {
-            double sum = 0.0;
-            int inside = 1;
-            for (int i = 0; i < N2; ++i) {
-                sum += fabs(x1[i]);
-                if (!(fabs(x1[i]) <= bound)) inside = 0;
-            }
-            if (!(sum <= bound || inside)) {
+            if (!dp_inside(x1, bound)) {
                 result[1] = t + h;
                 for (int i = 0; i < N2; ++i) result[2 + i] = x1[i];
                 status = 1;
@@ -201,17 +170,10 @@ int closed_loop(const double *const *prm, double *io, const double *t_out, long 
             t = t + h;
             for (int i = 0; i < N2; ++i) { x0[i] = x1[i]; K[0][i] = K[6][i]; }
             n_steps += 1;
-            double factor = err == 0.0 ? MAX_FACTOR : SAFETY * pow(err, ERROR_EXPONENT);
-            if (factor > MAX_FACTOR) factor = MAX_FACTOR;
-            h = h * factor < max_step ? h * factor : max_step;
+            h = dp_grown(h, err, max_step);
         } else {
             rejected += 1;
-            if (!isfinite(err)) {
-                h = h * MIN_FACTOR;
-            } else {
-                double factor = SAFETY * pow(err, ERROR_EXPONENT);
-                h = h * (factor > MIN_FACTOR ? factor : MIN_FACTOR);
-            }
+            h = dp_shrunk(h, err);
             if (h < eps) {
                 result[1] = t;
                 status = 2;
