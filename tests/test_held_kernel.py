@@ -259,15 +259,15 @@ def test_a_cached_library_of_another_source_is_rebuilt_not_loaded(monkeypatch, t
     monkeypatch.setenv(native.CACHE_ENVIRONMENT_VARIABLE, str(tmp_path))
     source = "int three(void) { return 3; }\n/* " + str(tmp_path) + " */\n"
     assert native.load(source).three() == 3
-    (c_file,) = (tmp_path / "native").glob("*.c")
-    c_file.write_text("another source")
+    (made_of,) = (tmp_path / "native").glob("*.txt")
+    made_of.write_text("another source")
     monkeypatch.setattr(native, "_loaded", {})
     built = []
     real_build = native._build
     monkeypatch.setattr(native, "_build", lambda *args: built.append(1) or real_build(*args))
     assert native.load(source).three() == 3
     assert built == [1]
-    assert c_file.read_text().endswith(source)
+    assert made_of.read_text().endswith(source)
 
 
 def test_models_that_differ_only_in_their_masses_share_one_source():

@@ -2,8 +2,8 @@
 
 :func:`load` compiles a C source into a shared library with the system's C
 compiler (``$CC``, else ``cc``), keeps it in a cache folder, and loads it with
-:mod:`ctypes`. A library is kept beside the source it was built from (named by a
-checksum of the source and the flags); it is loaded only where that source
+:mod:`ctypes`. A library ``KEY.so`` is kept beside ``KEY.txt``, the flags and the
+source it was built from (``KEY``: a checksum of both); it is loaded only where that source
 equals the one asked for, character for character, so a second process or run
 with the same source loads it without compiling, and a checksum that two
 sources share costs a rebuild, never a wrong library. Files are written under
@@ -96,13 +96,13 @@ def load(source: str) -> ctypes.CDLL | None:
     library = None
     spare = Path(os.environ.get("TMPDIR") or "/tmp") / f"twolink-pin-{os.getuid()}" / "native"
     for folder in (cache_folder(), spare):
-        so_file, c_file = folder / f"{key}.so", folder / f"{key}.c"
+        so_file, made_of = folder / f"{key}.so", folder / f"{key}.txt"
         try:
-            if not (so_file.is_file() and _reads(c_file) == text):
+            if not (so_file.is_file() and _reads(made_of) == text):
                 cc = compiler()
                 if cc is None or not hasattr(os, "posix_spawnp"):
                     break
-                _build(cc, text, source, folder, so_file, c_file)
+                _build(cc, text, source, folder, so_file, made_of)
             library = ctypes.CDLL(str(so_file))
             break
         except OSError:
@@ -118,8 +118,8 @@ def _reads(path: Path) -> str | None:
         return None
 
 
-def _build(cc: str, text: str, source: str, folder: Path, so_file: Path, c_file: Path) -> None:
-    """Compile ``source`` into ``so_file`` and keep ``text`` (flags and source) as ``c_file``.
+def _build(cc: str, text: str, source: str, folder: Path, so_file: Path, made_of: Path) -> None:
+    """Compile ``source`` into ``so_file`` and keep ``text`` (flags and source) as ``made_of``.
 
     Raises:
         OSError: the folder cannot be written, or the compiler failed or timed out.
@@ -134,7 +134,7 @@ def _build(cc: str, text: str, source: str, folder: Path, so_file: Path, c_file:
         _run([cc, *FLAGS, "-o", str(built), str(code), "-lm"])
         kept.write_text(text)
         os.replace(built, so_file)  # the library first: its source marks it complete
-        os.replace(kept, c_file)
+        os.replace(kept, made_of)
     finally:
         for path in (built, kept, code):
             try:

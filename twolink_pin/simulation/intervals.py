@@ -147,19 +147,19 @@ def continuous(run: RunInputs) -> RunSamples:
     """The law evaluated at every integrator stage (on the measured state, with noise)."""
     plant, controller, reference, t_out = run.plant, run.controller, run.reference, run.t_out
     noise = plant.noise
-    # The reference at the samples is made after the integration: the integrator's dense
-    # output is the run's memory peak, and these (N, nq + 2 nv) arrays need not be alive then.
-    compiled = compiled_run(plant, controller, reference, run.limits) if noise is None else None
-    if compiled is not None:
-        kernel, k1, k2, q_d = compiled
-        Q, V = kernel.integrate(k1, k2, q_d, run.q0, run.v0, run.duration, t_out, run.settings,
-                                run.counters, run.progress)  # fmt: skip
     if noise is None:
-        if compiled is None:
+        compiled = compiled_run(plant, controller, reference, run.limits)
+        if compiled is not None:
+            kernel, k1, k2, q_d = compiled
+            Q, V = kernel.integrate(k1, k2, q_d, run.q0, run.v0, run.duration, t_out,
+                                    run.settings, run.counters, run.progress)  # fmt: skip
+        else:
             accel = _reporting(
                 closed_loop_acceleration(plant, controller, reference, run.limits), run.progress
             )
             Q, V = integrate_intervals(run, run.duration, run.settings, lambda *_: accel)
+        # The reference at the samples is made after the integration: the integrator's dense
+        # output is the run's memory peak, and these (N, nq + 2 nv) arrays need not be alive then.
         q_ref, v_ref, a_ref = reference.sample_batch(t_out)
         if compiled is not None and controller.model is plant.model:
             tau, v_cmd, ee, error = kernel.law_samples(Q, V, k1, k2, q_d)

@@ -120,7 +120,7 @@ int closed_loop(const double *const *prm, double *io, const double *t_out, long 
     const struct loop_context context = {prm, p + 8};
     double *result = p + 8 + 3 * NV;
     long k_out = (long)result[0];
-    long kept = 0, n_steps = 0, rejected = 0, evaluations = 0;
+    long n_steps = 0, rejected = 0, evaluations = 0;  /* this call's */
     int status = 0;
     if (p[7] != 0.0) {
         for (int i = 0; i < N2; ++i) K[0][i] = K0_io[i];
@@ -131,7 +131,7 @@ int closed_loop(const double *const *prm, double *io, const double *t_out, long 
     }
     const double eps = 1e-12 * (fabs(t1) > 1.0 ? fabs(t1) : 1.0);
     while (t1 - t > eps) {
-        if (kept == capacity) { status = 3; break; }
+        if (n_steps == capacity) { status = 3; break; }
         if (t + h > t1 - eps) h = t1 - t;
         const double err = dp_attempt(closed_loop_accel, &context, h, x0, K, x1, rtol, atol);
         evaluations += 6;
@@ -166,7 +166,6 @@ int closed_loop(const double *const *prm, double *io, const double *t_out, long 
                     k_out += 1;
                 }
             }
-            kept += 1;
             t = t + h;
             for (int i = 0; i < N2; ++i) { x0[i] = x1[i]; K[0][i] = K[6][i]; }
             n_steps += 1;
@@ -323,7 +322,9 @@ def loop_kernel(model, plant_model) -> LoopKernel | None:
 
     if not native.enabled() or model.nv != plant_model.nv:
         return None
-    on_plant = _libraries.setdefault(model, weakref.WeakKeyDictionary())
+    on_plant = _libraries.get(model)
+    if on_plant is None:
+        on_plant = _libraries[model] = weakref.WeakKeyDictionary()
     try:
         library, params = on_plant[plant_model]
     except KeyError:
